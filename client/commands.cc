@@ -1,0 +1,528 @@
+#include "client/commands.h"
+
+#include <chrono>
+#include <filesystem>
+#include <iostream>
+
+#include <google/protobuf/util/json_util.h>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "client/bench.h"
+#include "client/demo_meshes.h"
+#include "client/job_args.h"
+#include "client/mesh_files.h"
+#include "client/server_process.h"
+#include "client/tryon_client.h"
+#include "core/mesh/draco_codec.h"
+#include "core/util/flag_parser.h"
+#include "grpc/health/v1/health.grpc.pb.h"
+
+namespace tryon::client {
+namespace {
+
+constexpr int kOk = 0, kFailed = 1, kUsage = 2;
+
+int Fail(const absl::Status& status) {
+  std::cerr << "tryon: " << absl::StatusCodeToString(status.code()) << ": " << status.message()
+            << "\n";
+  return kFailed;
+}
+
+int Fail(const grpc::Status& status);
+
+// The server names meshes by role ("target"); say which of the user's files that was.
+int FailJob(const grpc::Status& status, const JobArgs& job) {
+  std::string message = status.error_message();
+  for (const auto& [role, path] : job.inputs) {
+    if (message.find("mesh '" + role + "'") != std::string::npos ||
+        message.find("transfer." + role) != std::string::npos) {
+      absl::StrAppend(&message, " [", role, " = ", path, "]");
+      break;
+    }
+  }
+  return Fail(grpc::Status(status.error_code(), message));
+}
+
+int Fail(const grpc::Status& status) {
+  std::cerr << "tryon: " << absl::StatusCodeToString(static_cast<absl::StatusCode>(status.error_code()))
+            << ": " << status.error_message() << "\n";
+  return kFailed;
+}
+
+int Usage(const absl::Status& status, const std::string& hint) {
+  std::cerr << "tryon: " << status.message() << "\n" << hint << "\n";
+  return kUsage;
+}
+
+// Takes --server and --timeout out of `args` wherever they stand, so job flags and connection
+// flags can be mixed freely.
+absl::Status ExtractConnection(Args& args, ConnectionOptions* options) {
+  if (const char* env = std::getenv("TRYON_SERVER"); env != nullptr && *env != '\0') {
+    options->server = env;
+  }
+  Args rest;
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    auto take = [&](const std::string& name, std::string* value) -> int {
+      if (a == "--" + name) {
+        if (i + 1 >= args.size()) return -1;
+        *value = args[++i];
+        return 1;
+      }
+      if (a.rfind("--" + name + "=", 0) == 0) {
+        *value = a.substr(name.size() + 3);
+        return 1;
+      }
+      return 0;
+    };
+    std::string value;
+    int got = take("server", &value);
+    if (got < 0) return absl::InvalidArgumentError("--server needs HOST:PORT");
+    if (got > 0) {
+      options->server = value;
+      continue;
+    }
+    got = take("timeout", &value);
+    if (got < 0) return absl::InvalidArgumentError("--timeout needs SECONDS");
+    if (got > 0) {
+      double seconds = 0;
+      if (!absl::SimpleAtod(value, &seconds) || seconds <= 0) {
+        return absl::InvalidArgumentError(absl::StrCat("--timeout '", value, "' is not > 0 seconds"));
+      }
+      options->timeout = std::chrono::milliseconds(static_cast<int64_t>(seconds * 1000));
+      continue;
+    }
+    rest.push_back(a);
+  }
+  args = std::move(rest);
+  return absl::OkStatus();
+}
+
+std::string StatsText(const google::protobuf::Map<std::string, double>& stats) {
+  std::map<std::string, double> sorted(stats.begin(), stats.end());
+  std::string out;
+  for (const auto& [k, v] : sorted) absl::StrAppend(&out, "  ", k, "=", v);
+  return out;
+}
+
+void PrintEvent(const v1::JobEvent& event) {
+  if (event.has_accepted()) {
+    std::cout << "job " << event.job_id() << " accepted (queue position "
+              << event.accepted().queue_position() << ")\n";
+  } else if (event.has_stage_started()) {
+    // The finished line carries the timing; a started line only matters for long stages.
+  } else if (event.has_stage_finished()) {
+    const v1::StageTiming& t = event.stage_finished();
+    std::cout << absl::StrFormat("  stage %-10s %9.2f ms  (cpu %.2f ms)%s\n", t.name(),
+                                 t.wall_ms(), t.cpu_ms(), StatsText(t.stats()));
+  } else if (event.has_progress()) {
+    std::cout << absl::StrFormat("  progress %3.0f%% %s\n", 100 * event.progress().fraction(),
+                                 event.progress().message());
+  } else if (event.has_result()) {
+    const v1::JobResult& r = event.result();
+    std::cout << "  result: " << r.meshes_size() << " mesh(es);" << StatsText(r.quality()) << "\n"
+              << absl::StrFormat("  total: queue %.2f ms, run %.2f ms\n", r.queue_ms(), r.run_ms());
+  } else if (event.has_error()) {
+    std::cout << "  error " << event.error().code_name() << ": " << event.error().message() << "\n";
+  }
+  std::cout.flush();
+}
+
+absl::Status WriteResults(const v1::JobResult& result, const std::string& output) {
+  if (output.empty()) return absl::OkStatus();
+  for (int i = 0; i < result.meshes_size(); ++i) {
+    const v1::MeshOutput& out = result.meshes(i);
+    if (out.draco().empty()) {
+      return absl::FailedPreconditionError("the result carries no mesh bytes");
+    }
+    auto mesh = mesh::DecodeDraco(out.draco(), out.name());
+    if (!mesh.ok()) return mesh.status();
+    const std::string path = result.meshes_size() == 1 ? output : IndexedPath(output, i);
+    if (absl::Status s = SaveMesh(*mesh, path); !s.ok()) return s;
+    std::cout << "wrote " << path << " (" << mesh->num_vertices() << " vertices, "
+              << mesh->num_faces() << " faces)\n";
+  }
+  return absl::OkStatus();
+}
+
+// Parses "[--server X] [--timeout S] JOB [job flags]" into a connection and a job.
+int ParseJobCommand(Args args, const char* hint, ConnectionOptions* connection, JobArgs* job) {
+  if (absl::Status s = ExtractConnection(args, connection); !s.ok()) return Usage(s, hint);
+  auto parsed = ParseJobArgs(args);
+  if (absl::IsNotFound(parsed.status()) && (args.empty() || args.back() == "--help" ||
+                                             args.front() == "--help" ||
+                                             std::find(args.begin(), args.end(), "--help") != args.end())) {
+    std::cout << parsed.status().message();
+    return kOk;
+  }
+  if (!parsed.ok()) {
+    if (absl::IsInvalidArgument(parsed.status()) &&
+        parsed.status().message().find("mesh '") == std::string::npos) {
+      return Usage(parsed.status(), hint);
+    }
+    return Fail(parsed.status());
+  }
+  *job = *std::move(parsed);
+  return -1;  // go on
+}
+
+}  // namespace
+
+int RunCommand(const Args& args) {
+  ConnectionOptions connection;
+  JobArgs job;
+  if (int rc = ParseJobCommand(args, "usage: tryon run JOB [flags]  (tryon run JOB --help)",
+                               &connection, &job);
+      rc >= 0) {
+    return rc;
+  }
+  TryonClient client(MakeChannel(connection), connection.timeout);
+  v1::JobResult result;
+  grpc::Status status = client.Run(job.request, [&](const v1::JobEvent& event) {
+    PrintEvent(event);
+    if (event.has_result()) result = event.result();
+  });
+  if (!status.ok()) return FailJob(status, job);
+  if (absl::Status s = WriteResults(result, job.output); !s.ok()) return Fail(s);
+  return kOk;
+}
+
+int SubmitCommand(const Args& args) {
+  ConnectionOptions connection;
+  JobArgs job;
+  if (int rc = ParseJobCommand(args, "usage: tryon submit JOB [flags]", &connection, &job);
+      rc >= 0) {
+    return rc;
+  }
+  TryonClient client(MakeChannel(connection), connection.timeout);
+  v1::SubmitResponse response;
+  grpc::Status status = client.Submit(job.request, &response);
+  if (!status.ok()) return FailJob(status, job);
+  std::cout << response.job_id() << "\n";
+  std::cerr << "queued at position " << response.queue_position() << "; follow with: tryon watch "
+            << response.job_id() << "\n";
+  return kOk;
+}
+
+namespace {
+
+// Shared by watch/get/cancel: "[--server X] JOB_ID [-o OUT] [--format F]".
+struct IdArgs {
+  ConnectionOptions connection;
+  std::string job_id, output, format = "text";
+};
+
+int ParseIdCommand(Args args, const std::string& usage, bool with_output, IdArgs* out) {
+  if (absl::Status s = ExtractConnection(args, &out->connection); !s.ok()) return Usage(s, usage);
+  util::FlagParser p(usage);
+  if (with_output) {
+    p.AddString("output", &out->output, "write the result meshes here (.obj/.drc)");
+    p.Alias("o", "output");
+    p.AddString("format", &out->format, "text or json");
+  }
+  std::vector<std::string> positional;
+  if (absl::Status s = p.Parse(args, &positional); !s.ok()) return Usage(s, p.Help());
+  if (p.help_requested()) {
+    std::cout << p.Help();
+    return kOk;
+  }
+  if (positional.size() != 1) return Usage(absl::InvalidArgumentError("give one JOB_ID"), p.Help());
+  out->job_id = positional[0];
+  return -1;
+}
+
+}  // namespace
+
+int WatchCommand(const Args& args) {
+  IdArgs a;
+  if (int rc = ParseIdCommand(args, "usage: tryon watch JOB_ID [-o OUT]", true, &a); rc >= 0) {
+    return rc;
+  }
+  TryonClient client(MakeChannel(a.connection), a.connection.timeout);
+  v1::JobResult result;
+  grpc::Status status = client.Watch(a.job_id, [&](const v1::JobEvent& event) {
+    PrintEvent(event);
+    if (event.has_result()) result = event.result();
+  });
+  if (!status.ok()) return Fail(status);
+  if (absl::Status s = WriteResults(result, a.output); !s.ok()) return Fail(s);
+  return kOk;
+}
+
+int GetCommand(const Args& args) {
+  IdArgs a;
+  if (int rc = ParseIdCommand(args, "usage: tryon get JOB_ID [-o OUT] [--format json]", true, &a);
+      rc >= 0) {
+    return rc;
+  }
+  TryonClient client(MakeChannel(a.connection), a.connection.timeout);
+  v1::JobStatus job;
+  grpc::Status status = client.Get(a.job_id, /*omit_meshes=*/a.output.empty(), &job);
+  if (!status.ok()) return Fail(status);
+  if (a.format == "json") {
+    std::string json;
+    google::protobuf::util::JsonPrintOptions options;
+    options.always_print_primitive_fields = true;
+    v1::JobStatus printable = job;
+    for (auto& m : *printable.mutable_result()->mutable_meshes()) m.clear_draco();
+    (void)google::protobuf::util::MessageToJsonString(printable, &json, options);
+    std::cout << json << "\n";
+  } else {
+    std::cout << "job " << job.job_id() << " (" << job.job_type() << "): "
+              << v1::JobState_Name(job.state()) << "\n";
+    for (const v1::StageTiming& t : job.stages()) {
+      std::cout << absl::StrFormat("  stage %-10s %9.2f ms%s\n", t.name(), t.wall_ms(),
+                                   StatsText(t.stats()));
+    }
+    if (job.has_error()) {
+      std::cout << "  error " << job.error().code_name() << ": " << job.error().message() << "\n";
+    }
+    if (job.has_result()) {
+      std::cout << "  result: " << job.result().meshes_size() << " mesh(es);"
+                << StatsText(job.result().quality()) << "\n";
+    }
+  }
+  if (absl::Status s = WriteResults(job.result(), a.output); !s.ok()) return Fail(s);
+  return kOk;
+}
+
+int CancelCommand(const Args& args) {
+  IdArgs a;
+  if (int rc = ParseIdCommand(args, "usage: tryon cancel JOB_ID", false, &a); rc >= 0) return rc;
+  TryonClient client(MakeChannel(a.connection), a.connection.timeout);
+  v1::CancelResponse response;
+  grpc::Status status = client.Cancel(a.job_id, &response);
+  if (!status.ok()) return Fail(status);
+  std::cout << "job " << a.job_id << ": " << v1::JobState_Name(response.state()) << "\n";
+  return kOk;
+}
+
+int PutCommand(const Args& args) {
+  IdArgs a;
+  if (int rc = ParseIdCommand(args, "usage: tryon put FILE.(obj|drc)  -> prints asset:SHA256",
+                              false, &a);
+      rc >= 0) {
+    return rc;
+  }
+  const std::string& path = a.job_id;
+  auto mesh = LoadMesh(path);  // OBJ is encoded; a .drc is re-encoded so the order is ours
+  if (!mesh.ok()) return Fail(mesh.status());
+  auto bytes = mesh::EncodeDraco(*mesh);
+  if (!bytes.ok()) return Fail(bytes.status());
+  TryonClient client(MakeChannel(a.connection), a.connection.timeout);
+  v1::AssetRef ref;
+  grpc::Status status = client.PutAsset(*bytes, &ref);
+  if (!status.ok()) return Fail(status);
+  std::cout << "asset:" << ref.sha256() << "\n";
+  std::cerr << "uploaded " << ref.size_bytes() << " bytes (" << mesh->num_vertices()
+            << " vertices)\n";
+  return kOk;
+}
+
+int HealthCommand(const Args& args_in) {
+  Args args = args_in;
+  ConnectionOptions connection;
+  connection.timeout = std::chrono::seconds(5);
+  const std::string usage = "usage: tryon health [--service NAME]";
+  if (absl::Status s = ExtractConnection(args, &connection); !s.ok()) return Usage(s, usage);
+  std::string service;
+  util::FlagParser p(usage);
+  p.AddString("service", &service, "service name (\"\" = the whole server)");
+  if (absl::Status s = p.Parse(args); !s.ok()) return Usage(s, p.Help());
+  if (p.help_requested()) {
+    std::cout << p.Help();
+    return kOk;
+  }
+  auto stub = grpc::health::v1::Health::NewStub(MakeChannel(connection));
+  grpc::ClientContext context;
+  context.set_deadline(std::chrono::system_clock::now() + connection.timeout);
+  grpc::health::v1::HealthCheckRequest request;
+  request.set_service(service);
+  grpc::health::v1::HealthCheckResponse response;
+  grpc::Status status = stub->Check(&context, request, &response);
+  if (!status.ok()) return Fail(status);
+  std::cout << grpc::health::v1::HealthCheckResponse::ServingStatus_Name(response.status()) << "\n";
+  return response.status() == grpc::health::v1::HealthCheckResponse::SERVING ? kOk : kFailed;
+}
+
+int ConvertCommand(const Args& args) {
+  int bits = 0, speed = 5;
+  bool edgebreaker = false;
+  util::FlagParser p(
+      "usage: tryon convert IN OUT   (.obj or .drc each way; vertex order is kept)\n");
+  p.AddInt("quantization-bits", &bits, "position quantization for .drc output (0 = lossless)");
+  p.AddInt("speed", &speed, "Draco speed 0 (smallest) .. 10 (fastest)");
+  p.AddBool("edgebreaker", &edgebreaker, "Edgebreaker coding (smaller; order kept by vertex ids)");
+  std::vector<std::string> positional;
+  if (absl::Status s = p.Parse(args, &positional); !s.ok()) return Usage(s, p.Help());
+  if (p.help_requested()) {
+    std::cout << p.Help();
+    return kOk;
+  }
+  if (positional.size() != 2) return Usage(absl::InvalidArgumentError("give IN and OUT"), p.Help());
+  auto mesh = LoadMesh(positional[0]);
+  if (!mesh.ok()) return Fail(mesh.status());
+  mesh::DracoEncodeOptions options;
+  options.position_quantization_bits = bits;
+  options.speed = speed;
+  options.sequential = !edgebreaker;
+  if (absl::Status s = SaveMesh(*mesh, positional[1], options); !s.ok()) return Fail(s);
+  std::cout << "wrote " << positional[1] << " (" << mesh->num_vertices() << " vertices, "
+            << mesh->num_faces() << " faces)\n";
+  return kOk;
+}
+
+int BenchCommand(const Args& args_in) {
+  Args args = args_in;
+  const std::string usage =
+      "usage: tryon bench [-c N] [-n N] [-z SECONDS] [--rps R] [--connections N] [--format "
+      "summary|json] JOB [job flags]\n"
+      "  e.g. tryon bench -c 4 -n 200 transfer --source-ref A.obj --source-deformed B.obj "
+      "--target C.obj\n"
+      "Inputs are encoded once; each request is a full Run stream.";
+  BenchOptions options;
+  if (absl::Status s = ExtractConnection(args, &options.connection); !s.ok()) {
+    return Usage(s, usage);
+  }
+  // Bench flags stand before the job type; everything from the job type on belongs to the job.
+  size_t job_at = 0;
+  while (job_at < args.size() && !args[job_at].empty() && args[job_at][0] == '-') {
+    const std::string& a = args[job_at];
+    const bool has_inline_value = a.find('=') != std::string::npos;
+    const bool is_switch = a == "--help" || a == "-h";
+    job_at += (has_inline_value || is_switch) ? 1 : 2;
+  }
+  job_at = std::min(job_at, args.size());
+  std::string format = "summary";
+  util::FlagParser p(usage);
+  p.AddInt("c", &options.concurrency, "requests in flight");
+  p.AddInt("n", &options.total, "requests in all");
+  p.AddDouble("z", &options.duration_s, "duration in seconds (stops issuing after it)");
+  p.AddDouble("rps", &options.rps, "requests per second over all workers (0 = no limit)");
+  p.AddInt("connections", &options.connections, "TCP connections");
+  p.AddString("format", &format, "summary or json");
+  if (absl::Status s = p.Parse(Args(args.begin(), args.begin() + job_at)); !s.ok()) {
+    return Usage(s, p.Help());
+  }
+  if (p.help_requested() || job_at == args.size()) {
+    std::cout << p.Help() << "\n" << JobArgsHelp();
+    return p.help_requested() ? kOk : kUsage;
+  }
+  if (format != "summary" && format != "json") {
+    return Usage(absl::InvalidArgumentError("--format is summary or json"), p.Help());
+  }
+  // -z alone means "for this long": the count bound is lifted unless -n was given too.
+  const bool n_given = std::any_of(args.begin(), args.begin() + job_at, [](const std::string& a) {
+    return a == "-n" || a.rfind("-n=", 0) == 0 || a == "--n" || a.rfind("--n=", 0) == 0;
+  });
+  if (options.duration_s > 0 && !n_given) options.total = 0;
+  auto job = ParseJobArgs(Args(args.begin() + job_at, args.end()));
+  if (!job.ok()) return Fail(job.status());
+  auto report = RunBench(options, job->request);
+  if (!report.ok()) return Usage(report.status(), p.Help());
+  std::cout << (format == "json" ? FormatBenchJson(*report) : FormatBenchSummary(*report));
+  const bool all_ok = report->status_codes.size() == 1 && report->status_codes.count("OK") == 1;
+  return all_ok ? kOk : kFailed;
+}
+
+int DemoCommand(const Args& args_in) {
+  Args args = args_in;
+  ConnectionOptions connection;
+  connection.server.clear();
+  const std::string usage =
+      "usage: tryon demo [--out DIR] [--server HOST:PORT]\n"
+      "Makes a sleeve-like tube, bends it at the elbow with wrinkles (the source), and a larger\n"
+      "size of it (the target); runs a real transfer job and writes the meshes as OBJ into DIR.\n"
+      "Without --server it starts tryon-server (next to this binary) on a free loopback port\n"
+      "and stops it afterwards.";
+  if (absl::Status s = ExtractConnection(args, &connection); !s.ok()) return Usage(s, usage);
+  const bool own_server = connection.server.empty() || std::getenv("TRYON_SERVER") != nullptr
+                              ? connection.server.empty()
+                              : false;
+  std::string out_dir = "demo-out";
+  int workers = 2;
+  util::FlagParser p(usage);
+  p.AddString("out", &out_dir, "directory for the meshes");
+  p.AddInt("workers", &workers, "workers of the server the demo starts");
+  if (absl::Status s = p.Parse(args); !s.ok()) return Usage(s, p.Help());
+  if (p.help_requested()) {
+    std::cout << p.Help();
+    return kOk;
+  }
+  std::error_code ec;
+  std::filesystem::create_directories(out_dir, ec);
+  if (ec) return Fail(absl::PermissionDeniedError(absl::StrCat("cannot create ", out_dir)));
+
+  std::cout << "demo: making sample meshes (a 600 mm sleeve bent 70 degrees with folds; a size "
+               "larger target)\n";
+  const DemoMeshes meshes = MakeDemoMeshes();
+  for (const mesh::TriMesh* m :
+       {&meshes.source_reference, &meshes.source_deformed, &meshes.target}) {
+    const std::string path = (std::filesystem::path(out_dir) / (m->name + ".obj")).string();
+    if (absl::Status s = SaveMesh(*m, path); !s.ok()) return Fail(s);
+  }
+
+  std::unique_ptr<ServerProcess> server;
+  if (own_server) {
+    const std::string binary = SelfDirectory() + "/tryon-server";
+    const std::string log = (std::filesystem::path(out_dir) / "server.log").string();
+    auto started = ServerProcess::Start(binary, log, workers);
+    if (!started.ok()) return Fail(started.status());
+    server = *std::move(started);
+    connection.server = server->address();
+    std::cout << "demo: started tryon-server pid " << server->pid() << " on " << connection.server
+              << " (log: " << log << ")\n";
+  }
+
+  JobArgs job;
+  v1::TransferJob* transfer = job.request.mutable_transfer();
+  auto encode = [](const mesh::TriMesh& m, v1::MeshInput* in) -> absl::Status {
+    auto bytes = mesh::EncodeDraco(m);
+    if (!bytes.ok()) return bytes.status();
+    in->set_draco(*std::move(bytes));
+    in->set_expected_vertices(m.num_vertices());
+    return absl::OkStatus();
+  };
+  for (auto [m, in] : {std::pair{&meshes.source_reference, transfer->mutable_source_reference()},
+                       std::pair{&meshes.source_deformed, transfer->add_source_deformed()},
+                       std::pair{&meshes.target, transfer->mutable_target()}}) {
+    if (absl::Status s = encode(*m, in); !s.ok()) return Fail(s);
+  }
+  job.request.set_client_tag("demo");
+  const std::string result_path = (std::filesystem::path(out_dir) / "result.obj").string();
+
+  TryonClient client(MakeChannel(connection), connection.timeout);
+  v1::JobResult result;
+  std::cout << "demo: running transfer on " << connection.server << "\n";
+  grpc::Status status = client.Run(job.request, [&](const v1::JobEvent& event) {
+    PrintEvent(event);
+    if (event.has_result()) result = event.result();
+  });
+  int rc = kOk;
+  if (!status.ok()) {
+    rc = Fail(status);
+  } else if (absl::Status s = WriteResults(result, result_path); !s.ok()) {
+    rc = Fail(s);
+  } else {
+    auto solved = mesh::DecodeDraco(result.meshes(0).draco(), "result");
+    if (solved.ok()) {
+      // How close the result comes to the target bent by the same elbow bend (the folds come on
+      // top, so a few mm are expected).
+      const Eigen::VectorXd d =
+          (solved->positions - meshes.target_bent.positions).rowwise().norm();
+      std::cout << absl::StrFormat(
+          "demo: result vs. the target bent the same way: mean %.1f mm, max %.1f mm (the "
+          "transferred folds account for the difference)\n",
+          d.mean(), d.maxCoeff());
+    }
+    std::cout << "demo: wrote " << out_dir << "/{source_reference,source_deformed,target,result}.obj\n";
+  }
+  if (server != nullptr) {
+    const int code = server->Stop();
+    std::cout << "demo: stopped tryon-server (exit code " << code << ")\n";
+  }
+  return rc;
+}
+
+}  // namespace tryon::client

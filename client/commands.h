@@ -1,0 +1,24 @@
+#pragma once
+// The `tryon` CLI's subcommands. Each takes its arguments (after the subcommand name) and returns
+// the process exit code: 0 success, 1 the server or a file said no (message on stderr as
+// "tryon: CODE: message"), 2 bad usage.
+
+#include <string>
+#include <vector>
+
+namespace tryon::client {
+
+using Args = std::vector<std::string>;
+
+int RunCommand(const Args& args);
+int SubmitCommand(const Args& args);
+int WatchCommand(const Args& args);
+int GetCommand(const Args& args);
+int CancelCommand(const Args& args);
+int PutCommand(const Args& args);
+int HealthCommand(const Args& args);
+int ConvertCommand(const Args& args);
+int BenchCommand(const Args& args);
+int DemoCommand(const Args& args);
+
+}  // namespace tryon::client

@@ -1,0 +1,178 @@
+#include "client/job_args.h"
+
+#include "absl/strings/match.h"
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "client/mesh_files.h"
+#include "core/mesh/draco_codec.h"
+#include "core/util/flag_parser.h"
+
+namespace tryon::client {
+namespace {
+
+constexpr char kTransferUsage[] =
+    "transfer: Sumner-Popovic deformation transfer. Moves the deformation source-ref ->\n"
+    "source-deformed (a pose, sculpted wrinkles) onto target. Today source and target must share\n"
+    "topology (sizes graded from one mesh, bodies from one template). One result per\n"
+    "--source-deformed; -o out.obj writes out.obj (or out_0.obj, out_1.obj, ... for several).\n"
+    "\n"
+    "  tryon run transfer --source-ref S.obj --source-deformed S_posed.obj --target T.obj -o out.obj\n";
+
+constexpr char kAdaptUsage[] =
+    "adapt-body: a template body adapted to measurements (ANSUR II names, mm). Declared in the\n"
+    "API; this server version answers UNIMPLEMENTED.\n"
+    "\n"
+    "  tryon run adapt-body --gender female --measure stature=1650 --measure waistcircumference=780\n";
+
+constexpr char kFitUsage[] =
+    "fit: a garment draped on a reference body moved onto a target body. Declared in the API;\n"
+    "this server version answers UNIMPLEMENTED.\n"
+    "\n"
+    "  tryon run fit --ref-body A.obj --garment G.obj --target-body B.obj -o out.obj\n";
+
+absl::Status SetMesh(const std::string& spec, const std::string& flag, v1::MeshInput* input) {
+  if (spec.empty()) return absl::InvalidArgumentError(absl::StrCat("--", flag, " is required"));
+  if (absl::StartsWith(spec, "asset:")) {
+    input->set_asset_sha256(spec.substr(6));
+    return absl::OkStatus();
+  }
+  auto mesh = LoadMesh(spec);
+  if (!mesh.ok()) return mesh.status();
+  auto bytes = mesh::EncodeDraco(*mesh);  // lossless, sequential: the order survives
+  if (!bytes.ok()) return bytes.status();
+  input->set_draco(*std::move(bytes));
+  input->set_expected_vertices(mesh->num_vertices());
+  input->set_expected_faces(mesh->num_faces());
+  return absl::OkStatus();
+}
+
+void AddCommon(util::FlagParser& p, JobArgs& args, int* bits, int64_t* timeout_ms,
+               std::string* tag) {
+  p.AddString("output", &args.output, "result file (.obj or .drc)");
+  p.Alias("o", "output");
+  p.AddInt("quantization-bits", bits, "result position quantization (0 = lossless)");
+  p.AddInt64("job-timeout-ms", timeout_ms, "server-side job deadline (0 = the call's deadline)");
+  p.AddString("tag", tag, "free text echoed in the server's logs");
+}
+
+void ApplyCommon(JobArgs& args, int bits, int64_t timeout_ms, const std::string& tag) {
+  args.request.mutable_output()->set_position_quantization_bits(bits);
+  args.request.set_timeout_ms(timeout_ms);
+  args.request.set_client_tag(tag);
+}
+
+absl::StatusOr<JobArgs> ParseTransfer(const std::vector<std::string>& rest) {
+  JobArgs args;
+  std::string source_ref, target, smoothing = "none";
+  std::vector<std::string> poses;
+  int iterations = 0, bits = 0;
+  int64_t timeout_ms = 0;
+  std::string tag;
+  util::FlagParser p(kTransferUsage);
+  p.AddString("source-ref", &source_ref, "source in its reference pose (.obj/.drc/asset:SHA)");
+  p.AddRepeated("source-deformed", &poses, "source deformed (same topology as --source-ref)");
+  p.AddString("target", &target, "target mesh to deform");
+  p.AddString("smoothing", &smoothing, "none, taubin or humphrey: smooth the references first");
+  p.AddInt("smoothing-iterations", &iterations, "smoothing iterations (0 = default 10)");
+  AddCommon(p, args, &bits, &timeout_ms, &tag);
+  if (absl::Status s = p.Parse(rest); !s.ok()) return s;
+  if (p.help_requested()) return absl::NotFoundError(p.Help());
+  if (poses.empty()) return absl::InvalidArgumentError("--source-deformed is required");
+  v1::TransferJob* job = args.request.mutable_transfer();
+  if (absl::Status s = SetMesh(source_ref, "source-ref", job->mutable_source_reference()); !s.ok())
+    return s;
+  args.inputs.emplace_back("source_reference", source_ref);
+  for (size_t i = 0; i < poses.size(); ++i) {
+    if (absl::Status s = SetMesh(poses[i], "source-deformed", job->add_source_deformed()); !s.ok())
+      return s;
+    args.inputs.emplace_back(
+        poses.size() == 1 ? "source_deformed" : absl::StrCat("source_deformed[", i, "]"), poses[i]);
+  }
+  if (absl::Status s = SetMesh(target, "target", job->mutable_target()); !s.ok()) return s;
+  args.inputs.emplace_back("target", target);
+  if (smoothing == "taubin") {
+    job->mutable_options()->set_smoothing(v1::SMOOTHING_TAUBIN);
+  } else if (smoothing == "humphrey") {
+    job->mutable_options()->set_smoothing(v1::SMOOTHING_HUMPHREY);
+  } else if (smoothing != "none") {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--smoothing '", smoothing, "' is not none, taubin or humphrey"));
+  }
+  job->mutable_options()->set_smoothing_iterations(iterations);
+  ApplyCommon(args, bits, timeout_ms, tag);
+  return args;
+}
+
+absl::StatusOr<JobArgs> ParseAdaptBody(const std::vector<std::string>& rest) {
+  JobArgs args;
+  std::string gender, template_name;
+  std::vector<std::string> measures;
+  int bits = 0;
+  int64_t timeout_ms = 0;
+  std::string tag;
+  util::FlagParser p(kAdaptUsage);
+  p.AddString("gender", &gender, "female or male");
+  p.AddString("template", &template_name, "template name (default: the server's first)");
+  p.AddRepeated("measure", &measures, "NAME=MILLIMETRES, an ANSUR II column name");
+  AddCommon(p, args, &bits, &timeout_ms, &tag);
+  if (absl::Status s = p.Parse(rest); !s.ok()) return s;
+  if (p.help_requested()) return absl::NotFoundError(p.Help());
+  v1::AdaptBodyJob* job = args.request.mutable_adapt_body();
+  job->set_gender(gender);
+  job->set_template_name(template_name);
+  for (const std::string& m : measures) {
+    const size_t eq = m.find('=');
+    double value = 0;
+    if (eq == std::string::npos || !absl::SimpleAtod(m.substr(eq + 1), &value)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("--measure '", m, "' is not NAME=MILLIMETRES"));
+    }
+    (*job->mutable_measurements())[m.substr(0, eq)] = value;
+  }
+  ApplyCommon(args, bits, timeout_ms, tag);
+  return args;
+}
+
+absl::StatusOr<JobArgs> ParseFit(const std::vector<std::string>& rest) {
+  JobArgs args;
+  std::string ref_body, garment, target_body;
+  int bits = 0;
+  int64_t timeout_ms = 0;
+  std::string tag;
+  util::FlagParser p(kFitUsage);
+  p.AddString("ref-body", &ref_body, "body the garment is draped on");
+  p.AddString("garment", &garment, "the draped garment");
+  p.AddString("target-body", &target_body, "body to fit the garment onto");
+  AddCommon(p, args, &bits, &timeout_ms, &tag);
+  if (absl::Status s = p.Parse(rest); !s.ok()) return s;
+  if (p.help_requested()) return absl::NotFoundError(p.Help());
+  v1::FitJob* job = args.request.mutable_fit();
+  if (absl::Status s = SetMesh(ref_body, "ref-body", job->mutable_reference_body()); !s.ok())
+    return s;
+  if (absl::Status s = SetMesh(garment, "garment", job->mutable_garment()); !s.ok()) return s;
+  if (absl::Status s = SetMesh(target_body, "target-body", job->mutable_target_body()); !s.ok())
+    return s;
+  ApplyCommon(args, bits, timeout_ms, tag);
+  return args;
+}
+
+}  // namespace
+
+absl::StatusOr<JobArgs> ParseJobArgs(const std::vector<std::string>& args) {
+  if (args.empty() || args[0] == "--help" || args[0] == "-h") {
+    return absl::NotFoundError(JobArgsHelp());
+  }
+  const std::vector<std::string> rest(args.begin() + 1, args.end());
+  if (args[0] == "transfer") return ParseTransfer(rest);
+  if (args[0] == "adapt-body" || args[0] == "adapt_body") return ParseAdaptBody(rest);
+  if (args[0] == "fit") return ParseFit(rest);
+  return absl::InvalidArgumentError(
+      absl::StrCat("unknown job type '", args[0], "' (transfer, adapt-body or fit)"));
+}
+
+std::string JobArgsHelp() {
+  return absl::StrCat("Job types (each takes --help):\n\n", kTransferUsage, "\n", kAdaptUsage,
+                      "\n", kFitUsage);
+}
+
+}  // namespace tryon::client

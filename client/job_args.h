@@ -1,0 +1,26 @@
+#pragma once
+// Job arguments shared by `tryon run`, `submit` and `bench`: "<job> [flags]" -> a JobRequest.
+// Mesh flags take a .obj/.drc file (encoded here, lossless, order-preserving) or `asset:SHA256`
+// for an asset uploaded before with `tryon put`.
+
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "tryon/v1/tryon.pb.h"
+
+namespace tryon::client {
+
+struct JobArgs {
+  v1::JobRequest request;
+  std::string output;  // -o: where results go ("" = do not write)
+  // Role as the server names it ("source_reference", "target", ...) -> the file given.
+  std::vector<std::pair<std::string, std::string>> inputs;
+};
+
+// args[0] names the job (transfer, adapt-body, fit). NOT_FOUND carries the help text (--help).
+absl::StatusOr<JobArgs> ParseJobArgs(const std::vector<std::string>& args);
+
+std::string JobArgsHelp();
+
+}  // namespace tryon::client

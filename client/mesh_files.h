@@ -1,0 +1,22 @@
+#pragma once
+// Mesh files on the client: OBJ or Draco by extension (.obj, .drc).
+
+#include <string>
+
+#include "absl/status/statusor.h"
+#include "core/mesh/draco_codec.h"
+#include "core/mesh/tri_mesh.h"
+
+namespace tryon::client {
+
+absl::StatusOr<mesh::TriMesh> LoadMesh(const std::string& path);
+absl::Status SaveMesh(const mesh::TriMesh& mesh, const std::string& path,
+                      const mesh::DracoEncodeOptions& options = {});
+
+absl::StatusOr<std::string> ReadFileBytes(const std::string& path);
+absl::Status WriteFileBytes(const std::string& path, const std::string& bytes);
+
+// "out.obj" with index 2 -> "out_2.obj": one file per result when a job returns several.
+std::string IndexedPath(const std::string& path, int index);
+
+}  // namespace tryon::client

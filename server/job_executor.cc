@@ -1,0 +1,199 @@
+#include "server/job_executor.h"
+
+#include <spdlog/spdlog.h>
+
+#include "absl/strings/str_cat.h"
+#include "core/mesh/draco_codec.h"
+#include "core/status_macros.h"
+#include "server/status_convert.h"
+
+namespace tryon::server {
+namespace {
+
+double MsSince(Job::Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Job::Clock::now() - start).count();
+}
+
+// Publishes stage reports as events, logs them with the job id and records their durations.
+class EventObserver : public jobs::JobObserver {
+ public:
+  EventObserver(Job& job, Metrics& metrics) : job_(job), metrics_(metrics) {}
+
+  void OnStageStarted(std::string_view name) override {
+    v1::JobEvent event;
+    event.mutable_stage_started()->set_name(std::string(name));
+    job_.Publish(std::move(event));
+  }
+
+  void OnStageFinished(const jobs::StageReport& report) override {
+    v1::JobEvent event;
+    v1::StageTiming* timing = event.mutable_stage_finished();
+    timing->set_name(report.name);
+    timing->set_wall_ms(report.wall_ms);
+    timing->set_cpu_ms(report.cpu_ms);
+    std::string stats;
+    for (const auto& [key, value] : report.stats) {
+      (*timing->mutable_stats())[key] = value;
+      absl::StrAppend(&stats, " ", key, "=", value);
+    }
+    spdlog::info("job {} stage {} {:.1f} ms (cpu {:.1f} ms){}", job_.id(), report.name,
+                 report.wall_ms, report.cpu_ms, stats);
+    metrics_.StageFinished(job_.type(), report.name, report.wall_ms / 1e3);
+    job_.Publish(std::move(event));
+  }
+
+  void OnProgress(double fraction, std::string_view message) override {
+    v1::JobEvent event;
+    event.mutable_progress()->set_fraction(fraction);
+    event.mutable_progress()->set_message(std::string(message));
+    job_.Publish(std::move(event));
+  }
+
+ private:
+  Job& job_;
+  Metrics& metrics_;
+};
+
+}  // namespace
+
+void JobExecutor::Execute(const std::shared_ptr<Job>& job) {
+  const double queue_ms = MsSince(job->submitted_at());
+  metrics_.QueueWait(queue_ms / 1e3);
+  spdlog::info("job {} started after {:.1f} ms in queue", job->id(), queue_ms);
+  const auto start = Job::Clock::now();
+
+  EventObserver observer(*job, metrics_);
+  jobs::StageRunner runner(observer, job->cancel_token());
+  v1::JobResult result;
+  grpc::Status status;
+  try {
+    status = RunTransfer(*job, runner, &result);
+  } catch (const std::bad_alloc&) {
+    status = grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
+                          "out of memory while running the job; send smaller meshes");
+  } catch (const std::exception& e) {
+    status = grpc::Status(grpc::StatusCode::INTERNAL, absl::StrCat("job failed: ", e.what()));
+  }
+  // A job stopped by its token reports why, whatever stage noticed it.
+  if (!status.ok() && !job->cancel_token().Check().ok()) {
+    status = ToGrpcStatus(job->cancel_token().Check());
+  }
+  const double run_ms = MsSince(start);
+  result.set_queue_ms(queue_ms);
+  result.set_run_ms(run_ms);
+  const std::string code = StatusCodeName(status.error_code());
+  metrics_.JobFinished(job->type(), code, run_ms / 1e3);
+  if (status.ok()) {
+    spdlog::info("job {} succeeded in {:.1f} ms", job->id(), run_ms);
+  } else {
+    spdlog::warn("job {} ended {} after {:.1f} ms: {}", job->id(), code, run_ms,
+                 status.error_message());
+  }
+  job->Finish(status, std::move(result));
+}
+
+grpc::Status JobExecutor::RunTransfer(Job& job, jobs::StageRunner& runner,
+                                      v1::JobResult* result) {
+  const v1::TransferJob& request = job.request().transfer();
+  jobs::TransferJobInput input;
+
+  absl::Status decoded = runner.Run("decode", [&](jobs::StageStats& stats) -> absl::Status {
+    int64_t bytes = 0;
+    int cache_hits = 0;
+    auto decode = [&](const v1::MeshInput& in, std::string name) -> absl::StatusOr<mesh::TriMesh> {
+      mesh::TriMesh m;
+      if (in.source_case() == v1::MeshInput::kAssetSha256) {
+        const std::string& sha = in.asset_sha256();
+        if (auto cached = decoded_cache_.Get(sha)) {
+          m = *cached;
+          ++cache_hits;
+        } else {
+          const auto& bytes_ptr = job.assets().at(sha);  // pinned at admission
+          bytes += static_cast<int64_t>(bytes_ptr->size());
+          auto fresh = mesh::DecodeDraco(*bytes_ptr, name);
+          if (!fresh.ok()) return fresh.status();
+          m = *std::move(fresh);
+          decoded_cache_.Put(sha, std::make_shared<mesh::TriMesh>(m),
+                             bytes_ptr->size() * 3);  // decoded doubles take ~3x the bytes
+        }
+      } else {
+        bytes += static_cast<int64_t>(in.draco().size());
+        auto fresh = mesh::DecodeDraco(in.draco(), name);
+        if (!fresh.ok()) return fresh.status();
+        m = *std::move(fresh);
+      }
+      m.name = name;
+      if (in.expected_vertices() > 0 && m.num_vertices() != in.expected_vertices()) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            "mesh '", name, "': decoded ", m.num_vertices(), " vertices but the request declares ",
+            in.expected_vertices(), " (was it encoded with point de-duplication?)"));
+      }
+      if (in.expected_faces() > 0 && m.num_faces() != in.expected_faces()) {
+        return absl::InvalidArgumentError(absl::StrCat("mesh '", name, "': decoded ",
+                                                       m.num_faces(), " faces but the request "
+                                                       "declares ", in.expected_faces()));
+      }
+      RETURN_IF_ERROR(runner.cancel().Check());
+      return m;
+    };
+    auto source_reference = decode(request.source_reference(), "source_reference");
+    if (!source_reference.ok()) return source_reference.status();
+    input.source_reference = *std::move(source_reference);
+    for (int i = 0; i < request.source_deformed_size(); ++i) {
+      auto pose = decode(request.source_deformed(i),
+                         request.source_deformed_size() == 1 ? "source_deformed"
+                                                             : absl::StrCat("source_deformed[", i, "]"));
+      if (!pose.ok()) return pose.status();
+      input.source_deformed.push_back(*std::move(pose));
+    }
+    auto target = decode(request.target(), "target");
+    if (!target.ok()) return target.status();
+    input.target = *std::move(target);
+    stats.Set("bytes", static_cast<double>(bytes));
+    stats.Set("meshes", 2.0 + request.source_deformed_size());
+    stats.Set("cache_hits", cache_hits);
+    return absl::OkStatus();
+  });
+  if (!decoded.ok()) return ToGrpcStatus(decoded);
+
+  jobs::TransferJobOptions options;
+  options.limits = limits_;
+  switch (request.options().smoothing()) {
+    case v1::SMOOTHING_TAUBIN:
+      options.smoothing = jobs::Smoothing::kTaubin;
+      break;
+    case v1::SMOOTHING_HUMPHREY:
+      options.smoothing = jobs::Smoothing::kHumphrey;
+      break;
+    default:
+      options.smoothing = jobs::Smoothing::kNone;
+  }
+  if (request.options().smoothing_iterations() > 0) {
+    options.smoothing_iterations = request.options().smoothing_iterations();
+  }
+  auto output = jobs::RunTransferJob(input, options, &solver_cache_, runner);
+  if (!output.ok()) return ToGrpcStatus(output.status());
+
+  mesh::DracoEncodeOptions encode_options;
+  encode_options.position_quantization_bits = job.request().output().position_quantization_bits();
+  absl::Status encoded = runner.Run("encode", [&](jobs::StageStats& stats) -> absl::Status {
+    int64_t bytes = 0;
+    for (const mesh::TriMesh& m : output->results) {
+      auto draco = mesh::EncodeDraco(m, encode_options);
+      if (!draco.ok()) return draco.status();
+      v1::MeshOutput* out = result->add_meshes();
+      out->set_name(m.name);
+      out->set_num_vertices(m.num_vertices());
+      out->set_num_faces(m.num_faces());
+      bytes += static_cast<int64_t>(draco->size());
+      out->set_draco(*std::move(draco));
+    }
+    stats.Set("bytes", static_cast<double>(bytes));
+    return absl::OkStatus();
+  });
+  if (!encoded.ok()) return ToGrpcStatus(encoded);
+  for (const auto& [key, value] : output->quality) (*result->mutable_quality())[key] = value;
+  return grpc::Status::OK;
+}
+
+}  // namespace tryon::server

@@ -1,0 +1,40 @@
+#pragma once
+// JobExecutor: what a worker does with a Job. It decodes the Draco inputs (a timed "decode"
+// stage), hands plain meshes to the core job, encodes the results ("encode"), and turns every
+// stage report into a JobEvent, a log line and a metric. No geometry happens here.
+
+#include <memory>
+
+#include "core/jobs/transfer_job.h"
+#include "core/mesh/tri_mesh.h"
+#include "core/mesh/validate.h"
+#include "core/util/lru_cache.h"
+#include "server/job.h"
+#include "server/metrics.h"
+
+namespace tryon::server {
+
+using DecodedMeshCache = util::LruCache<std::string, mesh::TriMesh>;
+
+class JobExecutor {
+ public:
+  JobExecutor(mesh::MeshLimits limits, Metrics& metrics, DecodedMeshCache& decoded_cache,
+              jobs::PreparedTargetCache& solver_cache)
+      : limits_(limits),
+        metrics_(metrics),
+        decoded_cache_(decoded_cache),
+        solver_cache_(solver_cache) {}
+
+  // Runs the job to its end: the job is finished (succeeded, failed or cancelled) on return.
+  void Execute(const std::shared_ptr<Job>& job);
+
+ private:
+  grpc::Status RunTransfer(Job& job, jobs::StageRunner& runner, v1::JobResult* result);
+
+  const mesh::MeshLimits limits_;
+  Metrics& metrics_;
+  DecodedMeshCache& decoded_cache_;
+  jobs::PreparedTargetCache& solver_cache_;
+};
+
+}  // namespace tryon::server

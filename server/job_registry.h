@@ -1,0 +1,44 @@
+#pragma once
+// JobRegistry: job id -> Job, for Watch, Get and Cancel. Finished jobs are kept for a while
+// (bounded in count and age) so a client can fetch a result after its stream ended. An
+// interface, so a shared store (Redis, PostgreSQL) can stand in when replicas scale out.
+
+#include <chrono>
+#include <deque>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <unordered_map>
+
+#include "server/job.h"
+
+namespace tryon::server {
+
+class JobRegistry {
+ public:
+  virtual ~JobRegistry() = default;
+  virtual void Add(std::shared_ptr<Job> job) = 0;
+  virtual std::shared_ptr<Job> Find(const std::string& id) const = 0;
+  virtual size_t size() const = 0;
+};
+
+class InMemoryJobRegistry : public JobRegistry {
+ public:
+  InMemoryJobRegistry(size_t max_finished, std::chrono::seconds max_age)
+      : max_finished_(max_finished), max_age_(max_age) {}
+
+  void Add(std::shared_ptr<Job> job) override;
+  std::shared_ptr<Job> Find(const std::string& id) const override;
+  size_t size() const override;
+
+ private:
+  void EvictLocked();
+
+  const size_t max_finished_;
+  const std::chrono::seconds max_age_;
+  mutable std::mutex mu_;
+  std::unordered_map<std::string, std::shared_ptr<Job>> jobs_;
+  std::deque<std::string> order_;  // submission order, for eviction
+};
+
+}  // namespace tryon::server

@@ -1,0 +1,98 @@
+#include "server/server_config.h"
+
+#include <algorithm>
+
+#include "absl/strings/str_cat.h"
+#include "core/util/flag_parser.h"
+
+namespace tryon::server {
+namespace {
+
+constexpr char kUsage[] =
+    "tryon-server: the tryon garment try-on gRPC service (API tryon.v1.Tryon).\n"
+    "\n"
+    "Usage: tryon-server [flags]\n"
+    "\n"
+    "Serves gRPC on --listen (with grpc.health.v1 and server reflection) and Prometheus metrics\n"
+    "at http://METRICS/metrics. Port 0 picks a free port; the first log line names the ports.\n"
+    "SIGTERM or SIGINT drains: health turns NOT_SERVING, new jobs get UNAVAILABLE, running jobs\n"
+    "get --shutdown-grace-seconds to finish before they are cancelled; then exit 0.\n";
+
+void Register(util::FlagParser& p, ServerConfig& c) {
+  p.AddString("listen", &c.listen, "gRPC address HOST:PORT", "TRYON_LISTEN");
+  p.AddString("metrics-listen", &c.metrics_listen,
+              "Prometheus address HOST:PORT (\"off\" disables)", "TRYON_METRICS_LISTEN");
+  p.AddInt("workers", &c.workers, "worker threads (0 = hardware threads)", "TRYON_WORKERS");
+  p.AddInt("queue-size", &c.queue_size, "jobs that may wait for a worker", "TRYON_QUEUE_SIZE");
+  p.AddInt64("max-message-mb", &c.max_message_mb, "largest gRPC message accepted, MiB",
+             "TRYON_MAX_MESSAGE_MB");
+  p.AddInt64("asset-cache-mb", &c.asset_cache_mb, "bytes kept for uploaded assets, MiB",
+             "TRYON_ASSET_CACHE_MB");
+  p.AddInt64("solver-cache-mb", &c.solver_cache_mb, "bytes kept for prefactored systems, MiB",
+             "TRYON_SOLVER_CACHE_MB");
+  p.AddInt64("max-vertices", &c.max_vertices, "largest mesh accepted, vertices",
+             "TRYON_MAX_VERTICES");
+  p.AddInt("job-retention", &c.job_retention, "finished jobs kept for Get/Watch",
+           "TRYON_JOB_RETENTION");
+  p.AddInt("job-retention-seconds", &c.job_retention_seconds,
+           "how long a finished job is kept", "TRYON_JOB_RETENTION_SECONDS");
+  p.AddInt("shutdown-grace-seconds", &c.shutdown_grace_seconds,
+           "time running jobs get on SIGTERM", "TRYON_SHUTDOWN_GRACE_SECONDS");
+  p.AddString("log-level", &c.log_level, "trace, debug, info, warn, error", "TRYON_LOG_LEVEL");
+}
+
+}  // namespace
+
+std::vector<std::string> ServerConfig::Describe() const {
+  return {
+      absl::StrCat("listen=", listen),
+      absl::StrCat("metrics_listen=", metrics_listen),
+      absl::StrCat("workers=", workers),
+      absl::StrCat("queue_size=", queue_size),
+      absl::StrCat("max_message_mb=", max_message_mb),
+      absl::StrCat("asset_cache_mb=", asset_cache_mb),
+      absl::StrCat("solver_cache_mb=", solver_cache_mb),
+      absl::StrCat("max_vertices=", max_vertices),
+      absl::StrCat("job_retention=", job_retention),
+      absl::StrCat("job_retention_seconds=", job_retention_seconds),
+      absl::StrCat("shutdown_grace_seconds=", shutdown_grace_seconds),
+      absl::StrCat("log_level=", log_level),
+  };
+}
+
+absl::StatusOr<ServerConfig> ParseServerFlags(int argc, char** argv) {
+  ServerConfig config;
+  util::FlagParser parser(kUsage);
+  Register(parser, config);
+  std::vector<std::string> args(argv + 1, argv + argc);
+  if (absl::Status s = parser.Parse(args); !s.ok()) return s;
+  if (parser.help_requested()) return absl::NotFoundError(parser.Help());
+  auto positive = [](int64_t v) { return v > 0; };
+  if (config.workers < 0) return absl::InvalidArgumentError("--workers must be >= 0");
+  if (!positive(config.queue_size)) return absl::InvalidArgumentError("--queue-size must be > 0");
+  if (!positive(config.max_message_mb) || config.max_message_mb > 2047) {
+    return absl::InvalidArgumentError("--max-message-mb must be in 1..2047");
+  }
+  if (!positive(config.max_vertices)) {
+    return absl::InvalidArgumentError("--max-vertices must be > 0");
+  }
+  if (config.shutdown_grace_seconds < 0) {
+    return absl::InvalidArgumentError("--shutdown-grace-seconds must be >= 0");
+  }
+  static const char* kLevels[] = {"trace", "debug", "info", "warn", "error", "critical", "off"};
+  if (std::find(std::begin(kLevels), std::end(kLevels), config.log_level) == std::end(kLevels)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--log-level '", config.log_level, "' is not one of trace, debug, info, "
+                     "warn, error, critical, off"));
+  }
+  return config;
+}
+
+std::string ServerUsage() {
+  ServerConfig config;
+  util::FlagParser parser(kUsage);
+  Register(parser, config);
+  return parser.Help();
+}
+
+}  // namespace tryon::server

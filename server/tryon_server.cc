@@ -1,0 +1,114 @@
+#include "server/tryon_server.h"
+
+#include <thread>
+
+#include <grpcpp/ext/proto_server_reflection_plugin.h>
+#include <grpcpp/health_check_service_interface.h>
+#include <grpcpp/server_builder.h>
+#include <spdlog/spdlog.h>
+
+#include "absl/strings/str_cat.h"
+
+namespace tryon::server {
+namespace {
+
+constexpr char kServiceName[] = "tryon.v1.Tryon";
+
+int ResolveWorkers(int requested) {
+  if (requested > 0) return requested;
+  return std::max(1u, std::thread::hardware_concurrency());
+}
+
+}  // namespace
+
+TryonServer::TryonServer(ServerConfig config)
+    : config_(std::move(config)),
+      assets_(static_cast<size_t>(config_.asset_cache_mb) << 20),
+      // Decoded assets share the asset budget's order of magnitude: a quarter of it.
+      decoded_cache_(static_cast<size_t>(config_.asset_cache_mb) << 18),
+      solver_cache_(static_cast<size_t>(config_.solver_cache_mb) << 20),
+      registry_(static_cast<size_t>(std::max(0, config_.job_retention)),
+                std::chrono::seconds(config_.job_retention_seconds)) {
+  mesh::MeshLimits limits;
+  limits.max_vertices = config_.max_vertices;
+  limits.max_faces = 2 * config_.max_vertices;
+  executor_ = std::make_unique<JobExecutor>(limits, metrics_, decoded_cache_, solver_cache_);
+  pool_ = std::make_unique<WorkerPool>(
+      ResolveWorkers(config_.workers), config_.queue_size,
+      [this](const std::shared_ptr<Job>& job) { executor_->Execute(job); });
+  ServiceLimits service_limits;
+  service_limits.max_asset_bytes = config_.max_message_mb << 20;
+  service_ = std::make_unique<TryonService>(service_limits, *pool_, registry_, assets_, metrics_);
+  metrics_.SetStateProbes(StateProbes{
+      [this] { return pool_->queue_depth(); },
+      [this] { return pool_->busy(); },
+      [this] { return pool_->workers(); },
+      {{"assets", [this] { return assets_.stats(); }},
+       {"decoded_meshes", [this] { return decoded_cache_.stats(); }},
+       {"solvers", [this] { return solver_cache_.stats(); }}},
+  });
+}
+
+TryonServer::~TryonServer() { Drain(std::chrono::milliseconds(0)); }
+
+absl::Status TryonServer::Start() {
+  grpc::EnableDefaultHealthCheckService(true);
+  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  grpc::ServerBuilder builder;
+  builder.AddListeningPort(config_.listen, grpc::InsecureServerCredentials(), &grpc_port_);
+  builder.RegisterService(service_.get());
+  const int max_bytes = static_cast<int>(config_.max_message_mb << 20);
+  builder.SetMaxReceiveMessageSize(max_bytes);
+  builder.SetMaxSendMessageSize(max_bytes);
+  server_ = builder.BuildAndStart();
+  if (server_ == nullptr || grpc_port_ == 0) {
+    return absl::UnavailableError(
+        absl::StrCat("cannot listen on ", config_.listen, " (address in use or invalid)"));
+  }
+  server_->GetHealthCheckService()->SetServingStatus(true);
+  server_->GetHealthCheckService()->SetServingStatus(kServiceName, true);
+
+  if (!config_.metrics_listen.empty() && config_.metrics_listen != "off") {
+    std::string error;
+    metrics_port_ = metrics_.Serve(config_.metrics_listen, &error);
+    if (metrics_port_ < 0) {
+      server_->Shutdown();
+      return absl::UnavailableError(
+          absl::StrCat("cannot serve metrics on ", config_.metrics_listen, ": ", error));
+    }
+  }
+  return absl::OkStatus();
+}
+
+void TryonServer::Drain(std::chrono::milliseconds grace) {
+  std::lock_guard<std::mutex> lock(drain_mu_);
+  if (drained_) return;
+  drained_ = true;
+  pool_->StopAccepting();
+  if (server_ != nullptr) {
+    server_->GetHealthCheckService()->SetServingStatus(false);
+    const int busy = pool_->busy(), queued = pool_->queue_depth();
+    spdlog::info("draining: health NOT_SERVING, {} running and {} queued jobs get {} ms", busy,
+                 queued, grace.count());
+  }
+  const auto deadline = std::chrono::steady_clock::now() + grace;
+  if (!pool_->WaitIdle(deadline)) {
+    spdlog::warn("drain grace over: cancelling {} running and {} queued jobs", pool_->busy(),
+                 pool_->queue_depth());
+    pool_->CancelAll();
+    // Cancellation is polled inside every loop: workers come back within ~100 ms.
+    pool_->WaitIdle(std::chrono::steady_clock::now() + std::chrono::seconds(5));
+  }
+  // Both stops can take up to 2 s (gRPC waits for open connections up to its deadline, civetweb
+  // for its listener's poll): run them side by side.
+  std::thread metrics_stop([this] { metrics_.StopServing(); });
+  if (server_ != nullptr) {
+    // Streams of finished jobs complete on their own; give them a moment, then cut the rest.
+    server_->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(2));
+    server_->Wait();
+  }
+  pool_->Join();
+  metrics_stop.join();
+}
+
+}  // namespace tryon::server

@@ -1,0 +1,57 @@
+#pragma once
+// TryonServer: wires config, caches, registry, worker pool, metrics and the gRPC service into a
+// running server. main() and the end-to-end tests use it the same way: Start, then Drain.
+
+#include <memory>
+#include <string>
+
+#include <grpcpp/server.h>
+
+#include "absl/status/status.h"
+#include "core/jobs/transfer_job.h"
+#include "server/asset_store.h"
+#include "server/job_executor.h"
+#include "server/job_registry.h"
+#include "server/metrics.h"
+#include "server/server_config.h"
+#include "server/tryon_service.h"
+#include "server/worker_pool.h"
+
+namespace tryon::server {
+
+class TryonServer {
+ public:
+  explicit TryonServer(ServerConfig config);
+  ~TryonServer();
+
+  // Binds the gRPC and metrics ports (port 0 picks free ones) and starts the workers.
+  absl::Status Start();
+
+  // Graceful stop: health NOT_SERVING, refuse new jobs (UNAVAILABLE), give running and queued
+  // jobs `grace` to finish, cancel what is left, then stop the gRPC server. Idempotent.
+  void Drain(std::chrono::milliseconds grace);
+
+  int grpc_port() const { return grpc_port_; }
+  int metrics_port() const { return metrics_port_; }
+  const ServerConfig& config() const { return config_; }
+  Metrics& metrics() { return metrics_; }
+  WorkerPool& pool() { return *pool_; }
+
+ private:
+  ServerConfig config_;
+  Metrics metrics_;
+  InMemoryAssetStore assets_;
+  DecodedMeshCache decoded_cache_;
+  jobs::PreparedTargetCache solver_cache_;
+  InMemoryJobRegistry registry_;
+  std::unique_ptr<JobExecutor> executor_;
+  std::unique_ptr<WorkerPool> pool_;
+  std::unique_ptr<TryonService> service_;
+  std::unique_ptr<grpc::Server> server_;
+  int grpc_port_ = 0;
+  int metrics_port_ = -1;
+  std::mutex drain_mu_;
+  bool drained_ = false;
+};
+
+}  // namespace tryon::server

@@ -1,0 +1,405 @@
+#include "server/tryon_service.h"
+
+#include <deque>
+#include <random>
+
+#include <spdlog/spdlog.h>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "server/sha256.h"
+#include "server/status_convert.h"
+
+namespace tryon::server {
+namespace {
+
+constexpr int kMaxPoses = 256;
+
+grpc::Status Invalid(std::string message) {
+  return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, std::move(message));
+}
+
+bool IsSha256Hex(const std::string& s) {
+  return s.size() == 64 && std::all_of(s.begin(), s.end(), [](char c) {
+           return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f');
+         });
+}
+
+// Checks one MeshInput and pins the asset it names.
+grpc::Status CheckMesh(const v1::MeshInput& mesh, const std::string& field, AssetStore& assets,
+                       Job::AssetMap* pinned) {
+  switch (mesh.source_case()) {
+    case v1::MeshInput::SOURCE_NOT_SET:
+      return Invalid(absl::StrCat(field, " is missing: send its Draco bytes or an asset_sha256"));
+    case v1::MeshInput::kDraco:
+      if (mesh.draco().empty()) return Invalid(absl::StrCat(field, ".draco is empty"));
+      break;
+    case v1::MeshInput::kAssetSha256: {
+      const std::string& sha = mesh.asset_sha256();
+      if (!IsSha256Hex(sha)) {
+        return Invalid(absl::StrCat(field, ".asset_sha256 '", sha,
+                                    "' is not 64 lowercase hex digits (the id PutAsset returned)"));
+      }
+      if (pinned->count(sha) == 0) {
+        std::shared_ptr<const std::string> bytes = assets.Get(sha);
+        if (bytes == nullptr) {
+          return grpc::Status(grpc::StatusCode::NOT_FOUND,
+                              absl::StrCat(field, ": asset ", sha,
+                                           " is unknown (never uploaded, or evicted): upload it "
+                                           "again with PutAsset"));
+        }
+        (*pinned)[sha] = std::move(bytes);
+      }
+      break;
+    }
+  }
+  if (mesh.expected_vertices() < 0 || mesh.expected_faces() < 0) {
+    return Invalid(absl::StrCat(field, ": expected_vertices and expected_faces must be >= 0"));
+  }
+  return grpc::Status::OK;
+}
+
+grpc::Status CheckTransfer(const v1::TransferJob& job, AssetStore& assets, Job::AssetMap* pinned) {
+  if (auto s = CheckMesh(job.source_reference(), "transfer.source_reference", assets, pinned);
+      !s.ok()) {
+    return s;
+  }
+  if (job.source_deformed_size() == 0) {
+    return Invalid("transfer.source_deformed is empty: send at least one posed source mesh");
+  }
+  if (job.source_deformed_size() > kMaxPoses) {
+    return Invalid(absl::StrCat("transfer.source_deformed has ", job.source_deformed_size(),
+                                " poses; at most ", kMaxPoses, " per job"));
+  }
+  for (int i = 0; i < job.source_deformed_size(); ++i) {
+    if (auto s = CheckMesh(job.source_deformed(i), absl::StrCat("transfer.source_deformed[", i, "]"),
+                           assets, pinned);
+        !s.ok()) {
+      return s;
+    }
+  }
+  if (auto s = CheckMesh(job.target(), "transfer.target", assets, pinned); !s.ok()) return s;
+  if (!v1::Smoothing_IsValid(job.options().smoothing())) {
+    return Invalid(absl::StrCat("transfer.options.smoothing ", job.options().smoothing(),
+                                " is not a known Smoothing value"));
+  }
+  const int iterations = job.options().smoothing_iterations();
+  if (iterations < 0 || iterations > 1000) {
+    return Invalid(absl::StrCat("transfer.options.smoothing_iterations must be in [0, 1000], got ",
+                                iterations));
+  }
+  return grpc::Status::OK;
+}
+
+Job::Clock::time_point Deadline(grpc::CallbackServerContext* context, int64_t timeout_ms) {
+  Job::Clock::time_point deadline = Job::Clock::time_point::max();
+  const auto grpc_deadline = context->deadline();
+  if (grpc_deadline < std::chrono::system_clock::time_point::max() - std::chrono::hours(24)) {
+    deadline = Job::Clock::now() + std::chrono::duration_cast<Job::Clock::duration>(
+                                       grpc_deadline - std::chrono::system_clock::now());
+  }
+  if (timeout_ms > 0) {
+    deadline = std::min(deadline, Job::Clock::now() + std::chrono::milliseconds(timeout_ms));
+  }
+  return deadline;
+}
+
+// Streams a job's events to one client. Both Run (the client's cancel cancels the job) and
+// Watch (it only stops watching) use it. The job wakes it through a Link that OnDone detaches,
+// so the job never calls into a destroyed reactor.
+class EventStreamReactor : public grpc::ServerWriteReactor<v1::JobEvent> {
+ public:
+  EventStreamReactor(std::shared_ptr<Job> job, bool owns_job)
+      : job_(std::move(job)), owns_job_(owns_job), link_(std::make_shared<Link>(this)) {
+    job_->AddListener(link_);
+  }
+
+  void OnWriteDone(bool ok) override {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      writing_ = false;
+      if (!ok) client_gone_ = true;
+    }
+    Pump();
+  }
+
+  void OnCancel() override {
+    if (owns_job_) job_->Cancel();
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      client_gone_ = true;
+    }
+    Pump();
+  }
+
+  void OnDone() override {
+    link_->Detach();
+    job_->RemoveListener(link_.get());
+    delete this;
+  }
+
+ private:
+  class Link : public JobListener {
+   public:
+    explicit Link(EventStreamReactor* reactor) : reactor_(reactor) {}
+    void OnJobUpdated() override {
+      std::lock_guard<std::recursive_mutex> lock(mu_);
+      if (reactor_ != nullptr) reactor_->Pump();
+    }
+    void Detach() {
+      std::lock_guard<std::recursive_mutex> lock(mu_);
+      reactor_ = nullptr;
+    }
+
+   private:
+    std::recursive_mutex mu_;
+    EventStreamReactor* reactor_;
+  };
+
+  // Writes the next event, or finishes once the job has ended and every event went out. At
+  // most one write is in flight. Touches no member after Finish/StartWrite (they may complete
+  // inline and destroy this reactor).
+  void Pump() {
+    std::unique_lock<std::mutex> lock(mu_);
+    if (writing_ || finishing_) return;
+    if (client_gone_) {
+      finishing_ = true;
+      lock.unlock();
+      Finish(grpc::Status(grpc::StatusCode::CANCELLED, "client cancelled"));
+      return;
+    }
+    grpc::Status final_status;
+    bool done = false;
+    if (pending_.empty()) {
+      std::vector<v1::JobEvent> fresh;
+      done = job_->EventsSince(next_, &fresh, &final_status);
+      next_ += fresh.size();
+      for (v1::JobEvent& e : fresh) pending_.push_back(std::move(e));
+    }
+    if (pending_.empty()) {
+      if (!done) return;
+      finishing_ = true;
+      lock.unlock();
+      Finish(final_status);
+      return;
+    }
+    current_ = std::move(pending_.front());
+    pending_.pop_front();
+    writing_ = true;
+    lock.unlock();
+    StartWrite(&current_);
+  }
+
+  const std::shared_ptr<Job> job_;
+  const bool owns_job_;
+  const std::shared_ptr<Link> link_;
+  std::mutex mu_;
+  std::deque<v1::JobEvent> pending_;
+  v1::JobEvent current_;
+  size_t next_ = 0;
+  bool writing_ = false;
+  bool finishing_ = false;
+  bool client_gone_ = false;
+};
+
+class FailedStreamReactor : public grpc::ServerWriteReactor<v1::JobEvent> {
+ public:
+  explicit FailedStreamReactor(const grpc::Status& status) { Finish(status); }
+  void OnDone() override { delete this; }
+};
+
+class PutAssetReactor : public grpc::ServerReadReactor<v1::AssetChunk> {
+ public:
+  PutAssetReactor(const ServiceLimits& limits, AssetStore& assets, Metrics& metrics,
+                  v1::AssetRef* response)
+      : limits_(limits), assets_(assets), metrics_(metrics), response_(response) {
+    StartRead(&chunk_);
+  }
+
+  void OnReadDone(bool ok) override {
+    if (!ok) return Complete();
+    const int64_t size = static_cast<int64_t>(chunk_.data().size());
+    if (size > limits_.max_chunk_bytes) {
+      return Fail(Invalid(absl::StrCat("PutAsset chunk of ", size, " bytes is over the ",
+                                       limits_.max_chunk_bytes, "-byte chunk limit")));
+    }
+    if (static_cast<int64_t>(bytes_.size()) + size > limits_.max_asset_bytes) {
+      return Fail(grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
+                               absl::StrCat("asset is over the ", limits_.max_asset_bytes,
+                                            "-byte limit (--max-message-mb)")));
+    }
+    bytes_ += chunk_.data();
+    sha_.Update(chunk_.data());
+    StartRead(&chunk_);
+  }
+
+  void OnCancel() override { Fail(grpc::Status(grpc::StatusCode::CANCELLED, "client cancelled")); }
+  void OnDone() override { delete this; }
+
+ private:
+  void Complete() {
+    if (bytes_.empty()) return Fail(Invalid("PutAsset received no bytes"));
+    const std::string sha = sha_.FinalHex();
+    response_->set_sha256(sha);
+    response_->set_size_bytes(static_cast<int64_t>(bytes_.size()));
+    spdlog::info("asset {} stored ({} bytes)", sha, bytes_.size());
+    assets_.Put(sha, std::make_shared<const std::string>(std::move(bytes_)));
+    Fail(grpc::Status::OK);
+  }
+
+  void Fail(const grpc::Status& status) {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (finished_) return;
+    finished_ = true;
+    if (!status.ok()) metrics_.RpcRejected("PutAsset", StatusCodeName(status.error_code()));
+    Finish(status);
+  }
+
+  const ServiceLimits limits_;
+  AssetStore& assets_;
+  Metrics& metrics_;
+  v1::AssetRef* response_;
+  v1::AssetChunk chunk_;
+  std::string bytes_;
+  Sha256 sha_;
+  std::mutex mu_;
+  bool finished_ = false;
+};
+
+}  // namespace
+
+std::string TryonService::NewJobId() {
+  static thread_local std::mt19937_64 rng(std::random_device{}());
+  return absl::StrFormat("j%06d-%08x", next_job_.fetch_add(1) % 1000000,
+                         static_cast<uint32_t>(rng()));
+}
+
+grpc::Status TryonService::Admit(grpc::CallbackServerContext* context,
+                                 const v1::JobRequest& request, std::shared_ptr<Job>* job_out,
+                                 int* position_out) {
+  std::string type;
+  Job::AssetMap pinned;
+  switch (request.job_case()) {
+    case v1::JobRequest::kTransfer:
+      type = "transfer";
+      if (auto s = CheckTransfer(request.transfer(), assets_, &pinned); !s.ok()) return s;
+      break;
+    case v1::JobRequest::kAdaptBody:
+      return grpc::Status(grpc::StatusCode::UNIMPLEMENTED,
+                          "job type adapt_body (body adaptation) is declared in tryon.v1 but not "
+                          "implemented by this server yet; only transfer runs today");
+    case v1::JobRequest::kFit:
+      return grpc::Status(grpc::StatusCode::UNIMPLEMENTED,
+                          "job type fit (pose-independent garment fitting) is declared in tryon.v1 "
+                          "but not implemented by this server yet; only transfer runs today");
+    case v1::JobRequest::JOB_NOT_SET:
+      return Invalid("JobRequest names no job: set one of transfer, adapt_body, fit");
+  }
+  const int bits = request.output().position_quantization_bits();
+  if (bits != 0 && (bits < 8 || bits > 30)) {
+    return Invalid(absl::StrCat("output.position_quantization_bits must be 0 (lossless) or 8..30, "
+                                "got ", bits));
+  }
+  if (request.timeout_ms() < 0) return Invalid("timeout_ms must be >= 0");
+  if (request.client_tag().size() > 128) return Invalid("client_tag is over 128 bytes");
+
+  auto job = std::make_shared<Job>(NewJobId(), type, request,
+                                   Deadline(context, request.timeout_ms()));
+  job->PinAssets(std::move(pinned));
+  grpc::Status admitted = pool_.TrySubmit(job, [&](int position) {
+    *position_out = position;
+    v1::JobEvent accepted;
+    accepted.mutable_accepted()->set_queue_position(position);
+    job->Publish(std::move(accepted));
+  });
+  if (!admitted.ok()) return admitted;
+  registry_.Add(job);
+  spdlog::info("job {} accepted: {} from {} at queue position {}{}", job->id(), type,
+               context->peer(), *position_out,
+               request.client_tag().empty() ? "" : absl::StrCat(" tag=", request.client_tag()));
+  *job_out = std::move(job);
+  return grpc::Status::OK;
+}
+
+grpc::ServerWriteReactor<v1::JobEvent>* TryonService::Run(grpc::CallbackServerContext* context,
+                                                          const v1::JobRequest* request) {
+  std::shared_ptr<Job> job;
+  int position = 0;
+  grpc::Status status = Admit(context, *request, &job, &position);
+  if (!status.ok()) {
+    metrics_.RpcRejected("Run", StatusCodeName(status.error_code()));
+    spdlog::warn("Run refused {}: {}", StatusCodeName(status.error_code()),
+                 status.error_message());
+    return new FailedStreamReactor(status);
+  }
+  return new EventStreamReactor(std::move(job), /*owns_job=*/true);
+}
+
+grpc::ServerUnaryReactor* TryonService::Submit(grpc::CallbackServerContext* context,
+                                               const v1::JobRequest* request,
+                                               v1::SubmitResponse* response) {
+  std::shared_ptr<Job> job;
+  int position = 0;
+  grpc::Status status = Admit(context, *request, &job, &position);
+  if (status.ok()) {
+    response->set_job_id(job->id());
+    response->set_queue_position(position);
+  } else {
+    metrics_.RpcRejected("Submit", StatusCodeName(status.error_code()));
+    spdlog::warn("Submit refused {}: {}", StatusCodeName(status.error_code()),
+                 status.error_message());
+  }
+  auto* reactor = context->DefaultReactor();
+  reactor->Finish(status);
+  return reactor;
+}
+
+grpc::ServerWriteReactor<v1::JobEvent>* TryonService::Watch(grpc::CallbackServerContext*,
+                                                            const v1::WatchRequest* request) {
+  std::shared_ptr<Job> job = registry_.Find(request->job_id());
+  if (job == nullptr) {
+    return new FailedStreamReactor(
+        grpc::Status(grpc::StatusCode::NOT_FOUND,
+                     absl::StrCat("job '", request->job_id(), "' is unknown (or expired)")));
+  }
+  return new EventStreamReactor(std::move(job), /*owns_job=*/false);
+}
+
+grpc::ServerUnaryReactor* TryonService::Get(grpc::CallbackServerContext* context,
+                                            const v1::GetRequest* request,
+                                            v1::JobStatus* response) {
+  auto* reactor = context->DefaultReactor();
+  std::shared_ptr<Job> job = registry_.Find(request->job_id());
+  if (job == nullptr) {
+    reactor->Finish(grpc::Status(grpc::StatusCode::NOT_FOUND,
+                                 absl::StrCat("job '", request->job_id(), "' is unknown (or expired)")));
+    return reactor;
+  }
+  *response = job->Snapshot(!request->omit_meshes());
+  reactor->Finish(grpc::Status::OK);
+  return reactor;
+}
+
+grpc::ServerUnaryReactor* TryonService::Cancel(grpc::CallbackServerContext* context,
+                                               const v1::CancelRequest* request,
+                                               v1::CancelResponse* response) {
+  auto* reactor = context->DefaultReactor();
+  std::shared_ptr<Job> job = registry_.Find(request->job_id());
+  if (job == nullptr) {
+    reactor->Finish(grpc::Status(grpc::StatusCode::NOT_FOUND,
+                                 absl::StrCat("job '", request->job_id(), "' is unknown (or expired)")));
+    return reactor;
+  }
+  spdlog::info("job {} cancel requested by {}", job->id(), context->peer());
+  job->Cancel();
+  response->set_state(job->state());
+  reactor->Finish(grpc::Status::OK);
+  return reactor;
+}
+
+grpc::ServerReadReactor<v1::AssetChunk>* TryonService::PutAsset(
+    grpc::CallbackServerContext*, v1::AssetRef* response) {
+  return new PutAssetReactor(limits_, assets_, metrics_, response);
+}
+
+}  // namespace tryon::server

@@ -1,0 +1,57 @@
+#pragma once
+// TryonService: the tryon.v1.Tryon RPCs on gRPC's callback API. Handlers only validate the
+// request's shape, resolve asset ids, admit the job to the pool and move events to the wire;
+// reactors never block and never do geometry.
+
+#include <atomic>
+#include <memory>
+
+#include "server/asset_store.h"
+#include "server/job_registry.h"
+#include "server/metrics.h"
+#include "server/worker_pool.h"
+#include "tryon/v1/tryon.grpc.pb.h"
+
+namespace tryon::server {
+
+struct ServiceLimits {
+  int64_t max_asset_bytes = 256ll << 20;
+  int64_t max_chunk_bytes = 64 << 10;
+};
+
+class TryonService final : public v1::Tryon::CallbackService {
+ public:
+  TryonService(ServiceLimits limits, WorkerPool& pool, JobRegistry& registry, AssetStore& assets,
+               Metrics& metrics)
+      : limits_(limits), pool_(pool), registry_(registry), assets_(assets), metrics_(metrics) {}
+
+  grpc::ServerWriteReactor<v1::JobEvent>* Run(grpc::CallbackServerContext* context,
+                                              const v1::JobRequest* request) override;
+  grpc::ServerUnaryReactor* Submit(grpc::CallbackServerContext* context,
+                                   const v1::JobRequest* request,
+                                   v1::SubmitResponse* response) override;
+  grpc::ServerWriteReactor<v1::JobEvent>* Watch(grpc::CallbackServerContext* context,
+                                                const v1::WatchRequest* request) override;
+  grpc::ServerUnaryReactor* Get(grpc::CallbackServerContext* context,
+                                const v1::GetRequest* request, v1::JobStatus* response) override;
+  grpc::ServerUnaryReactor* Cancel(grpc::CallbackServerContext* context,
+                                   const v1::CancelRequest* request,
+                                   v1::CancelResponse* response) override;
+  grpc::ServerReadReactor<v1::AssetChunk>* PutAsset(grpc::CallbackServerContext* context,
+                                                    v1::AssetRef* response) override;
+
+ private:
+  // Validates and queues a job. On success *job is registered and its accepted event published.
+  grpc::Status Admit(grpc::CallbackServerContext* context, const v1::JobRequest& request,
+                     std::shared_ptr<Job>* job, int* position);
+  std::string NewJobId();
+
+  const ServiceLimits limits_;
+  WorkerPool& pool_;
+  JobRegistry& registry_;
+  AssetStore& assets_;
+  Metrics& metrics_;
+  std::atomic<uint64_t> next_job_{1};
+};
+
+}  // namespace tryon::server

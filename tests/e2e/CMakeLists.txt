@@ -1,0 +1,39 @@
+# End-to-end tests: a real tryon-server process driven from Python (grpcio) and through the tryon
+# CLI. They need Debian's python3-grpcio and python3-protobuf for /usr/bin/python3.
+#   ctest -L e2e --output-on-failure
+set(TRYON_E2E_PYTHON /usr/bin/python3 CACHE FILEPATH "Python with grpcio and protobuf for the e2e tests")
+find_program(TRYON_GRPC_PYTHON_PLUGIN grpc_python_plugin HINTS /usr/bin REQUIRED)
+
+# Python stubs, generated flat into one directory (tryon_pb2.py, tryon_pb2_grpc.py, health_pb2.py,
+# health_pb2_grpc.py). Each proto is compiled from its own directory: a generated package named
+# "grpc" (grpc/health/v1/...) would shadow grpcio itself. Neither proto imports another one.
+set(TRYON_E2E_STUBS_DIR ${CMAKE_CURRENT_BINARY_DIR}/pystubs)
+set(TRYON_E2E_STUBS)
+get_filename_component(TRYON_E2E_PROTO_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../../proto ABSOLUTE)
+foreach(proto ${TRYON_E2E_PROTO_DIR}/tryon/v1/tryon.proto
+              ${TRYON_E2E_PROTO_DIR}/grpc/health/v1/health.proto)
+  get_filename_component(dir ${proto} DIRECTORY)
+  get_filename_component(stem ${proto} NAME_WE)
+  set(outs ${TRYON_E2E_STUBS_DIR}/${stem}_pb2.py ${TRYON_E2E_STUBS_DIR}/${stem}_pb2_grpc.py)
+  add_custom_command(
+    OUTPUT ${outs}
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${TRYON_E2E_STUBS_DIR}
+    COMMAND protobuf::protoc --proto_path=${dir}
+      --python_out=${TRYON_E2E_STUBS_DIR} --grpc_python_out=${TRYON_E2E_STUBS_DIR}
+      --plugin=protoc-gen-grpc_python=${TRYON_GRPC_PYTHON_PLUGIN} ${stem}.proto
+    DEPENDS ${proto} protobuf::protoc
+    WORKING_DIRECTORY ${dir}
+    COMMENT "protoc (python) ${stem}.proto")
+  list(APPEND TRYON_E2E_STUBS ${outs})
+endforeach()
+add_custom_target(tryon_e2e_python_stubs ALL DEPENDS ${TRYON_E2E_STUBS})
+
+# Each script takes: SERVER_BINARY CLI_BINARY STUBS_DIR DATA_DIR
+foreach(name python_interop cli)
+  add_test(NAME e2e.${name}
+           COMMAND ${TRYON_E2E_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/${name}_test.py
+                   $<TARGET_FILE:tryon-server> $<TARGET_FILE:tryon> ${TRYON_E2E_STUBS_DIR}
+                   ${TRYON_DATA_DIR})
+  set_tests_properties(e2e.${name} PROPERTIES LABELS e2e TIMEOUT 120
+                       ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;PYTHONUNBUFFERED=1")
+endforeach()

@@ -1,0 +1,501 @@
+#!/usr/bin/python3
+"""End-to-end: the `tryon` CLI as a user runs it, against a real tryon-server.
+
+Usage: cli_test.py TRYON_SERVER TRYON_CLI STUBS_DIR DATA_DIR [unittest args]
+
+Starts tryon-server on a free loopback port, writes its own OBJ meshes (a bent grid, a copy moved
+by a known similarity map, a differently shaped target of the same topology) and runs the CLI's
+commands: run, submit/watch/get/cancel, put, health, convert, bench, demo, and its error paths
+(exit 1 with "tryon: CODE: message", exit 2 for bad usage). The server is always stopped with
+SIGTERM in a finally, and must exit 0.
+"""
+
+import json
+import math
+import os
+import queue
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+import unittest
+
+if len(sys.argv) < 5:
+    sys.exit(__doc__)
+SERVER_BIN, CLI_BIN, STUBS_DIR, DATA_DIR = sys.argv[1:5]
+
+CHILD_ENV = {k: v for k, v in os.environ.items()
+             if k.lower() not in ("http_proxy", "https_proxy", "all_proxy", "grpc_proxy",
+                                  "tryon_server")}
+CLI_TIMEOUT_S = 90
+
+
+def _die_with_parent():
+    """In the child: SIGTERM when this test process dies, so no server outlives a killed test."""
+    try:
+        import ctypes
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except OSError:
+        pass
+
+
+def _interrupt(signum, _frame):
+    # ctest's TIMEOUT sends SIGTERM; our own alarm fires a little earlier. Either way, unwind
+    # through the finally that stops the server (unittest lets KeyboardInterrupt through).
+    raise KeyboardInterrupt("signal %d" % signum)
+
+
+class ServerProcess:
+    """tryon-server on 127.0.0.1:0; reads its first lines for the ports, keeps draining its log."""
+
+    def __init__(self, binary, extra_args=()):
+        self.log = []
+        self.port = None
+        args = [binary, "--listen", "127.0.0.1:0", "--metrics-listen", "127.0.0.1:0",
+                "--workers", "2", "--queue-size", "16", *extra_args]
+        self.proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                     stdin=subprocess.DEVNULL, env=CHILD_ENV, text=True,
+                                     preexec_fn=_die_with_parent)
+        lines = queue.Queue()
+
+        def drain():
+            for line in self.proc.stdout:
+                self.log.append(line)
+                lines.put(line)
+            lines.put(None)
+
+        self.reader = threading.Thread(target=drain, daemon=True)
+        self.reader.start()
+        deadline = time.monotonic() + 20
+        pattern = re.compile(r"listening on 127\.0\.0\.1:(\d+) \(metrics port (\d+)\)")
+        while self.port is None:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                break
+            try:
+                line = lines.get(timeout=left)
+            except queue.Empty:
+                break
+            if line is None:
+                break
+            m = pattern.search(line)
+            if m:
+                self.port = int(m.group(1))
+        if self.port is None:
+            self.stop()
+            raise RuntimeError("tryon-server did not report its port; output:\n" + self.output())
+
+    @property
+    def address(self):
+        return "127.0.0.1:%d" % self.port
+
+    def output(self):
+        return "".join(self.log)
+
+    def stop(self, timeout=30):
+        """SIGTERM by PID, wait; returns the exit code (killed after `timeout`: -9)."""
+        if self.proc.poll() is None:
+            os.kill(self.proc.pid, signal.SIGTERM)
+            try:
+                self.proc.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                os.kill(self.proc.pid, signal.SIGKILL)
+                self.proc.wait()
+        self.reader.join(timeout=5)
+        return self.proc.returncode
+
+
+SERVER = None
+WORK = None
+
+
+# ---------------------------------------------------------------------------------------------
+# Meshes
+
+
+def grid(n, shape):
+    verts = [shape(i / (n - 1), j / (n - 1)) for j in range(n) for i in range(n)]
+    faces = []
+    for j in range(n - 1):
+        for i in range(n - 1):
+            a, b, c, d = j * n + i, j * n + i + 1, (j + 1) * n + i, (j + 1) * n + i + 1
+            faces.append((a, b, d))
+            faces.append((a, d, c))
+    return verts, faces
+
+
+def bent(u, v):
+    return (u, v, 0.3 * math.sin(math.pi * u) + 0.1 * v * v)
+
+
+def other_shape(u, v):
+    return (1.4 * u - 0.2, 1.1 * v + 0.15 * u,
+            0.25 * math.cos(2.0 * v) - 0.2 * u * u + 0.05 * math.sin(5 * u))
+
+
+def rotation(axis, angle):
+    x, y, z = axis
+    n = math.sqrt(x * x + y * y + z * z)
+    x, y, z = x / n, y / n, z / n
+    c, s, t = math.cos(angle), math.sin(angle), 1 - math.cos(angle)
+    return [[t * x * x + c, t * x * y - s * z, t * x * z + s * y],
+            [t * x * y + s * z, t * y * y + c, t * y * z - s * x],
+            [t * x * z - s * y, t * y * z + s * x, t * z * z + c]]
+
+
+# A similarity map (rotation + uniform scale) and a translation: reproduced exactly on the target.
+MAP_A = [[0.9 * e for e in row] for row in rotation((-0.2, 0.7, 0.4), 0.8)]
+MAP_T = (-0.3, 0.5, 0.2)
+
+
+def apply_affine(a, t, verts):
+    return [tuple(sum(a[r][k] * p[k] for k in range(3)) + t[r] for r in range(3)) for p in verts]
+
+
+def centroid(verts):
+    return tuple(sum(p[k] for p in verts) / len(verts) for k in range(3))
+
+
+def write_obj(path, verts, faces):
+    with open(path, "w") as f:
+        f.write("# written by cli_test.py\n")
+        for p in verts:
+            f.write("v %.9g %.9g %.9g\n" % p)
+        for a, b, c in faces:
+            f.write("f %d %d %d\n" % (a + 1, b + 1, c + 1))
+
+
+def read_obj(path):
+    verts = []
+    with open(path) as f:
+        for line in f:
+            if line.startswith("v "):
+                verts.append(tuple(float(x) for x in line.split()[1:4]))
+    return verts
+
+
+def face_lines(path):
+    with open(path) as f:
+        return [" ".join(line.split()) for line in f if line.startswith("f ")]
+
+
+def max_deviation(a, b):
+    return max(math.dist(p, q) for p, q in zip(a, b))
+
+
+def bbox_diagonal(verts):
+    return math.dist([min(p[k] for p in verts) for k in range(3)],
+                     [max(p[k] for p in verts) for k in range(3)])
+
+
+def tryon(*args, env=None, timeout=CLI_TIMEOUT_S):
+    return subprocess.run([CLI_BIN, *args], capture_output=True, text=True, timeout=timeout,
+                          env=CHILD_ENV if env is None else env, cwd=WORK)
+
+
+def describe(proc):
+    return "exit %d\nstdout:\n%s\nstderr:\n%s" % (proc.returncode, proc.stdout, proc.stderr)
+
+
+class CliTestCase(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.dir = tempfile.mkdtemp(prefix=cls.__name__ + "-", dir=WORK)
+        cls.ref_v, cls.faces = grid(20, bent)
+        cls.def_v = apply_affine(MAP_A, MAP_T, cls.ref_v)
+        cls.tgt_v, _ = grid(20, other_shape)
+        cls.ref = cls.path("source_ref.obj")
+        cls.deformed = cls.path("source_deformed.obj")
+        cls.target = cls.path("target.obj")
+        write_obj(cls.ref, cls.ref_v, cls.faces)
+        write_obj(cls.deformed, cls.def_v, cls.faces)
+        write_obj(cls.target, cls.tgt_v, cls.faces)
+        c_t, c_r, c_d = centroid(cls.tgt_v), centroid(cls.ref_v), centroid(cls.def_v)
+        shift = tuple(c_t[k] + c_d[k] - c_r[k] for k in range(3))
+        cls.expected = apply_affine(MAP_A, shift,
+                                    [tuple(p[k] - c_t[k] for k in range(3)) for p in cls.tgt_v])
+        cls.tolerance = 1e-4 * bbox_diagonal(cls.expected)
+
+    @classmethod
+    def path(cls, name):
+        return os.path.join(cls.dir, name)
+
+    def transfer_args(self, target=None, deformed=None):
+        return ["transfer", "--source-ref", self.ref,
+                "--source-deformed", self.deformed if deformed is None else deformed,
+                "--target", self.target if target is None else target]
+
+    def server_args(self):
+        return ["--server", SERVER.address, "--timeout", "60"]
+
+    def ok(self, *args, **kw):
+        proc = tryon(*args, **kw)
+        self.assertEqual(proc.returncode, 0, "tryon %s\n%s" % (" ".join(args), describe(proc)))
+        return proc
+
+    def assertResultObj(self, path, expected=None):
+        self.assertTrue(os.path.isfile(path), "%s was not written" % path)
+        verts = read_obj(path)
+        self.assertEqual(len(verts), len(self.tgt_v), "vertex count of %s" % path)
+        self.assertEqual(face_lines(path), face_lines(self.target),
+                         "%s does not keep the target's faces" % path)
+        dev = max_deviation(verts, self.expected if expected is None else expected)
+        self.assertLess(dev, self.tolerance, "%s: max deviation %g" % (path, dev))
+
+
+class HelpAndUsageTest(CliTestCase):
+    COMMANDS = ("run", "submit", "watch", "get", "cancel", "put", "health", "bench", "convert",
+                "demo")
+
+    def test_help_lists_commands(self):
+        proc = self.ok("--help")
+        for command in self.COMMANDS:
+            self.assertRegex(proc.stdout, r"(?m)^\s+%s\b" % command)
+
+    def test_no_arguments_is_usage(self):
+        self.assertEqual(tryon().returncode, 2)
+
+    def test_unknown_command_is_usage(self):
+        proc = tryon("frobnicate")
+        self.assertEqual(proc.returncode, 2, describe(proc))
+        self.assertIn("frobnicate", proc.stderr)
+
+    def test_unknown_flag_is_usage(self):
+        proc = tryon("run", *self.transfer_args(), "--no-such-flag", *self.server_args())
+        self.assertEqual(proc.returncode, 2, describe(proc))
+        self.assertIn("no-such-flag", proc.stderr)
+        proc = tryon("health", "--bogus", *self.server_args())
+        self.assertEqual(proc.returncode, 2, describe(proc))
+
+    def test_run_transfer_help(self):
+        proc = self.ok("run", "transfer", "--help")
+        self.assertIn("--source-ref", proc.stdout)
+
+    def test_version(self):
+        self.assertIn("tryon", self.ok("--version").stdout)
+
+    def test_server_help_and_bad_flag(self):
+        proc = subprocess.run([SERVER_BIN, "--help"], capture_output=True, text=True,
+                              timeout=30, env=CHILD_ENV)
+        self.assertEqual(proc.returncode, 0, describe(proc))
+        self.assertIn("--listen", proc.stdout)
+        proc = subprocess.run([SERVER_BIN, "--no-such-flag"], capture_output=True, text=True,
+                              timeout=30, env=CHILD_ENV)
+        self.assertNotEqual(proc.returncode, 0, describe(proc))
+        self.assertIn("no-such-flag", proc.stderr + proc.stdout)
+
+
+class RunTest(CliTestCase):
+    def test_run_obj(self):
+        out = self.path("out.obj")
+        proc = self.ok("run", *self.transfer_args(), "-o", out, *self.server_args())
+        self.assertRegex(proc.stdout, r"job \S+ accepted")
+        for stage in ("decode", "validate", "prepare", "transfer", "encode"):
+            self.assertRegex(proc.stdout, r"(?m)^\s*stage %s\s+[\d.]+ ms" % stage)
+        self.assertIn("wrote " + out, proc.stdout)
+        self.assertResultObj(out)
+
+    def test_run_drc_round_trip(self):
+        out = self.path("out.drc")
+        self.ok("run", *self.transfer_args(), "-o", out, *self.server_args())
+        self.assertTrue(os.path.isfile(out))
+        back = self.path("out_from_drc.obj")
+        proc = self.ok("convert", out, back)
+        self.assertIn("%d vertices" % len(self.tgt_v), proc.stdout)
+        self.assertResultObj(back)
+
+    def test_run_two_poses(self):
+        out = self.path("poses.obj")
+        self.ok("run", "transfer", "--source-ref", self.ref, "--source-deformed", self.ref,
+                "--source-deformed", self.deformed, "--target", self.target, "-o", out,
+                *self.server_args())
+        self.assertFalse(os.path.exists(out))
+        self.assertResultObj(self.path("poses_0.obj"), expected=self.tgt_v)  # identity pose
+        self.assertResultObj(self.path("poses_1.obj"))
+
+    def test_run_inputs_as_drc(self):
+        drcs = []
+        for obj in (self.ref, self.deformed, self.target):
+            drc = obj[:-4] + ".drc"
+            self.ok("convert", obj, drc)
+            drcs.append(drc)
+        out = self.path("from_drc_inputs.obj")
+        self.ok("run", "transfer", "--source-ref", drcs[0], "--source-deformed", drcs[1],
+                "--target", drcs[2], "-o", out, *self.server_args())
+        self.assertResultObj(out)
+
+    def test_server_from_environment(self):
+        env = dict(CHILD_ENV, TRYON_SERVER=SERVER.address)
+        self.assertIn("SERVING", self.ok("health", env=env).stdout)
+
+    def test_health(self):
+        proc = self.ok("health", *self.server_args())
+        self.assertEqual(proc.stdout.strip(), "SERVING")
+
+
+class JobCommandsTest(CliTestCase):
+    def test_submit_watch_get_cancel(self):
+        proc = self.ok("submit", *self.transfer_args(), *self.server_args())
+        job_id = proc.stdout.strip()
+        self.assertRegex(job_id, r"^\S+$", "submit should print just the job id")
+        proc = self.ok("watch", job_id, *self.server_args())
+        self.assertIn("accepted", proc.stdout)
+        self.assertRegex(proc.stdout, r"stage transfer")
+        self.assertIn("result: 1 mesh", proc.stdout)
+
+        proc = self.ok("get", job_id, "--format", "json", *self.server_args())
+        status = json.loads(proc.stdout)
+        self.assertEqual(status["jobId"], job_id)
+        self.assertEqual(status["state"], "JOB_STATE_SUCCEEDED")
+        self.assertEqual(status["jobType"], "transfer")
+        self.assertIn("transfer", [s["name"] for s in status["stages"]])
+        self.assertEqual(status["result"]["meshes"][0]["numVertices"], len(self.tgt_v))
+
+        proc = self.ok("get", job_id, *self.server_args())
+        self.assertIn("JOB_STATE_SUCCEEDED", proc.stdout)
+        out = self.path("got.obj")
+        self.ok("get", job_id, "-o", out, *self.server_args())
+        self.assertResultObj(out)
+        out = self.path("watched.obj")
+        self.ok("watch", job_id, "-o", out, *self.server_args())
+        self.assertResultObj(out)
+
+        proc = self.ok("cancel", job_id, *self.server_args())
+        self.assertIn("JOB_STATE_SUCCEEDED", proc.stdout, "a finished job stays finished")
+
+    def test_unknown_job_id(self):
+        for command in ("get", "watch", "cancel"):
+            with self.subTest(command=command):
+                proc = tryon(command, "j-no-such-job", *self.server_args())
+                self.assertEqual(proc.returncode, 1, describe(proc))
+                self.assertIn("tryon: NOT_FOUND", proc.stderr)
+
+    def test_put_then_run_by_asset(self):
+        proc = self.ok("put", self.target, *self.server_args())
+        ref = proc.stdout.strip()
+        self.assertRegex(ref, r"^asset:[0-9a-f]{64}$")
+        out = self.path("by_asset.obj")
+        self.ok("run", *self.transfer_args(target=ref), "-o", out, *self.server_args())
+        self.assertResultObj(out)
+
+    def test_unknown_asset(self):
+        ref = "asset:" + "0" * 64
+        proc = tryon("run", *self.transfer_args(target=ref), *self.server_args())
+        self.assertEqual(proc.returncode, 1, describe(proc))
+        self.assertIn("tryon: NOT_FOUND", proc.stderr)
+
+    def test_unimplemented_job(self):
+        proc = tryon("run", "adapt-body", "--gender", "female", "--measure", "stature=1650",
+                     *self.server_args())
+        self.assertEqual(proc.returncode, 1, describe(proc))
+        self.assertIn("tryon: UNIMPLEMENTED", proc.stderr)
+
+
+class BadInputTest(CliTestCase):
+    def test_mismatched_topology(self):
+        v, f = grid(15, other_shape)
+        bad = self.path("target_15x15.obj")
+        write_obj(bad, v, f)
+        proc = tryon("run", *self.transfer_args(target=bad), "-o", self.path("never.obj"),
+                     *self.server_args())
+        self.assertEqual(proc.returncode, 1, describe(proc))
+        self.assertRegex(proc.stderr, r"^tryon: INVALID_ARGUMENT: ")
+        self.assertTrue("target" in proc.stderr, "the message should name the mesh: " + proc.stderr)
+        self.assertFalse(os.path.exists(self.path("never.obj")))
+
+    def test_missing_file(self):
+        missing = self.path("no_such_mesh.obj")
+        proc = tryon("run", *self.transfer_args(target=missing), *self.server_args())
+        self.assertGreater(proc.returncode, 0, describe(proc))  # > 0: no crash by signal
+        self.assertRegex(proc.stderr, r"^tryon: ")
+        self.assertIn("no_such_mesh.obj", proc.stderr)
+        proc = tryon("convert", missing, self.path("x.drc"))
+        self.assertGreater(proc.returncode, 0, describe(proc))
+        self.assertIn("no_such_mesh.obj", proc.stderr)
+
+    def test_not_a_mesh(self):
+        junk = self.path("junk.obj")
+        with open(junk, "wb") as f:
+            f.write(b"\x00\x01\x02 binary junk \xff\xfe\n" * 20)
+        proc = tryon("run", *self.transfer_args(target=junk), *self.server_args())
+        self.assertEqual(proc.returncode, 1, describe(proc))
+        self.assertIn("INVALID_ARGUMENT", proc.stderr)
+        self.assertIn("junk.obj", proc.stderr)
+
+    def test_unknown_extension(self):
+        proc = tryon("convert", self.target, self.path("out.stl"))
+        self.assertNotEqual(proc.returncode, 0, describe(proc))
+        self.assertIn("out.stl", proc.stderr)
+
+    def test_server_unreachable(self):
+        proc = tryon("health", "--server", "127.0.0.1:1", "--timeout", "5", timeout=30)
+        self.assertEqual(proc.returncode, 1, describe(proc))
+        self.assertRegex(proc.stderr, r"^tryon: (UNAVAILABLE|DEADLINE_EXCEEDED)")
+
+
+class BenchTest(CliTestCase):
+    def test_bench_summary(self):
+        proc = self.ok("bench", "-c", "2", "-n", "10", *self.server_args(), *self.transfer_args())
+        self.assertIn("Summary:", proc.stdout)
+        self.assertRegex(proc.stdout, r"Count:\s+10\b")
+        self.assertIn("Latency distribution:", proc.stdout)
+        self.assertRegex(proc.stdout, r"\d+ % in [\d.]+ ms")
+        self.assertIn("Status code distribution:", proc.stdout)
+        self.assertRegex(proc.stdout, r"\[OK\]\s+10 responses")
+
+    def test_bench_json(self):
+        proc = self.ok("bench", "-c", "2", "-n", "10", "--format", "json", *self.server_args(),
+                       *self.transfer_args())
+        report = json.loads(proc.stdout)
+        self.assertEqual(report["count"], 10)
+        self.assertEqual(report["status_codes"], {"OK": 10})
+        self.assertEqual(report["concurrency"], 2)
+
+
+class DemoTest(CliTestCase):
+    def test_demo(self):
+        out = self.path("demo")
+        proc = self.ok("demo", "--out", out)
+        self.assertTrue(os.path.isfile(os.path.join(out, "result.obj")), describe(proc))
+        for name in ("source_reference", "source_deformed", "target"):
+            self.assertTrue(os.path.isfile(os.path.join(out, name + ".obj")), name)
+        self.assertEqual(len(read_obj(os.path.join(out, "result.obj"))),
+                         len(read_obj(os.path.join(out, "target.obj"))))
+        self.assertIn("stopped tryon-server (exit code 0)", proc.stdout)
+
+
+def main():
+    global SERVER, WORK
+    for path in (SERVER_BIN, CLI_BIN):
+        if not os.access(path, os.X_OK):
+            sys.exit("not executable: %s" % path)
+    signal.signal(signal.SIGTERM, _interrupt)
+    signal.signal(signal.SIGALRM, _interrupt)
+    signal.alarm(110)  # below the ctest TIMEOUT of 120 s
+    WORK = tempfile.mkdtemp(prefix="tryon-e2e-cli-")
+    ok = False
+    code = None
+    try:
+        SERVER = ServerProcess(SERVER_BIN)
+        print("tryon-server pid %d on %s" % (SERVER.proc.pid, SERVER.address), flush=True)
+        try:
+            program = unittest.main(argv=[sys.argv[0], *sys.argv[5:]], exit=False, verbosity=2)
+            ok = program.result.wasSuccessful()
+        finally:
+            code = SERVER.stop()
+            print("tryon-server exited with code %s" % code, flush=True)
+            if code != 0 or not ok:
+                print("---- tryon-server output ----\n" + SERVER.output(), flush=True)
+    finally:
+        shutil.rmtree(WORK, ignore_errors=True)
+    if code != 0:
+        print("FAIL: tryon-server did not exit 0 on SIGTERM (exit code %s)" % code)
+    return 0 if ok and code == 0 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

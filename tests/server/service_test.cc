@@ -1,0 +1,477 @@
+// End-to-end tests of the tryon service: a real server on loopback, a real client.
+
+#include <arpa/inet.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <thread>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+
+#include "core/geometry/primitives.h"
+#include "grpc/health/v1/health.grpc.pb.h"
+#include "server/sha256.h"
+#include "tests/server/test_server.h"
+
+namespace tryon::testing {
+namespace {
+
+using ::testing::HasSubstr;
+using Clock = std::chrono::steady_clock;
+
+// A similarity (rotation and uniform scale). Its deformation gradient, fourth vertex included,
+// is the map itself on every triangle, so Sumner-Popovic transfer reproduces it exactly on ANY
+// target. (A general affine map is exact only when target == source reference: the fourth
+// vertex follows the deformed normal, not A n; see docs/ALGORITHMS.md.)
+Eigen::Matrix3d Similarity() {
+  return 1.15 * Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 0.5).normalized()).toRotationMatrix();
+}
+
+mesh::TriMesh Mapped(const mesh::TriMesh& m, const Eigen::Matrix3d& a, const Eigen::Vector3d& t) {
+  mesh::TriMesh out = m;
+  for (int i = 0; i < m.num_vertices(); ++i) {
+    out.positions.row(i) = (a * m.positions.row(i).transpose() + t).transpose();
+  }
+  return out;
+}
+
+// Same topology as MakeTube(around, along, ...), a different shape: an elliptic, tapered tube.
+mesh::TriMesh OtherShape(int around, int along) {
+  mesh::TriMesh m = geometry::MakeTube(around, along, 70, 500);
+  for (int i = 0; i < m.num_vertices(); ++i) {
+    const double taper = 1.0 - 0.3 * m.positions(i, 1) / 500;
+    m.positions(i, 0) *= 1.4 * taper;
+    m.positions(i, 2) *= taper;
+  }
+  return m;
+}
+
+std::vector<v1::JobEvent> RunJob(client::TryonClient& client, const v1::JobRequest& request,
+                                 grpc::Status* status) {
+  std::vector<v1::JobEvent> events;
+  *status = client.Run(request, [&](const v1::JobEvent& e) { events.push_back(e); });
+  return events;
+}
+
+TEST(ServiceTest, TransferReproducesASimilarityOnAnotherShape) {
+  TestServer server;
+  ASSERT_TRUE(server.start_status().ok()) << server.start_status();
+  const mesh::TriMesh source = geometry::MakeTube(32, 40, 50, 400);
+  const Eigen::Vector3d t(10, -20, 30);
+  const mesh::TriMesh target = OtherShape(32, 40);
+  auto client = server.Client();
+  grpc::Status status;
+  auto events = RunJob(client, TransferRequest(source, Mapped(source, Similarity(), t), target), &status);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+
+  // Accepted first, each stage once in order, the result last.
+  ASSERT_GE(events.size(), 3u);
+  EXPECT_TRUE(events.front().has_accepted());
+  ASSERT_TRUE(events.back().has_result());
+  std::vector<std::string> stages;
+  for (const auto& e : events) {
+    if (e.has_stage_finished()) stages.push_back(e.stage_finished().name());
+    EXPECT_EQ(e.job_id(), events.front().job_id());
+  }
+  EXPECT_THAT(stages, ::testing::ElementsAre("decode", "validate", "prepare", "transfer", "encode"));
+
+  const v1::JobResult& result = events.back().result();
+  ASSERT_EQ(result.meshes_size(), 1);
+  auto solved = mesh::DecodeDraco(result.meshes(0).draco(), "result");
+  ASSERT_TRUE(solved.ok()) << solved.status();
+  ASSERT_EQ(solved->num_vertices(), target.num_vertices());
+  EXPECT_EQ(solved->faces, target.faces);
+  // The target must come out mapped by it exactly, up to float32 transport of the meshes
+  // (positions ~500 mm: float32 steps are ~3e-5 mm, the solve adds far less).
+  const mesh::TriMesh expected = Mapped(target, Similarity(), t);
+  const Eigen::RowVector3d centroid_offset =
+      solved->positions.colwise().mean() - expected.positions.colwise().mean();
+  const double max_error =
+      (solved->positions.rowwise() - centroid_offset - expected.positions).rowwise().norm().maxCoeff();
+  EXPECT_LT(max_error, 1e-3) << "mm";
+}
+
+TEST(ServiceTest, SecondPoseOfTheSameTargetUsesTheCachedFactorization) {
+  TestServer server;
+  ASSERT_TRUE(server.start_status().ok());
+  const mesh::TriMesh source = geometry::MakeTube(24, 24, 50, 400);
+  const mesh::TriMesh target = OtherShape(24, 24);
+  auto client = server.Client();
+  auto prepare_cache_hit = [&](double angle) {
+    const Eigen::Matrix3d r = Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    grpc::Status status;
+    auto events = RunJob(client, TransferRequest(source, Mapped(source, r, {0, 0, 0}), target),
+                         &status);
+    EXPECT_TRUE(status.ok()) << status.error_message();
+    for (const auto& e : events) {
+      if (e.has_stage_finished() && e.stage_finished().name() == "prepare") {
+        return e.stage_finished().stats().at("cache_hit");
+      }
+    }
+    return -1.0;
+  };
+  EXPECT_EQ(prepare_cache_hit(0.3), 0.0);
+  EXPECT_EQ(prepare_cache_hit(0.6), 1.0);
+  EXPECT_THAT(server.server().metrics().Scrape(),
+              HasSubstr("tryon_cache_hits_total{cache=\"solvers\"} 1"));
+}
+
+TEST(ServiceTest, BadMeshesAreInvalidArgumentNamingTheMeshAndTheServerGoesOn) {
+  TestServer server;
+  ASSERT_TRUE(server.start_status().ok());
+  const mesh::TriMesh source = geometry::MakeTube(16, 8, 50, 400);
+  auto client = server.Client();
+  grpc::Status status;
+
+  v1::JobRequest garbage = TransferRequest(source, source, source);
+  garbage.mutable_transfer()->mutable_source_reference()->set_draco("definitely not draco");
+  RunJob(client, garbage, &status);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr("source_reference"));
+
+  const mesh::TriMesh other = geometry::MakeTube(16, 9, 50, 400);  // other vertex count
+  RunJob(client, TransferRequest(source, source, other), &status);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr("target"));
+
+  mesh::TriMesh nan = source;
+  nan.positions(3, 1) = std::numeric_limits<double>::quiet_NaN();
+  RunJob(client, TransferRequest(source, nan, source), &status);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr("source_deformed"));
+
+  v1::JobRequest declared = TransferRequest(source, source, source);
+  declared.mutable_transfer()->mutable_target()->set_expected_vertices(7);
+  RunJob(client, declared, &status);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr("declares 7"));
+
+  v1::JobRequest missing = TransferRequest(source, source, source);
+  missing.mutable_transfer()->clear_target();
+  RunJob(client, missing, &status);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr("transfer.target is missing"));
+
+  v1::JobRequest nothing;
+  RunJob(client, nothing, &status);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+
+  // And a good job still runs.
+  RunJob(client, TransferRequest(source, source, source), &status);
+  EXPECT_TRUE(status.ok()) << status.error_message();
+  EXPECT_THAT(server.server().metrics().Scrape(),
+              HasSubstr("tryon_jobs_total{code=\"INVALID_ARGUMENT\",type=\"transfer\"} 4"));
+}
+
+TEST(ServiceTest, DeclaredButUnbuiltJobTypesAreUnimplemented) {
+  TestServer server;
+  ASSERT_TRUE(server.start_status().ok());
+  auto client = server.Client();
+  grpc::Status status;
+  v1::JobRequest adapt;
+  adapt.mutable_adapt_body()->set_gender("female");
+  RunJob(client, adapt, &status);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::UNIMPLEMENTED);
+  EXPECT_THAT(status.error_message(), HasSubstr("adapt_body"));
+  v1::JobRequest fit;
+  fit.mutable_fit();
+  v1::SubmitResponse response;
+  status = client.Submit(fit, &response);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::UNIMPLEMENTED);
+}
+
+TEST(ServiceTest, UnknownIdsAreNotFound) {
+  TestServer server;
+  ASSERT_TRUE(server.start_status().ok());
+  auto client = server.Client();
+  v1::JobStatus job;
+  EXPECT_EQ(client.Get("nope", false, &job).error_code(), grpc::StatusCode::NOT_FOUND);
+  v1::CancelResponse cancelled;
+  EXPECT_EQ(client.Cancel("nope", &cancelled).error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_EQ(client.Watch("nope", [](const v1::JobEvent&) {}).error_code(),
+            grpc::StatusCode::NOT_FOUND);
+  const mesh::TriMesh source = geometry::MakeTube(8, 4, 50, 400);
+  v1::JobRequest request = TransferRequest(source, source, source);
+  request.mutable_transfer()->mutable_target()->set_asset_sha256(std::string(64, 'a'));
+  grpc::Status status;
+  RunJob(client, request, &status);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_THAT(status.error_message(), HasSubstr("upload it again"));
+}
+
+TEST(ServiceTest, PutAssetReturnsTheSha256AndJobsCanNameIt) {
+  TestServer server;
+  ASSERT_TRUE(server.start_status().ok());
+  auto client = server.Client();
+  const mesh::TriMesh source = geometry::MakeTube(64, 64, 50, 400);  // > 64 KiB of Draco
+  const std::string bytes = *mesh::EncodeDraco(source);
+  ASSERT_GT(bytes.size(), 64u << 10);
+  v1::AssetRef ref;
+  ASSERT_TRUE(client.PutAsset(bytes, &ref).ok());
+  EXPECT_EQ(ref.sha256(), server::Sha256Hex(bytes));
+  EXPECT_EQ(ref.size_bytes(), static_cast<int64_t>(bytes.size()));
+
+  v1::JobRequest request;
+  request.mutable_transfer()->mutable_source_reference()->set_asset_sha256(ref.sha256());
+  request.mutable_transfer()->add_source_deformed()->set_asset_sha256(ref.sha256());
+  request.mutable_transfer()->mutable_target()->set_asset_sha256(ref.sha256());
+  grpc::Status status;
+  auto events = RunJob(client, request, &status);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  // Three references, one decode: the other two come from the decoded-mesh cache.
+  for (const auto& e : events) {
+    if (e.has_stage_finished() && e.stage_finished().name() == "decode") {
+      EXPECT_EQ(e.stage_finished().stats().at("cache_hits"), 2);
+    }
+  }
+}
+
+TEST(ServiceTest, OversizedAssetChunkIsInvalidArgument) {
+  TestServer server;
+  ASSERT_TRUE(server.start_status().ok());
+  auto stub = v1::Tryon::NewStub(grpc::CreateChannel(server.address(),
+                                                     grpc::InsecureChannelCredentials()));
+  grpc::ClientContext context;
+  context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+  v1::AssetRef ref;
+  auto writer = stub->PutAsset(&context, &ref);
+  v1::AssetChunk chunk;
+  chunk.set_data(std::string((64 << 10) + 1, 'x'));
+  writer->Write(chunk);
+  writer->WritesDone();
+  grpc::Status status = writer->Finish();
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr("chunk"));
+}
+
+// A job that runs for seconds and checks its cancel token often: many poses of one mesh, all
+// naming one uploaded asset (so the request stays small).
+v1::JobRequest LongJob(client::TryonClient& client) {
+  const mesh::TriMesh source = geometry::MakeTube(100, 200, 50, 400);
+  v1::AssetRef ref;
+  EXPECT_TRUE(client.PutAsset(*mesh::EncodeDraco(source), &ref).ok());
+  v1::JobRequest request;
+  v1::TransferJob* job = request.mutable_transfer();
+  job->mutable_source_reference()->set_asset_sha256(ref.sha256());
+  job->mutable_target()->set_asset_sha256(ref.sha256());
+  for (int i = 0; i < 256; ++i) job->add_source_deformed()->set_asset_sha256(ref.sha256());
+  return request;
+}
+
+// Waits until the job has started its `stage` (bounded), via Get.
+bool WaitForStage(client::TryonClient& client, const std::string& job_id, const std::string& stage,
+                  std::chrono::seconds limit = std::chrono::seconds(30)) {
+  const auto deadline = Clock::now() + limit;
+  while (Clock::now() < deadline) {
+    v1::JobStatus job;
+    if (!client.Get(job_id, true, &job).ok()) return false;
+    for (const auto& s : job.stages()) {
+      if (s.name() == stage) return true;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return false;
+}
+
+// Milliseconds until no worker is busy (bounded at 5 s).
+double MsUntilIdle(server::TryonServer& server) {
+  const auto start = Clock::now();
+  while (server.pool().busy() > 0 && Clock::now() - start < std::chrono::seconds(5)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+TEST(ServiceTest, FullQueueIsResourceExhausted) {
+  TestServer server(TestConfig(/*workers=*/1, /*queue_size=*/1));
+  ASSERT_TRUE(server.start_status().ok());
+  auto client = server.Client();
+  const v1::JobRequest request = LongJob(client);
+  v1::SubmitResponse running, queued, refused;
+  ASSERT_TRUE(client.Submit(request, &running).ok());
+  ASSERT_TRUE(WaitForStage(client, running.job_id(), "decode"));
+  ASSERT_TRUE(client.Submit(request, &queued).ok());
+  EXPECT_EQ(queued.queue_position(), 0);
+  grpc::Status status = client.Submit(request, &refused);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_THAT(status.error_message(), HasSubstr("queue is full"));
+
+  // Cancelling the queued job ends it at once; the running one at its next check.
+  v1::CancelResponse cancelled;
+  ASSERT_TRUE(client.Cancel(queued.job_id(), &cancelled).ok());
+  EXPECT_EQ(cancelled.state(), v1::JOB_STATE_CANCELLED);
+  ASSERT_TRUE(client.Cancel(running.job_id(), &cancelled).ok());
+  EXPECT_LT(MsUntilIdle(server.server()), 200);
+  EXPECT_THAT(server.server().metrics().Scrape(),
+              HasSubstr("tryon_rpc_rejected_total{code=\"RESOURCE_EXHAUSTED\",method=\"Submit\"} 1"));
+}
+
+TEST(ServiceTest, CancelledJobFreesItsWorkerWithin200Ms) {
+  TestServer server(TestConfig(/*workers=*/1));
+  ASSERT_TRUE(server.start_status().ok());
+  auto client = server.Client();
+  v1::SubmitResponse submitted;
+  ASSERT_TRUE(client.Submit(LongJob(client), &submitted).ok());
+  ASSERT_TRUE(WaitForStage(client, submitted.job_id(), "prepare"));
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));  // well inside the pose loop
+  v1::CancelResponse cancelled;
+  ASSERT_TRUE(client.Cancel(submitted.job_id(), &cancelled).ok());
+  const double ms = MsUntilIdle(server.server());
+  EXPECT_LT(ms, 200);
+  std::printf("worker freed %.1f ms after Cancel\n", ms);
+  v1::JobStatus job;
+  ASSERT_TRUE(client.Get(submitted.job_id(), false, &job).ok());
+  EXPECT_EQ(job.state(), v1::JOB_STATE_CANCELLED);
+  EXPECT_EQ(job.error().code_name(), "CANCELLED");
+}
+
+TEST(ServiceTest, ExpiredJobFreesItsWorkerWithin200Ms) {
+  TestServer server(TestConfig(/*workers=*/1));
+  ASSERT_TRUE(server.start_status().ok());
+  auto client = server.Client();
+  v1::JobRequest request = LongJob(client);
+  request.set_timeout_ms(700);
+  v1::SubmitResponse submitted;
+  const auto start = Clock::now();
+  ASSERT_TRUE(client.Submit(request, &submitted).ok());
+  std::this_thread::sleep_until(start + std::chrono::milliseconds(700));
+  const double ms = MsUntilIdle(server.server());
+  EXPECT_LT(ms, 200);
+  std::printf("worker freed %.1f ms after the deadline\n", ms);
+  v1::JobStatus job;
+  ASSERT_TRUE(client.Get(submitted.job_id(), false, &job).ok());
+  EXPECT_EQ(job.error().code_name(), "DEADLINE_EXCEEDED");
+}
+
+TEST(ServiceTest, ClientCancellingRunCancelsTheJob) {
+  TestServer server(TestConfig(/*workers=*/1));
+  ASSERT_TRUE(server.start_status().ok());
+  auto client = server.Client();
+  const v1::JobRequest request = LongJob(client);
+  grpc::ClientContext context;
+  std::atomic<bool> cancelled_at_set{false};
+  Clock::time_point cancelled_at;
+  grpc::Status status = client.Run(
+      request,
+      [&](const v1::JobEvent& e) {
+        if (e.has_stage_finished() && e.stage_finished().name() == "prepare") {
+          cancelled_at = Clock::now();
+          cancelled_at_set = true;
+          context.TryCancel();
+        }
+      },
+      &context);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::CANCELLED);
+  ASSERT_TRUE(cancelled_at_set);
+  MsUntilIdle(server.server());
+  const double ms = std::chrono::duration<double, std::milli>(Clock::now() - cancelled_at).count();
+  EXPECT_LT(ms, 200);
+}
+
+TEST(ServiceTest, RunDeadlineCancelsTheJob) {
+  TestServer server(TestConfig(/*workers=*/1));
+  ASSERT_TRUE(server.start_status().ok());
+  auto setup = server.Client();
+  const v1::JobRequest request = LongJob(setup);
+  auto client = server.Client(std::chrono::milliseconds(800));
+  grpc::Status status = client.Run(request, [](const v1::JobEvent&) {});
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
+  EXPECT_LT(MsUntilIdle(server.server()), 200);
+}
+
+grpc::health::v1::HealthCheckResponse::ServingStatus Health(const std::string& address) {
+  auto stub = grpc::health::v1::Health::NewStub(
+      grpc::CreateChannel(address, grpc::InsecureChannelCredentials()));
+  grpc::ClientContext context;
+  context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(2));
+  grpc::health::v1::HealthCheckRequest request;
+  grpc::health::v1::HealthCheckResponse response;
+  if (!stub->Check(&context, request, &response).ok()) {
+    return grpc::health::v1::HealthCheckResponse::UNKNOWN;
+  }
+  return response.status();
+}
+
+TEST(ServiceTest, DrainTurnsHealthNotServingRefusesNewJobsAndCancelsAfterGrace) {
+  TestServer server(TestConfig(/*workers=*/1));
+  ASSERT_TRUE(server.start_status().ok());
+  EXPECT_EQ(Health(server.address()), grpc::health::v1::HealthCheckResponse::SERVING);
+  auto client = server.Client();
+  const v1::JobRequest request = LongJob(client);
+  v1::SubmitResponse submitted;
+  ASSERT_TRUE(client.Submit(request, &submitted).ok());
+  ASSERT_TRUE(WaitForStage(client, submitted.job_id(), "decode"));
+
+  std::thread drain([&] { server.server().Drain(std::chrono::milliseconds(500)); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  EXPECT_EQ(Health(server.address()), grpc::health::v1::HealthCheckResponse::NOT_SERVING);
+  v1::SubmitResponse refused;
+  EXPECT_EQ(client.Submit(request, &refused).error_code(), grpc::StatusCode::UNAVAILABLE);
+  v1::JobStatus job;
+  ASSERT_TRUE(client.Get(submitted.job_id(), true, &job).ok());  // still served while draining
+  drain.join();
+  EXPECT_EQ(server.server().pool().busy(), 0);
+}
+
+std::string HttpGet(int port, const std::string& path) {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_port = htons(static_cast<uint16_t>(port));
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  if (connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) != 0) {
+    close(fd);
+    return "";
+  }
+  const std::string request = "GET " + path + " HTTP/1.0\r\nHost: localhost\r\n\r\n";
+  (void)!write(fd, request.data(), request.size());
+  std::string response;
+  char buffer[4096];
+  ssize_t n;
+  while ((n = read(fd, buffer, sizeof(buffer))) > 0) response.append(buffer, n);
+  close(fd);
+  return response;
+}
+
+TEST(ServiceTest, MetricsEndpointServesTheDocumentedSeriesAndPassesPromtool) {
+  TestServer server(TestConfig(2, 16, /*serve_metrics=*/true));
+  ASSERT_TRUE(server.start_status().ok());
+  const mesh::TriMesh source = geometry::MakeTube(16, 8, 50, 400);
+  auto client = server.Client();
+  grpc::Status status;
+  RunJob(client, TransferRequest(source, source, source), &status);
+  ASSERT_TRUE(status.ok());
+  const std::string response = HttpGet(server.server().metrics_port(), "/metrics");
+  for (const char* series :
+       {"tryon_jobs_total{code=\"OK\",type=\"transfer\"} 1", "tryon_job_duration_seconds_bucket",
+        "tryon_stage_duration_seconds_bucket{stage=\"prepare\",type=\"transfer\"",
+        "tryon_queue_wait_seconds_count 1", "tryon_queue_depth 0", "tryon_workers_busy",
+        "tryon_cache_bytes{cache=\"solvers\"}", "tryon_cache_misses_total{cache=\"solvers\"} 1"}) {
+    EXPECT_THAT(response, HasSubstr(series));
+  }
+  if (access("/usr/bin/promtool", X_OK) != 0) GTEST_SKIP() << "promtool not installed";
+  const std::string body = response.substr(response.find("\r\n\r\n") + 4);
+  FILE* promtool = popen("/usr/bin/promtool check metrics > /tmp/tryon_promtool.txt 2>&1", "w");
+  ASSERT_NE(promtool, nullptr);
+  fwrite(body.data(), 1, body.size(), promtool);
+  const int rc = pclose(promtool);
+  EXPECT_EQ(rc, 0) << "promtool check metrics failed; see /tmp/tryon_promtool.txt";
+}
+
+TEST(ServiceTest, PortInUseIsAClearStartError) {
+  TestServer first(TestConfig(2, 16, /*serve_metrics=*/true));
+  ASSERT_TRUE(first.start_status().ok());
+  server::ServerConfig config = TestConfig();
+  config.metrics_listen = "127.0.0.1:" + std::to_string(first.server().metrics_port());
+  server::TryonServer second(config);
+  const absl::Status status = second.Start();
+  EXPECT_FALSE(status.ok());
+  EXPECT_THAT(std::string(status.message()), HasSubstr("cannot serve metrics"));
+}
+
+}  // namespace
+}  // namespace tryon::testing

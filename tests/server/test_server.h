@@ -1,0 +1,65 @@
+#pragma once
+// A TryonServer on 127.0.0.1:0 for one test, with a client and helpers to build requests.
+
+#include <memory>
+
+#include "client/tryon_client.h"
+#include "core/mesh/draco_codec.h"
+#include "core/mesh/tri_mesh.h"
+#include "server/tryon_server.h"
+
+namespace tryon::testing {
+
+// Metrics are off unless a test asks: stopping the HTTP exposer costs ~2 s per server.
+inline server::ServerConfig TestConfig(int workers = 2, int queue_size = 16,
+                                       bool serve_metrics = false) {
+  server::ServerConfig config;
+  config.listen = "127.0.0.1:0";
+  config.metrics_listen = serve_metrics ? "127.0.0.1:0" : "off";
+  config.workers = workers;
+  config.queue_size = queue_size;
+  config.log_level = "warn";
+  return config;
+}
+
+class TestServer {
+ public:
+  explicit TestServer(server::ServerConfig config = TestConfig())
+      : server_(std::make_unique<server::TryonServer>(std::move(config))) {
+    start_status_ = server_->Start();
+  }
+  ~TestServer() { server_->Drain(std::chrono::milliseconds(0)); }
+
+  const absl::Status& start_status() const { return start_status_; }
+  server::TryonServer& server() { return *server_; }
+  std::string address() const { return "127.0.0.1:" + std::to_string(server_->grpc_port()); }
+
+  client::TryonClient Client(std::chrono::milliseconds timeout = std::chrono::seconds(60)) {
+    client::ConnectionOptions options;
+    options.server = address();
+    return client::TryonClient(client::MakeChannel(options), timeout);
+  }
+
+ private:
+  std::unique_ptr<server::TryonServer> server_;
+  absl::Status start_status_;
+};
+
+inline v1::MeshInput Inline(const mesh::TriMesh& m) {
+  v1::MeshInput in;
+  in.set_draco(*mesh::EncodeDraco(m));
+  in.set_expected_vertices(m.num_vertices());
+  return in;
+}
+
+inline v1::JobRequest TransferRequest(const mesh::TriMesh& source_ref,
+                                      const mesh::TriMesh& source_def,
+                                      const mesh::TriMesh& target) {
+  v1::JobRequest request;
+  *request.mutable_transfer()->mutable_source_reference() = Inline(source_ref);
+  *request.mutable_transfer()->add_source_deformed() = Inline(source_def);
+  *request.mutable_transfer()->mutable_target() = Inline(target);
+  return request;
+}
+
+}  // namespace tryon::testing
