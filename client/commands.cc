@@ -1,6 +1,7 @@
 #include "client/commands.h"
 
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <iostream>
 
@@ -99,10 +100,18 @@ absl::Status ExtractConnection(Args& args, ConnectionOptions* options) {
   return absl::OkStatus();
 }
 
+// Integers as integers (byte counts), everything else with 4 significant digits.
+std::string FormatNumber(double v) {
+  if (std::isfinite(v) && std::abs(v) < 1e15 && v == std::floor(v)) {
+    return absl::StrCat(static_cast<int64_t>(v));
+  }
+  return absl::StrFormat("%.4g", v);
+}
+
 std::string StatsText(const google::protobuf::Map<std::string, double>& stats) {
   std::map<std::string, double> sorted(stats.begin(), stats.end());
   std::string out;
-  for (const auto& [k, v] : sorted) absl::StrAppend(&out, "  ", k, "=", v);
+  for (const auto& [k, v] : sorted) absl::StrAppend(&out, "  ", k, "=", FormatNumber(v));
   return out;
 }
 
@@ -441,10 +450,12 @@ int DemoCommand(const Args& args_in) {
                               ? connection.server.empty()
                               : false;
   std::string out_dir = "demo-out";
-  int workers = 2;
+  int workers = 2, around = 48, along = 96;
   util::FlagParser p(usage);
   p.AddString("out", &out_dir, "directory for the meshes");
   p.AddInt("workers", &workers, "workers of the server the demo starts");
+  p.AddInt("around", &around, "tube segments round (2 x around x along triangles)");
+  p.AddInt("along", &along, "tube segments along");
   if (absl::Status s = p.Parse(args); !s.ok()) return Usage(s, p.Help());
   if (p.help_requested()) {
     std::cout << p.Help();
@@ -453,10 +464,14 @@ int DemoCommand(const Args& args_in) {
   std::error_code ec;
   std::filesystem::create_directories(out_dir, ec);
   if (ec) return Fail(absl::PermissionDeniedError(absl::StrCat("cannot create ", out_dir)));
+  if (around < 3 || along < 1 || static_cast<int64_t>(around) * along > 2'000'000) {
+    return Usage(absl::InvalidArgumentError("--around >= 3, --along >= 1, at most 4M triangles"),
+                 p.Help());
+  }
 
   std::cout << "demo: making sample meshes (a 600 mm sleeve bent 70 degrees with folds; a size "
                "larger target)\n";
-  const DemoMeshes meshes = MakeDemoMeshes();
+  const DemoMeshes meshes = MakeDemoMeshes(around, along);
   for (const mesh::TriMesh* m :
        {&meshes.source_reference, &meshes.source_deformed, &meshes.target}) {
     const std::string path = (std::filesystem::path(out_dir) / (m->name + ".obj")).string();

@@ -5,6 +5,7 @@ add_library(tryon_server_lib STATIC
   job_executor.cc
   job_registry.cc
   metrics.cc
+  request_meshes.cc
   server_config.cc
   sha256.cc
   status_convert.cc

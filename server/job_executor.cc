@@ -98,60 +98,27 @@ grpc::Status JobExecutor::RunTransfer(Job& job, jobs::StageRunner& runner,
   jobs::TransferJobInput input;
 
   absl::Status decoded = runner.Run("decode", [&](jobs::StageStats& stats) -> absl::Status {
-    int64_t bytes = 0;
-    int cache_hits = 0;
-    auto decode = [&](const v1::MeshInput& in, std::string name) -> absl::StatusOr<mesh::TriMesh> {
-      mesh::TriMesh m;
-      if (in.source_case() == v1::MeshInput::kAssetSha256) {
-        const std::string& sha = in.asset_sha256();
-        if (auto cached = decoded_cache_.Get(sha)) {
-          m = *cached;
-          ++cache_hits;
-        } else {
-          const auto& bytes_ptr = job.assets().at(sha);  // pinned at admission
-          bytes += static_cast<int64_t>(bytes_ptr->size());
-          auto fresh = mesh::DecodeDraco(*bytes_ptr, name);
-          if (!fresh.ok()) return fresh.status();
-          m = *std::move(fresh);
-          decoded_cache_.Put(sha, std::make_shared<mesh::TriMesh>(m),
-                             bytes_ptr->size() * 3);  // decoded doubles take ~3x the bytes
-        }
-      } else {
-        bytes += static_cast<int64_t>(in.draco().size());
-        auto fresh = mesh::DecodeDraco(in.draco(), name);
-        if (!fresh.ok()) return fresh.status();
-        m = *std::move(fresh);
-      }
-      m.name = name;
-      if (in.expected_vertices() > 0 && m.num_vertices() != in.expected_vertices()) {
-        return absl::InvalidArgumentError(absl::StrCat(
-            "mesh '", name, "': decoded ", m.num_vertices(), " vertices but the request declares ",
-            in.expected_vertices(), " (was it encoded with point de-duplication?)"));
-      }
-      if (in.expected_faces() > 0 && m.num_faces() != in.expected_faces()) {
-        return absl::InvalidArgumentError(absl::StrCat("mesh '", name, "': decoded ",
-                                                       m.num_faces(), " faces but the request "
-                                                       "declares ", in.expected_faces()));
-      }
-      RETURN_IF_ERROR(runner.cancel().Check());
-      return m;
-    };
-    auto source_reference = decode(request.source_reference(), "source_reference");
-    if (!source_reference.ok()) return source_reference.status();
-    input.source_reference = *std::move(source_reference);
+    std::vector<NamedMeshInput> inputs;
+    inputs.push_back({&request.source_reference(), "source_reference"});
     for (int i = 0; i < request.source_deformed_size(); ++i) {
-      auto pose = decode(request.source_deformed(i),
-                         request.source_deformed_size() == 1 ? "source_deformed"
-                                                             : absl::StrCat("source_deformed[", i, "]"));
-      if (!pose.ok()) return pose.status();
-      input.source_deformed.push_back(*std::move(pose));
+      inputs.push_back({&request.source_deformed(i),
+                        request.source_deformed_size() == 1
+                            ? std::string("source_deformed")
+                            : absl::StrCat("source_deformed[", i, "]")});
     }
-    auto target = decode(request.target(), "target");
-    if (!target.ok()) return target.status();
-    input.target = *std::move(target);
-    stats.Set("bytes", static_cast<double>(bytes));
-    stats.Set("meshes", 2.0 + request.source_deformed_size());
-    stats.Set("cache_hits", cache_hits);
+    inputs.push_back({&request.target(), "target"});
+    DecodeStats decode_stats;
+    auto meshes = DecodeRequestMeshes(inputs, job.assets(), decoded_cache_, runner.cancel(),
+                                      &decode_stats);
+    if (!meshes.ok()) return meshes.status();
+    input.source_reference = std::move(meshes->front());
+    input.target = std::move(meshes->back());
+    for (size_t i = 1; i + 1 < meshes->size(); ++i) {
+      input.source_deformed.push_back(std::move((*meshes)[i]));
+    }
+    stats.Set("bytes", static_cast<double>(decode_stats.bytes_decoded));
+    stats.Set("meshes", static_cast<double>(inputs.size()));
+    stats.Set("cache_hits", decode_stats.cache_hits);
     return absl::OkStatus();
   });
   if (!decoded.ok()) return ToGrpcStatus(decoded);

@@ -11,10 +11,9 @@
 #include "core/util/lru_cache.h"
 #include "server/job.h"
 #include "server/metrics.h"
+#include "server/request_meshes.h"
 
 namespace tryon::server {
-
-using DecodedMeshCache = util::LruCache<std::string, mesh::TriMesh>;
 
 class JobExecutor {
  public:

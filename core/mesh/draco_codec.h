@@ -35,9 +35,10 @@
 //   GENERIC float32 role "attribute" per named vertex attribute, entries "name", "tryon.column"
 //              and "tryon.columns"; attributes wider than 64 columns span several of these
 //   geometry metadata: "tryon.version" (1), "tryon.num_vertices", "tryon.num_faces",
-//              "tryon.num_uvs", "tryon.unused_uvs" (uvs no face uses, float32 values stored as doubles),
-//              "tryon.label_names" ('\0'-terminated names), "meta.<key>" = each metadata value,
-//              "tryon.empty_metadata_keys" (keys whose value is empty: Draco cannot store those)
+//              "tryon.num_uvs", "tryon.unused_uvs" (uvs no face uses, float32 values stored as
+//              doubles), "tryon.label_names" ('\0'-terminated names), "meta.<key>" = each metadata
+//              value, "tryon.empty_metadata_keys" (keys whose value is empty: Draco cannot store
+//              those)
 // Limits: metadata keys up to 250 bytes; no NUL in label names or metadata keys; vertex
 // attribute names non-empty.
 //
@@ -68,7 +69,8 @@ struct DracoEncodeOptions {
 
 // INVALID_ARGUMENT for a mesh failing ValidateStructure, without faces, beyond the limits above,
 // or (Edgebreaker) with unused vertices or faces repeating a vertex.
-absl::StatusOr<std::string> EncodeDraco(const TriMesh& mesh, const DracoEncodeOptions& options = {});
+absl::StatusOr<std::string> EncodeDraco(const TriMesh& mesh,
+                                        const DracoEncodeOptions& options = {});
 
 // Decodes Draco bytes; `name` names the mesh (and its errors). Corrupt or truncated input, a point
 // cloud or a mesh without faces, and a tryon file whose vertex ids are out of range or miss a

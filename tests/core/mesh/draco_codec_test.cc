@@ -598,7 +598,9 @@ TEST(DracoRealData, MakeHumanBaseMeshRoundTrip) {
         (m.positions.colwise().maxCoeff() - m.positions.colwise().minCoeff()).maxCoeff();
     EXPECT_LE((d.positions - m.positions).cwiseAbs().maxCoeff(),
               0.5 * range / ((1 << 14) - 1) * 1.0001 + 1e-6);
-    if (sequential) EXPECT_EQ(d.faces, m.faces);
+    if (sequential) {
+      EXPECT_EQ(d.faces, m.faces);
+    }
   }
 }
 
