@@ -30,10 +30,18 @@ std::string JsonEscape(const std::string& s) {
   std::string out;
   for (char c : s) {
     switch (c) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\n': out += "\\n"; break;
-      case '\t': out += "\\t"; break;
+      case '"':
+        out += "\\\"";
+        break;
+      case '\\':
+        out += "\\\\";
+        break;
+      case '\n':
+        out += "\\n";
+        break;
+      case '\t':
+        out += "\\t";
+        break;
       default:
         if (static_cast<unsigned char>(c) < 0x20) {
           absl::StrAppendFormat(&out, "\\u%04x", c);
@@ -82,10 +90,9 @@ absl::StatusOr<BenchReport> RunBench(const BenchOptions& options, const v1::JobR
   std::vector<Sample> samples;
   const Clock::time_point start = Clock::now();
   const Clock::time_point stop_at =
-      options.duration_s > 0
-          ? start + std::chrono::duration_cast<Clock::duration>(
-                        std::chrono::duration<double>(options.duration_s))
-          : Clock::time_point::max();
+      options.duration_s > 0 ? start + std::chrono::duration_cast<Clock::duration>(
+                                           std::chrono::duration<double>(options.duration_s))
+                             : Clock::time_point::max();
 
   auto worker = [&](int index) {
     TryonClient client(channels[index % channels.size()], options.connection.timeout);
@@ -166,7 +173,8 @@ std::string FormatBenchSummary(const BenchReport& r) {
   }
   if (!r.errors.empty()) {
     out += "\nError distribution:\n";
-    for (const auto& [message, n] : r.errors) absl::StrAppendFormat(&out, "  [%d]   %s\n", n, message);
+    for (const auto& [message, n] : r.errors)
+      absl::StrAppendFormat(&out, "  [%d]   %s\n", n, message);
   }
   if (!r.stage_wall_ms.empty()) {
     out += "\nStage wall time, successful jobs (ms):\n";
@@ -183,8 +191,10 @@ std::string FormatBenchSummary(const BenchReport& r) {
 
 std::string FormatBenchJson(const BenchReport& r) {
   std::vector<std::string> codes, errors, stages;
-  for (const auto& [code, n] : r.status_codes) codes.push_back(absl::StrFormat("\"%s\": %d", code, n));
-  for (const auto& [m, n] : r.errors) errors.push_back(absl::StrFormat("\"%s\": %d", JsonEscape(m), n));
+  for (const auto& [code, n] : r.status_codes)
+    codes.push_back(absl::StrFormat("\"%s\": %d", code, n));
+  for (const auto& [m, n] : r.errors)
+    errors.push_back(absl::StrFormat("\"%s\": %d", JsonEscape(m), n));
   for (const auto& [name, s] : r.stage_wall_ms) {
     stages.push_back(absl::StrFormat("\"%s\": %s", JsonEscape(name), SummaryJson(s)));
   }

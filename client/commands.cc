@@ -46,8 +46,9 @@ int FailJob(const grpc::Status& status, const JobArgs& job) {
 }
 
 int Fail(const grpc::Status& status) {
-  std::cerr << "tryon: " << absl::StatusCodeToString(static_cast<absl::StatusCode>(status.error_code()))
-            << ": " << status.error_message() << "\n";
+  std::cerr << "tryon: "
+            << absl::StatusCodeToString(static_cast<absl::StatusCode>(status.error_code())) << ": "
+            << status.error_message() << "\n";
   return kFailed;
 }
 
@@ -89,7 +90,8 @@ absl::Status ExtractConnection(Args& args, ConnectionOptions* options) {
     if (got > 0) {
       double seconds = 0;
       if (!absl::SimpleAtod(value, &seconds) || seconds <= 0) {
-        return absl::InvalidArgumentError(absl::StrCat("--timeout '", value, "' is not > 0 seconds"));
+        return absl::InvalidArgumentError(
+            absl::StrCat("--timeout '", value, "' is not > 0 seconds"));
       }
       options->timeout = std::chrono::milliseconds(static_cast<int64_t>(seconds * 1000));
       continue;
@@ -123,8 +125,8 @@ void PrintEvent(const v1::JobEvent& event) {
     // The finished line carries the timing; a started line only matters for long stages.
   } else if (event.has_stage_finished()) {
     const v1::StageTiming& t = event.stage_finished();
-    std::cout << absl::StrFormat("  stage %-10s %9.2f ms  (cpu %.2f ms)%s\n", t.name(),
-                                 t.wall_ms(), t.cpu_ms(), StatsText(t.stats()));
+    std::cout << absl::StrFormat("  stage %-10s %9.2f ms  (cpu %.2f ms)%s\n", t.name(), t.wall_ms(),
+                                 t.cpu_ms(), StatsText(t.stats()));
   } else if (event.has_progress()) {
     std::cout << absl::StrFormat("  progress %3.0f%% %s\n", 100 * event.progress().fraction(),
                                  event.progress().message());
@@ -159,9 +161,9 @@ absl::Status WriteResults(const v1::JobResult& result, const std::string& output
 int ParseJobCommand(Args args, const char* hint, ConnectionOptions* connection, JobArgs* job) {
   if (absl::Status s = ExtractConnection(args, connection); !s.ok()) return Usage(s, hint);
   auto parsed = ParseJobArgs(args);
-  if (absl::IsNotFound(parsed.status()) && (args.empty() || args.back() == "--help" ||
-                                             args.front() == "--help" ||
-                                             std::find(args.begin(), args.end(), "--help") != args.end())) {
+  if (absl::IsNotFound(parsed.status()) &&
+      (args.empty() || args.back() == "--help" || args.front() == "--help" ||
+       std::find(args.begin(), args.end(), "--help") != args.end())) {
     std::cout << parsed.status().message();
     return kOk;
   }
@@ -278,8 +280,8 @@ int GetCommand(const Args& args) {
     (void)google::protobuf::util::MessageToJsonString(printable, &json, options);
     std::cout << json << "\n";
   } else {
-    std::cout << "job " << job.job_id() << " (" << job.job_type() << "): "
-              << v1::JobState_Name(job.state()) << "\n";
+    std::cout << "job " << job.job_id() << " (" << job.job_type()
+              << "): " << v1::JobState_Name(job.state()) << "\n";
     for (const v1::StageTiming& t : job.stages()) {
       std::cout << absl::StrFormat("  stage %-10s %9.2f ms%s\n", t.name(), t.wall_ms(),
                                    StatsText(t.stats()));
@@ -524,14 +526,14 @@ int DemoCommand(const Args& args_in) {
     if (solved.ok()) {
       // How close the result comes to the target bent by the same elbow bend (the folds come on
       // top, so a few mm are expected).
-      const Eigen::VectorXd d =
-          (solved->positions - meshes.target_bent.positions).rowwise().norm();
+      const Eigen::VectorXd d = (solved->positions - meshes.target_bent.positions).rowwise().norm();
       std::cout << absl::StrFormat(
           "demo: result vs. the target bent the same way: mean %.1f mm, max %.1f mm (the "
           "transferred folds account for the difference)\n",
           d.mean(), d.maxCoeff());
     }
-    std::cout << "demo: wrote " << out_dir << "/{source_reference,source_deformed,target,result}.obj\n";
+    std::cout << "demo: wrote " << out_dir
+              << "/{source_reference,source_deformed,target,result}.obj\n";
   }
   if (server != nullptr) {
     const int code = server->Stop();

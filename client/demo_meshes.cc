@@ -40,7 +40,7 @@ mesh::Positions AddWrinkles(const mesh::Positions& p, double radius, double leng
     const double x = p(i, 0), y = p(i, 1), z = p(i, 2);
     const double r = std::hypot(x, z);
     if (r <= 0) continue;
-    const double inside = std::max(0.0, -x / r);             // 1 on the inside of the bend
+    const double inside = std::max(0.0, -x / r);  // 1 on the inside of the bend
     const double band = std::exp(-std::pow((y - elbow) / (0.12 * length), 2));
     const double fold = 0.08 * radius * std::sin(2 * kPi * y / (0.04 * length));
     const double scale = 1 + inside * band * fold / r;

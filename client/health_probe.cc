@@ -8,13 +8,13 @@
 //
 // Example: health_probe --addr 127.0.0.1:50051 --service tryon.v1.Tryon
 
-#include <grpcpp/grpcpp.h>
-
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
 #include <string>
 #include <string_view>
+
+#include <grpcpp/grpcpp.h>
 
 #include "grpc/health/v1/health.grpc.pb.h"
 

@@ -16,13 +16,15 @@ constexpr char kTransferUsage[] =
     "topology (sizes graded from one mesh, bodies from one template). One result per\n"
     "--source-deformed; -o out.obj writes out.obj (or out_0.obj, out_1.obj, ... for several).\n"
     "\n"
-    "  tryon run transfer --source-ref S.obj --source-deformed S_posed.obj --target T.obj -o out.obj\n";
+    "  tryon run transfer --source-ref S.obj --source-deformed S_posed.obj --target T.obj -o "
+    "out.obj\n";
 
 constexpr char kAdaptUsage[] =
     "adapt-body: a template body adapted to measurements (ANSUR II names, mm). Declared in the\n"
     "API; this server version answers UNIMPLEMENTED.\n"
     "\n"
-    "  tryon run adapt-body --gender female --measure stature=1650 --measure waistcircumference=780\n";
+    "  tryon run adapt-body --gender female --measure stature=1650 --measure "
+    "waistcircumference=780\n";
 
 constexpr char kFitUsage[] =
     "fit: a garment draped on a reference body moved onto a target body. Declared in the API;\n"
@@ -171,8 +173,8 @@ absl::StatusOr<JobArgs> ParseJobArgs(const std::vector<std::string>& args) {
 }
 
 std::string JobArgsHelp() {
-  return absl::StrCat("Job types (each takes --help):\n\n", kTransferUsage, "\n", kAdaptUsage,
-                      "\n", kFitUsage);
+  return absl::StrCat("Job types (each takes --help):\n\n", kTransferUsage, "\n", kAdaptUsage, "\n",
+                      kFitUsage);
 }
 
 }  // namespace tryon::client

@@ -29,7 +29,8 @@ constexpr char kHelp[] =
     "                        write the results, stop the server\n"
     "\n"
     "JOB is transfer, adapt-body or fit, e.g.\n"
-    "  tryon run transfer --source-ref S.obj --source-deformed S_posed.obj --target T.obj -o out.obj\n"
+    "  tryon run transfer --source-ref S.obj --source-deformed S_posed.obj --target T.obj -o "
+    "out.obj\n"
     "\n"
     "Every command takes --server HOST:PORT (env TRYON_SERVER, default 127.0.0.1:50051) and\n"
     "--timeout SECONDS (the call's deadline). Exit codes: 0 ok, 1 the server or a file refused\n"
@@ -40,9 +41,9 @@ constexpr char kHelp[] =
 int main(int argc, char** argv) {
   using namespace tryon::client;
   const std::map<std::string, int (*)(const Args&)> commands = {
-      {"run", RunCommand},         {"submit", SubmitCommand}, {"watch", WatchCommand},
-      {"get", GetCommand},         {"cancel", CancelCommand}, {"put", PutCommand},
-      {"health", HealthCommand},   {"convert", ConvertCommand}, {"bench", BenchCommand},
+      {"run", RunCommand},       {"submit", SubmitCommand},   {"watch", WatchCommand},
+      {"get", GetCommand},       {"cancel", CancelCommand},   {"put", PutCommand},
+      {"health", HealthCommand}, {"convert", ConvertCommand}, {"bench", BenchCommand},
       {"demo", DemoCommand},
   };
   if (argc < 2 || std::strcmp(argv[1], "--help") == 0 || std::strcmp(argv[1], "-h") == 0 ||

@@ -26,8 +26,8 @@ absl::StatusOr<std::unique_ptr<ServerProcess>> ServerProcess::Start(const std::s
                                                                     const std::string& log_path,
                                                                     int workers) {
   if (access(binary.c_str(), X_OK) != 0) {
-    return absl::NotFoundError(absl::StrCat("cannot run '", binary,
-                                            "': build it (cmake --build build) or pass --server"));
+    return absl::NotFoundError(
+        absl::StrCat("cannot run '", binary, "': build it (cmake --build build) or pass --server"));
   }
   int pipe_fds[2];
   if (pipe(pipe_fds) != 0) return absl::InternalError("pipe() failed");
@@ -72,7 +72,8 @@ absl::StatusOr<std::unique_ptr<ServerProcess>> ServerProcess::Start(const std::s
   log.close();
   if (process->port_ == 0) {
     process->Stop();
-    return absl::UnavailableError(absl::StrCat("tryon-server did not start; its output:\n", buffer));
+    return absl::UnavailableError(
+        absl::StrCat("tryon-server did not start; its output:\n", buffer));
   }
   // Keep draining its output into the log so it never blocks on a full pipe.
   process->copier_ = std::thread([fd = process->out_fd_, log_path] {

@@ -45,8 +45,7 @@ grpc::Status TryonClient::Watch(const std::string& job_id, const EventFn& on_eve
   return reader->Finish();
 }
 
-grpc::Status TryonClient::Get(const std::string& job_id, bool omit_meshes,
-                              v1::JobStatus* status) {
+grpc::Status TryonClient::Get(const std::string& job_id, bool omit_meshes, v1::JobStatus* status) {
   grpc::ClientContext context;
   SetDeadline(context);
   v1::GetRequest request;

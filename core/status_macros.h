@@ -9,9 +9,9 @@
 #define TRYON_CONCAT_(a, b) TRYON_CONCAT_INNER_(a, b)
 
 // Returns from the enclosing function when `expr` (an absl::Status) is not OK.
-#define RETURN_IF_ERROR(expr)                    \
-  do {                                           \
-    ::absl::Status tryon_status_ = (expr);       \
+#define RETURN_IF_ERROR(expr)                      \
+  do {                                             \
+    ::absl::Status tryon_status_ = (expr);         \
     if (!tryon_status_.ok()) return tryon_status_; \
   } while (0)
 

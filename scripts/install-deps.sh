@@ -8,7 +8,7 @@ build_pkgs=(
   cmake g++ ninja-build pkg-config ccache
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler
   libeigen3-dev libcgal-dev libdraco-dev draco libspdlog-dev prometheus-cpp-dev
-  libgtest-dev libgmock-dev libbenchmark-dev libssl-dev
+  libgtest-dev libgmock-dev libbenchmark-dev libssl-dev nlohmann-json3-dev
   # test tools: the Python interop client, config checkers
   python3-grpcio python3-protobuf yamllint prometheus clang-format
 )

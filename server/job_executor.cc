@@ -92,8 +92,7 @@ void JobExecutor::Execute(const std::shared_ptr<Job>& job) {
   job->Finish(status, std::move(result));
 }
 
-grpc::Status JobExecutor::RunTransfer(Job& job, jobs::StageRunner& runner,
-                                      v1::JobResult* result) {
+grpc::Status JobExecutor::RunTransfer(Job& job, jobs::StageRunner& runner, v1::JobResult* result) {
   const v1::TransferJob& request = job.request().transfer();
   jobs::TransferJobInput input;
 
@@ -101,15 +100,15 @@ grpc::Status JobExecutor::RunTransfer(Job& job, jobs::StageRunner& runner,
     std::vector<NamedMeshInput> inputs;
     inputs.push_back({&request.source_reference(), "source_reference"});
     for (int i = 0; i < request.source_deformed_size(); ++i) {
-      inputs.push_back({&request.source_deformed(i),
-                        request.source_deformed_size() == 1
-                            ? std::string("source_deformed")
-                            : absl::StrCat("source_deformed[", i, "]")});
+      inputs.push_back(
+          {&request.source_deformed(i), request.source_deformed_size() == 1
+                                            ? std::string("source_deformed")
+                                            : absl::StrCat("source_deformed[", i, "]")});
     }
     inputs.push_back({&request.target(), "target"});
     DecodeStats decode_stats;
-    auto meshes = DecodeRequestMeshes(inputs, job.assets(), decoded_cache_, runner.cancel(),
-                                      &decode_stats);
+    auto meshes =
+        DecodeRequestMeshes(inputs, job.assets(), decoded_cache_, runner.cancel(), &decode_stats);
     if (!meshes.ok()) return meshes.status();
     input.source_reference = std::move(meshes->front());
     input.target = std::move(meshes->back());

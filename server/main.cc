@@ -1,10 +1,10 @@
 // tryon-server: parses flags, starts the service, drains on SIGTERM/SIGINT, exits 0.
 
+#include <unistd.h>
+
 #include <csignal>
 #include <cstdio>
 #include <iostream>
-
-#include <unistd.h>
 
 #include <spdlog/spdlog.h>
 
@@ -52,7 +52,6 @@ int main(int argc, char** argv) {
     std::cerr << "tryon-server: " << config.status().message() << "\n";
     return 2;
   }
-  spdlog::set_level(spdlog::level::from_str(config->log_level));
   spdlog::set_pattern("%Y-%m-%dT%H:%M:%S.%e %^%l%$ %v");
 
   tryon::server::TryonServer server(*config);
@@ -61,8 +60,10 @@ int main(int argc, char** argv) {
     return 1;
   }
   const std::string host = config->listen.substr(0, config->listen.rfind(':'));
+  // The first line always says where the server listens (port 0 picks one), whatever the level.
   spdlog::info("tryon-server listening on {}:{} (metrics port {})", host, server.grpc_port(),
                server.metrics_port());
+  spdlog::set_level(spdlog::level::from_str(config->log_level));
   for (const std::string& line : config->Describe()) spdlog::info("config {}", line);
   spdlog::info("workers={} (effective)", server.pool().workers());
 

@@ -59,13 +59,13 @@ class Metrics::StateCollector : public prometheus::Collectable {
     gauge("tryon_workers_busy", "Workers running a job.", probes_.workers_busy);
     gauge("tryon_workers", "Worker threads.", probes_.workers_total);
     if (probes_.caches.empty()) return out;
-    MetricFamily hits = Family("tryon_cache_hits_total", "Cache lookups that hit.",
-                               MetricType::Counter);
-    MetricFamily misses = Family("tryon_cache_misses_total", "Cache lookups that missed.",
-                                 MetricType::Counter);
-    MetricFamily evictions = Family("tryon_cache_evictions_total",
-                                    "Entries evicted to stay within the byte bound.",
-                                    MetricType::Counter);
+    MetricFamily hits =
+        Family("tryon_cache_hits_total", "Cache lookups that hit.", MetricType::Counter);
+    MetricFamily misses =
+        Family("tryon_cache_misses_total", "Cache lookups that missed.", MetricType::Counter);
+    MetricFamily evictions =
+        Family("tryon_cache_evictions_total", "Entries evicted to stay within the byte bound.",
+               MetricType::Counter);
     MetricFamily bytes = Family("tryon_cache_bytes", "Bytes held.", MetricType::Gauge);
     MetricFamily capacity = Family("tryon_cache_capacity_bytes", "Byte bound.", MetricType::Gauge);
     MetricFamily entries = Family("tryon_cache_entries", "Entries held.", MetricType::Gauge);

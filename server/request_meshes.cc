@@ -30,8 +30,8 @@ absl::Status CheckDeclaredCounts(const v1::MeshInput& in, const mesh::TriMesh& m
 }  // namespace
 
 absl::StatusOr<std::vector<mesh::TriMesh>> DecodeRequestMeshes(
-    const std::vector<NamedMeshInput>& inputs, const Job::AssetMap& assets,
-    DecodedMeshCache& cache, const jobs::CancelToken& cancel, DecodeStats* stats) {
+    const std::vector<NamedMeshInput>& inputs, const Job::AssetMap& assets, DecodedMeshCache& cache,
+    const jobs::CancelToken& cancel, DecodeStats* stats) {
   // One decode task per inline mesh and per distinct asset the cache does not hold.
   struct Task {
     const std::string* bytes;

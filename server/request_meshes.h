@@ -30,7 +30,7 @@ struct DecodeStats {
 
 // Meshes in the order of `inputs`; the first failing input (in that order) names the error.
 absl::StatusOr<std::vector<mesh::TriMesh>> DecodeRequestMeshes(
-    const std::vector<NamedMeshInput>& inputs, const Job::AssetMap& assets,
-    DecodedMeshCache& cache, const jobs::CancelToken& cancel, DecodeStats* stats);
+    const std::vector<NamedMeshInput>& inputs, const Job::AssetMap& assets, DecodedMeshCache& cache,
+    const jobs::CancelToken& cancel, DecodeStats* stats);
 
 }  // namespace tryon::server

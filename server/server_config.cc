@@ -34,10 +34,10 @@ void Register(util::FlagParser& p, ServerConfig& c) {
              "TRYON_MAX_VERTICES");
   p.AddInt("job-retention", &c.job_retention, "finished jobs kept for Get/Watch",
            "TRYON_JOB_RETENTION");
-  p.AddInt("job-retention-seconds", &c.job_retention_seconds,
-           "how long a finished job is kept", "TRYON_JOB_RETENTION_SECONDS");
-  p.AddInt("shutdown-grace-seconds", &c.shutdown_grace_seconds,
-           "time running jobs get on SIGTERM", "TRYON_SHUTDOWN_GRACE_SECONDS");
+  p.AddInt("job-retention-seconds", &c.job_retention_seconds, "how long a finished job is kept",
+           "TRYON_JOB_RETENTION_SECONDS");
+  p.AddInt("shutdown-grace-seconds", &c.shutdown_grace_seconds, "time running jobs get on SIGTERM",
+           "TRYON_SHUTDOWN_GRACE_SECONDS");
   p.AddString("log-level", &c.log_level, "trace, debug, info, warn, error", "TRYON_LOG_LEVEL");
 }
 
@@ -81,9 +81,9 @@ absl::StatusOr<ServerConfig> ParseServerFlags(int argc, char** argv) {
   }
   static const char* kLevels[] = {"trace", "debug", "info", "warn", "error", "critical", "off"};
   if (std::find(std::begin(kLevels), std::end(kLevels), config.log_level) == std::end(kLevels)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("--log-level '", config.log_level, "' is not one of trace, debug, info, "
-                     "warn, error, critical, off"));
+    return absl::InvalidArgumentError(absl::StrCat("--log-level '", config.log_level,
+                                                   "' is not one of trace, debug, info, "
+                                                   "warn, error, critical, off"));
   }
   return config;
 }

@@ -10,18 +10,18 @@
 namespace tryon::server {
 
 struct ServerConfig {
-  std::string listen = "0.0.0.0:50051";          // TRYON_LISTEN
-  std::string metrics_listen = "0.0.0.0:9464";   // TRYON_METRICS_LISTEN ("" or "off" = none)
-  int workers = 0;                               // TRYON_WORKERS (0 = hardware threads)
-  int queue_size = 64;                           // TRYON_QUEUE_SIZE
-  int64_t max_message_mb = 256;                  // TRYON_MAX_MESSAGE_MB
-  int64_t asset_cache_mb = 1024;                 // TRYON_ASSET_CACHE_MB
-  int64_t solver_cache_mb = 2048;                // TRYON_SOLVER_CACHE_MB
-  int64_t max_vertices = 2'000'000;              // TRYON_MAX_VERTICES
-  int job_retention = 256;                       // TRYON_JOB_RETENTION (finished jobs kept)
-  int job_retention_seconds = 600;               // TRYON_JOB_RETENTION_SECONDS
-  int shutdown_grace_seconds = 30;               // TRYON_SHUTDOWN_GRACE_SECONDS
-  std::string log_level = "info";                // TRYON_LOG_LEVEL
+  std::string listen = "0.0.0.0:50051";         // TRYON_LISTEN
+  std::string metrics_listen = "0.0.0.0:9464";  // TRYON_METRICS_LISTEN ("" or "off" = none)
+  int workers = 0;                              // TRYON_WORKERS (0 = hardware threads)
+  int queue_size = 64;                          // TRYON_QUEUE_SIZE
+  int64_t max_message_mb = 256;                 // TRYON_MAX_MESSAGE_MB
+  int64_t asset_cache_mb = 1024;                // TRYON_ASSET_CACHE_MB
+  int64_t solver_cache_mb = 2048;               // TRYON_SOLVER_CACHE_MB
+  int64_t max_vertices = 2'000'000;             // TRYON_MAX_VERTICES
+  int job_retention = 256;                      // TRYON_JOB_RETENTION (finished jobs kept)
+  int job_retention_seconds = 600;              // TRYON_JOB_RETENTION_SECONDS
+  int shutdown_grace_seconds = 30;              // TRYON_SHUTDOWN_GRACE_SECONDS
+  std::string log_level = "info";               // TRYON_LOG_LEVEL
 
   // One line per setting, for the start-up log.
   std::vector<std::string> Describe() const;

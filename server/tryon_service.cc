@@ -72,8 +72,8 @@ grpc::Status CheckTransfer(const v1::TransferJob& job, AssetStore& assets, Job::
                                 " poses; at most ", kMaxPoses, " per job"));
   }
   for (int i = 0; i < job.source_deformed_size(); ++i) {
-    if (auto s = CheckMesh(job.source_deformed(i), absl::StrCat("transfer.source_deformed[", i, "]"),
-                           assets, pinned);
+    if (auto s = CheckMesh(job.source_deformed(i),
+                           absl::StrCat("transfer.source_deformed[", i, "]"), assets, pinned);
         !s.ok()) {
       return s;
     }
@@ -297,14 +297,16 @@ grpc::Status TryonService::Admit(grpc::CallbackServerContext* context,
   }
   const int bits = request.output().position_quantization_bits();
   if (bits != 0 && (bits < 8 || bits > 30)) {
-    return Invalid(absl::StrCat("output.position_quantization_bits must be 0 (lossless) or 8..30, "
-                                "got ", bits));
+    return Invalid(
+        absl::StrCat("output.position_quantization_bits must be 0 (lossless) or 8..30, "
+                     "got ",
+                     bits));
   }
   if (request.timeout_ms() < 0) return Invalid("timeout_ms must be >= 0");
   if (request.client_tag().size() > 128) return Invalid("client_tag is over 128 bytes");
 
-  auto job = std::make_shared<Job>(NewJobId(), type, request,
-                                   Deadline(context, request.timeout_ms()));
+  auto job =
+      std::make_shared<Job>(NewJobId(), type, request, Deadline(context, request.timeout_ms()));
   job->PinAssets(std::move(pinned));
   grpc::Status admitted = pool_.TrySubmit(job, [&](int position) {
     *position_out = position;
@@ -328,8 +330,7 @@ grpc::ServerWriteReactor<v1::JobEvent>* TryonService::Run(grpc::CallbackServerCo
   grpc::Status status = Admit(context, *request, &job, &position);
   if (!status.ok()) {
     metrics_.RpcRejected("Run", StatusCodeName(status.error_code()));
-    spdlog::warn("Run refused {}: {}", StatusCodeName(status.error_code()),
-                 status.error_message());
+    spdlog::warn("Run refused {}: {}", StatusCodeName(status.error_code()), status.error_message());
     return new FailedStreamReactor(status);
   }
   return new EventStreamReactor(std::move(job), /*owns_job=*/true);
@@ -354,13 +355,18 @@ grpc::ServerUnaryReactor* TryonService::Submit(grpc::CallbackServerContext* cont
   return reactor;
 }
 
+grpc::Status TryonService::FindJob(const std::string& id, std::shared_ptr<Job>* job) const {
+  *job = registry_.Find(id);
+  if (*job != nullptr) return grpc::Status::OK;
+  return grpc::Status(grpc::StatusCode::NOT_FOUND,
+                      absl::StrCat("job '", id, "' is unknown (or expired)"));
+}
+
 grpc::ServerWriteReactor<v1::JobEvent>* TryonService::Watch(grpc::CallbackServerContext*,
                                                             const v1::WatchRequest* request) {
-  std::shared_ptr<Job> job = registry_.Find(request->job_id());
-  if (job == nullptr) {
-    return new FailedStreamReactor(
-        grpc::Status(grpc::StatusCode::NOT_FOUND,
-                     absl::StrCat("job '", request->job_id(), "' is unknown (or expired)")));
+  std::shared_ptr<Job> job;
+  if (grpc::Status found = FindJob(request->job_id(), &job); !found.ok()) {
+    return new FailedStreamReactor(found);
   }
   return new EventStreamReactor(std::move(job), /*owns_job=*/false);
 }
@@ -369,10 +375,9 @@ grpc::ServerUnaryReactor* TryonService::Get(grpc::CallbackServerContext* context
                                             const v1::GetRequest* request,
                                             v1::JobStatus* response) {
   auto* reactor = context->DefaultReactor();
-  std::shared_ptr<Job> job = registry_.Find(request->job_id());
-  if (job == nullptr) {
-    reactor->Finish(grpc::Status(grpc::StatusCode::NOT_FOUND,
-                                 absl::StrCat("job '", request->job_id(), "' is unknown (or expired)")));
+  std::shared_ptr<Job> job;
+  if (grpc::Status found = FindJob(request->job_id(), &job); !found.ok()) {
+    reactor->Finish(found);
     return reactor;
   }
   *response = job->Snapshot(!request->omit_meshes());
@@ -384,10 +389,9 @@ grpc::ServerUnaryReactor* TryonService::Cancel(grpc::CallbackServerContext* cont
                                                const v1::CancelRequest* request,
                                                v1::CancelResponse* response) {
   auto* reactor = context->DefaultReactor();
-  std::shared_ptr<Job> job = registry_.Find(request->job_id());
-  if (job == nullptr) {
-    reactor->Finish(grpc::Status(grpc::StatusCode::NOT_FOUND,
-                                 absl::StrCat("job '", request->job_id(), "' is unknown (or expired)")));
+  std::shared_ptr<Job> job;
+  if (grpc::Status found = FindJob(request->job_id(), &job); !found.ok()) {
+    reactor->Finish(found);
     return reactor;
   }
   spdlog::info("job {} cancel requested by {}", job->id(), context->peer());
@@ -397,8 +401,8 @@ grpc::ServerUnaryReactor* TryonService::Cancel(grpc::CallbackServerContext* cont
   return reactor;
 }
 
-grpc::ServerReadReactor<v1::AssetChunk>* TryonService::PutAsset(
-    grpc::CallbackServerContext*, v1::AssetRef* response) {
+grpc::ServerReadReactor<v1::AssetChunk>* TryonService::PutAsset(grpc::CallbackServerContext*,
+                                                                v1::AssetRef* response) {
   return new PutAssetReactor(limits_, assets_, metrics_, response);
 }
 

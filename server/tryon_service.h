@@ -32,8 +32,8 @@ class TryonService final : public v1::Tryon::CallbackService {
                                    v1::SubmitResponse* response) override;
   grpc::ServerWriteReactor<v1::JobEvent>* Watch(grpc::CallbackServerContext* context,
                                                 const v1::WatchRequest* request) override;
-  grpc::ServerUnaryReactor* Get(grpc::CallbackServerContext* context,
-                                const v1::GetRequest* request, v1::JobStatus* response) override;
+  grpc::ServerUnaryReactor* Get(grpc::CallbackServerContext* context, const v1::GetRequest* request,
+                                v1::JobStatus* response) override;
   grpc::ServerUnaryReactor* Cancel(grpc::CallbackServerContext* context,
                                    const v1::CancelRequest* request,
                                    v1::CancelResponse* response) override;
@@ -45,6 +45,8 @@ class TryonService final : public v1::Tryon::CallbackService {
   grpc::Status Admit(grpc::CallbackServerContext* context, const v1::JobRequest& request,
                      std::shared_ptr<Job>* job, int* position);
   std::string NewJobId();
+  // The registered job, or NOT_FOUND naming the id.
+  grpc::Status FindJob(const std::string& id, std::shared_ptr<Job>* job) const;
 
   const ServiceLimits limits_;
   WorkerPool& pool_;

@@ -24,9 +24,9 @@ grpc::Status WorkerPool::TrySubmit(std::shared_ptr<Job> job,
                           "replica");
     }
     if (static_cast<int>(queue_.size()) >= capacity_) {
-      return grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
-                          absl::StrCat("job queue is full (", capacity_,
-                                       " jobs waiting); back off and retry"));
+      return grpc::Status(
+          grpc::StatusCode::RESOURCE_EXHAUSTED,
+          absl::StrCat("job queue is full (", capacity_, " jobs waiting); back off and retry"));
     }
     on_admitted(static_cast<int>(queue_.size()));
     queue_.push_back(std::move(job));
@@ -54,8 +54,8 @@ bool WorkerPool::WaitIdle(std::chrono::steady_clock::time_point deadline) {
   std::unique_lock<std::mutex> lock(mu_);
   return idle_cv_.wait_until(lock, deadline, [this] {
     // Jobs cancelled while queued are finished already; they only wait to be dropped.
-    const bool queue_done = std::all_of(queue_.begin(), queue_.end(),
-                                        [](const auto& job) { return job->finished(); });
+    const bool queue_done =
+        std::all_of(queue_.begin(), queue_.end(), [](const auto& job) { return job->finished(); });
     return queue_done && running_.empty();
   });
 }

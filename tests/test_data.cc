@@ -11,8 +11,6 @@ std::string DataPath(const std::string& relative) {
   return (std::filesystem::path(root) / relative).string();
 }
 
-bool DataExists(const std::string& relative) {
-  return std::filesystem::exists(DataPath(relative));
-}
+bool DataExists(const std::string& relative) { return std::filesystem::exists(DataPath(relative)); }
 
 }  // namespace tryon::testing

@@ -54,8 +54,8 @@ absl::StatusOr<TransferJobOutput> RunTransferJob(const TransferJobInput& input,
     return absl::InvalidArgumentError("transfer needs at least one source_deformed mesh");
   }
   if (options.smoothing_iterations < 0 || options.smoothing_iterations > 1000) {
-    return absl::InvalidArgumentError(absl::StrCat("smoothing_iterations must be in [0, 1000], got ",
-                                                   options.smoothing_iterations));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "smoothing_iterations must be in [0, 1000], got ", options.smoothing_iterations));
   }
 
   RETURN_IF_ERROR(runner.Run("validate", [&](StageStats& stats) -> absl::Status {
@@ -117,17 +117,17 @@ absl::StatusOr<TransferJobOutput> RunTransferJob(const TransferJobInput& input,
     for (size_t i = 0; i < input.source_deformed.size(); ++i) {
       RETURN_IF_ERROR(runner.cancel().Check());
       ASSIGN_OR_RETURN(mesh::Positions solved,
-                       solver->ApplySameTopology(source_reference,
-                                                 input.source_deformed[i].positions,
-                                                 runner.cancel()));
+                       solver->ApplySameTopology(
+                           source_reference, input.source_deformed[i].positions, runner.cancel()));
       mesh::TriMesh result = input.target;  // keeps faces, UVs, labels, attributes, metadata
       result.name = input.source_deformed.size() == 1 ? "result" : absl::StrCat("result_", i);
       mean_motion += MeanDisplacement(solved, input.target.positions);
       result.positions = std::move(solved);
       result.normals.resize(0, 3);  // stale after the deformation
       output.results.push_back(std::move(result));
-      runner.observer().OnProgress(static_cast<double>(i + 1) / input.source_deformed.size(),
-                                   absl::StrCat("pose ", i + 1, " of ", input.source_deformed.size()));
+      runner.observer().OnProgress(
+          static_cast<double>(i + 1) / input.source_deformed.size(),
+          absl::StrCat("pose ", i + 1, " of ", input.source_deformed.size()));
     }
     stats.Set("poses", static_cast<double>(input.source_deformed.size()));
     output.quality.emplace_back("mean_vertex_motion",

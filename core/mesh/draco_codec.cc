@@ -3,10 +3,12 @@
 #include <algorithm>
 #include <cctype>
 #include <cstdint>
+#include <cstring>
 #include <map>
 #include <memory>
 #include <string>
 #include <string_view>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -355,6 +357,26 @@ bool ReadPoint(const draco::PointAttribute& att, uint32_t p, int n, T* out) {
   if (!att.is_mapping_identity() && p >= att.indices_map_size()) return false;
   const draco::AttributeValueIndex avi = att.mapped_index(draco::PointIndex(p));
   if (avi.value() >= att.size()) return false;
+  // Fast paths for the two layouts tryon writes (float32 values, int32 ids): a plain load.
+  // ConvertValue's generic per-component dispatch was 15% of decoding a 100k-triangle mesh.
+  if (n <= att.num_components()) {
+    const uint8_t* address = att.GetAddress(avi);
+    if constexpr (std::is_floating_point_v<T>) {
+      if (att.data_type() == draco::DT_FLOAT32) {
+        for (int c = 0; c < n; ++c) {
+          float value;
+          std::memcpy(&value, address + sizeof(float) * c, sizeof(float));
+          out[c] = static_cast<T>(value);
+        }
+        return true;
+      }
+    } else if constexpr (std::is_same_v<T, int32_t>) {
+      if (att.data_type() == draco::DT_INT32 && !att.normalized()) {
+        std::memcpy(out, address, sizeof(int32_t) * n);
+        return true;
+      }
+    }
+  }
   return att.ConvertValue<T>(avi, static_cast<int8_t>(n), out);
 }
 

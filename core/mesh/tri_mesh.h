@@ -2,12 +2,13 @@
 // TriMesh: the one mesh type of tryon. Plain data (libigl style: Eigen matrices in, Eigen out);
 // algorithms are free functions elsewhere that take a mesh plus options.
 
-#include <Eigen/Core>
-#include <Eigen/Geometry>  // cross products and rotations are used with meshes everywhere
 #include <cstdint>
 #include <map>
 #include <string>
 #include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>  // cross products and rotations are used with meshes everywhere
 
 namespace tryon::mesh {
 

@@ -17,8 +17,7 @@ absl::Status BadValue(const std::string& name, const std::string& value, const c
 
 void FlagParser::AddString(std::string name, std::string* value, std::string help,
                            std::string env) {
-  Add({name, std::move(help), std::move(env), *value, false, false,
-       [value](const std::string& v) {
+  Add({name, std::move(help), std::move(env), *value, false, false, [value](const std::string& v) {
          *value = v;
          return absl::OkStatus();
        }});
@@ -56,8 +55,7 @@ void FlagParser::AddBool(std::string name, bool* value, std::string help, std::s
        }});
 }
 
-void FlagParser::AddRepeated(std::string name, std::vector<std::string>* values,
-                             std::string help) {
+void FlagParser::AddRepeated(std::string name, std::vector<std::string>* values, std::string help) {
   Add({name, std::move(help), "", "", false, true, [values](const std::string& v) {
          values->push_back(v);
          return absl::OkStatus();

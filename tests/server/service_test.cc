@@ -7,10 +7,9 @@
 #include <cstdio>
 #include <thread>
 
+#include <Eigen/Geometry>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
-
-#include <Eigen/Geometry>
 
 #include "core/geometry/primitives.h"
 #include "grpc/health/v1/health.grpc.pb.h"
@@ -65,7 +64,8 @@ TEST(ServiceTest, TransferReproducesASimilarityOnAnotherShape) {
   const mesh::TriMesh target = OtherShape(32, 40);
   auto client = server.Client();
   grpc::Status status;
-  auto events = RunJob(client, TransferRequest(source, Mapped(source, Similarity(), t), target), &status);
+  auto events =
+      RunJob(client, TransferRequest(source, Mapped(source, Similarity(), t), target), &status);
   ASSERT_TRUE(status.ok()) << status.error_message();
 
   // Accepted first, each stage once in order, the result last.
@@ -77,7 +77,8 @@ TEST(ServiceTest, TransferReproducesASimilarityOnAnotherShape) {
     if (e.has_stage_finished()) stages.push_back(e.stage_finished().name());
     EXPECT_EQ(e.job_id(), events.front().job_id());
   }
-  EXPECT_THAT(stages, ::testing::ElementsAre("decode", "validate", "prepare", "transfer", "encode"));
+  EXPECT_THAT(stages,
+              ::testing::ElementsAre("decode", "validate", "prepare", "transfer", "encode"));
 
   const v1::JobResult& result = events.back().result();
   ASSERT_EQ(result.meshes_size(), 1);
@@ -90,8 +91,10 @@ TEST(ServiceTest, TransferReproducesASimilarityOnAnotherShape) {
   const mesh::TriMesh expected = Mapped(target, Similarity(), t);
   const Eigen::RowVector3d centroid_offset =
       solved->positions.colwise().mean() - expected.positions.colwise().mean();
-  const double max_error =
-      (solved->positions.rowwise() - centroid_offset - expected.positions).rowwise().norm().maxCoeff();
+  const double max_error = (solved->positions.rowwise() - centroid_offset - expected.positions)
+                               .rowwise()
+                               .norm()
+                               .maxCoeff();
   EXPECT_LT(max_error, 1e-3) << "mm";
 }
 
@@ -104,8 +107,8 @@ TEST(ServiceTest, SecondPoseOfTheSameTargetUsesTheCachedFactorization) {
   auto prepare_cache_hit = [&](double angle) {
     const Eigen::Matrix3d r = Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitZ()).toRotationMatrix();
     grpc::Status status;
-    auto events = RunJob(client, TransferRequest(source, Mapped(source, r, {0, 0, 0}), target),
-                         &status);
+    auto events =
+        RunJob(client, TransferRequest(source, Mapped(source, r, {0, 0, 0}), target), &status);
     EXPECT_TRUE(status.ok()) << status.error_message();
     for (const auto& e : events) {
       if (e.has_stage_finished() && e.stage_finished().name() == "prepare") {
@@ -233,8 +236,8 @@ TEST(ServiceTest, PutAssetReturnsTheSha256AndJobsCanNameIt) {
 TEST(ServiceTest, OversizedAssetChunkIsInvalidArgument) {
   TestServer server;
   ASSERT_TRUE(server.start_status().ok());
-  auto stub = v1::Tryon::NewStub(grpc::CreateChannel(server.address(),
-                                                     grpc::InsecureChannelCredentials()));
+  auto stub =
+      v1::Tryon::NewStub(grpc::CreateChannel(server.address(), grpc::InsecureChannelCredentials()));
   grpc::ClientContext context;
   context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
   v1::AssetRef ref;
@@ -306,8 +309,9 @@ TEST(ServiceTest, FullQueueIsResourceExhausted) {
   EXPECT_EQ(cancelled.state(), v1::JOB_STATE_CANCELLED);
   ASSERT_TRUE(client.Cancel(running.job_id(), &cancelled).ok());
   EXPECT_LT(MsUntilIdle(server.server()), 200);
-  EXPECT_THAT(server.server().metrics().Scrape(),
-              HasSubstr("tryon_rpc_rejected_total{code=\"RESOURCE_EXHAUSTED\",method=\"Submit\"} 1"));
+  EXPECT_THAT(
+      server.server().metrics().Scrape(),
+      HasSubstr("tryon_rpc_rejected_total{code=\"RESOURCE_EXHAUSTED\",method=\"Submit\"} 1"));
 }
 
 TEST(ServiceTest, CancelledJobFreesItsWorkerWithin200Ms) {
