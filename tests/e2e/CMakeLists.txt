@@ -37,3 +37,9 @@ foreach(name python_interop cli)
   set_tests_properties(e2e.${name} PROPERTIES LABELS e2e TIMEOUT 120
                        ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;PYTHONUNBUFFERED=1")
 endforeach()
+
+add_test(NAME e2e.health_probe
+         COMMAND ${TRYON_E2E_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/health_probe_test.py
+                 $<TARGET_FILE:tryon-server> $<TARGET_FILE:health_probe>)
+set_tests_properties(e2e.health_probe PROPERTIES LABELS e2e TIMEOUT 60
+                     ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;PYTHONUNBUFFERED=1")
