@@ -1,0 +1,358 @@
+#include "core/body/body_adaptation.h"
+
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+#include <limits>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "core/body/anthropometric_survey.h"
+#include "core/body/makehuman_template.h"
+#include "core/body/morph_target.h"
+#include "tests/test_data.h"
+
+namespace tryon::body {
+namespace {
+
+using ::testing::HasSubstr;
+
+// Mean of 4 sqrt(3) area / (sum of squared edge lengths) over the triangles: 1 for equilateral.
+double MeanTriangleQuality(const mesh::Positions& p, const mesh::Triangles& faces) {
+  double sum = 0.0;
+  for (int f = 0; f < faces.rows(); ++f) {
+    const Eigen::Vector3d a = p.row(faces(f, 0)), b = p.row(faces(f, 1)), c = p.row(faces(f, 2));
+    const double area = 0.5 * (b - a).cross(c - a).norm();
+    const double edges = (b - a).squaredNorm() + (c - b).squaredNorm() + (a - c).squaredNorm();
+    sum += edges > 0.0 ? 4.0 * std::sqrt(3.0) * area / edges : 0.0;
+  }
+  return sum / static_cast<double>(faces.rows());
+}
+
+// Triangles whose normal turned by more than 90 degrees from the template's.
+int FlippedTriangles(const mesh::Positions& reference, const mesh::Positions& p,
+                     const mesh::Triangles& faces) {
+  int flipped = 0;
+  for (int f = 0; f < faces.rows(); ++f) {
+    auto normal = [&](const mesh::Positions& q) {
+      const Eigen::Vector3d a = q.row(faces(f, 0)), b = q.row(faces(f, 1)), c = q.row(faces(f, 2));
+      return Eigen::Vector3d((b - a).cross(c - a));
+    };
+    if (normal(reference).dot(normal(p)) <= 0.0) ++flipped;
+  }
+  return flipped;
+}
+
+// The MakeHuman base body morphed by its young-female target (base.obj indices, decimetres), with
+// the skeleton carried along.
+absl::StatusOr<BodyTemplate> FemaleTemplate(const BodyTemplate& base) {
+  auto target = ReadMorphTarget(
+      testing::DataPath("makehuman/targets/macrodetails/caucasian-female-young.target"));
+  if (!target.ok()) return target.status();
+  std::vector<int> body_vertex(20000, -1);
+  for (size_t v = 0; v < base.original_vertex_index.size(); ++v) {
+    body_vertex.at(base.original_vertex_index[v]) = static_cast<int>(v);
+  }
+  mesh::Positions p = base.mesh.positions;
+  for (const MorphOffset& o : target->offsets) {
+    const int v = o.vertex < static_cast<int>(body_vertex.size()) ? body_vertex[o.vertex] : -1;
+    if (v >= 0) p.row(v) += 100.0 * o.offset.transpose();
+  }
+  return DeformTemplate(base, p);
+}
+
+class BodyAdaptationTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    if (!testing::DataExists("makehuman/base.obj") ||
+        !testing::DataExists("makehuman/targets/macrodetails/caucasian-female-young.target")) {
+      return;
+    }
+    auto base = LoadMakeHumanTemplate(testing::DataPath("makehuman"));
+    ASSERT_TRUE(base.ok()) << base.status();
+    base_ = new BodyTemplate(*std::move(base));
+    auto female = FemaleTemplate(*base_);
+    ASSERT_TRUE(female.ok()) << female.status();
+    female_ = new BodyTemplate(*std::move(female));
+    auto adapter = BodyAdapter::Prepare(*female_);
+    ASSERT_TRUE(adapter.ok()) << adapter.status();
+    adapter_ = new std::shared_ptr<const BodyAdapter>(*std::move(adapter));
+  }
+  static void TearDownTestSuite() {
+    delete adapter_;
+    delete female_;
+    delete base_;
+    adapter_ = nullptr;
+    female_ = nullptr;
+    base_ = nullptr;
+  }
+  void SetUp() override {
+    TRYON_REQUIRE_DATA("makehuman/base.obj");
+    TRYON_REQUIRE_DATA("makehuman/targets/macrodetails/caucasian-female-young.target");
+    ASSERT_NE(adapter_, nullptr);
+  }
+  const BodyAdapter& adapter() const { return **adapter_; }
+  const MeasurementDefinition& Definition(const std::string& name) const {
+    return adapter().measurements().definitions[adapter().measurements().Find(name)];
+  }
+
+  static BodyTemplate* base_;
+  static BodyTemplate* female_;
+  static std::shared_ptr<const BodyAdapter>* adapter_;
+};
+BodyTemplate* BodyAdaptationTest::base_ = nullptr;
+BodyTemplate* BodyAdaptationTest::female_ = nullptr;
+std::shared_ptr<const BodyAdapter>* BodyAdaptationTest::adapter_ = nullptr;
+
+TEST_F(BodyAdaptationTest, BindingReproducesAndCarriesTheSkeleton) {
+  auto binding = SkeletonBinding::Create(*base_);
+  ASSERT_TRUE(binding.ok()) << binding.status();
+  EXPECT_EQ(binding->num_bound_joints(), 236);  // MakeHuman's joints on helper cubes
+  auto same = binding->Apply(base_->mesh.positions);
+  ASSERT_TRUE(same.ok()) << same.status();
+  ASSERT_EQ(same->num_joints(), base_->skeleton.num_joints());
+  for (int j = 0; j < same->num_joints(); ++j) {
+    EXPECT_LT((same->joint(j).position - base_->skeleton.joint(j).position).norm(), 1e-9)
+        << same->joint(j).name;
+  }
+  // A similarity map of the body moves every bound (fixed) joint by the same map.
+  mesh::Positions moved = base_->mesh.positions;
+  const Eigen::Vector3d shift(40.0, -25.0, 10.0);
+  for (int v = 0; v < moved.rows(); ++v) moved.row(v) = 1.2 * moved.row(v) + shift.transpose();
+  auto carried = binding->Apply(moved);
+  ASSERT_TRUE(carried.ok());
+  for (int j = 0; j < carried->num_joints(); ++j) {
+    if (!base_->skeleton.joint(j).fixed()) continue;
+    const Eigen::Vector3d expected = 1.2 * base_->skeleton.joint(j).position + shift;
+    EXPECT_LT((carried->joint(j).position - expected).norm(), 1e-6) << carried->joint(j).name;
+  }
+  // The result is consistent: recomputing the joints from the body changes nothing.
+  Skeleton again = *carried;
+  ASSERT_TRUE(again.UpdateJoints(moved).ok());
+  for (int b = 0; b < again.num_bones(); ++b) {
+    EXPECT_LT((again.bone(b).head - carried->bone(b).head).norm(), 1e-9);
+  }
+  EXPECT_EQ(binding->Apply(mesh::Positions(5, 3)).status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
+TEST_F(BodyAdaptationTest, FemaleMorphCarriesTheFixedJoints) {
+  // Without the binding the knee (a fixed joint) would stay where the base body has it; carried,
+  // it sits inside the female body's knee, near the centre of the knee's cross-section.
+  const MeasurementDefinition& knee = Definition("lowerthighcircumference");
+  const Skeleton& s = female_->skeleton;
+  const Eigen::Vector3d joint = s.bone(s.FindBone("upperleg02.L")).tail;
+  const GirthInstance& ring = knee.girths[0].side == "left" ? knee.girths[0] : knee.girths[1];
+  const Eigen::Vector3d center = ring.center.Evaluate(female_->mesh.positions);
+  EXPECT_LT((joint - center).norm(), 0.6 * knee.template_value / (2.0 * M_PI));
+  EXPECT_GT((joint - base_->skeleton.bone(s.FindBone("upperleg02.L")).tail).norm(), 5.0);
+}
+
+TEST_F(BodyAdaptationTest, NoTargetsGiveTheTemplate) {
+  auto result = adapter().Adapt({});
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_LT((result->positions - female_->mesh.positions).cwiseAbs().maxCoeff(), 1e-6);
+  EXPECT_EQ(result->measured.size(), adapter().measurements().definitions.size());
+  EXPECT_EQ(result->abduction[0], 0.0);
+}
+
+TEST_F(BodyAdaptationTest, AdaptsTwentySurveySubjects) {
+  TRYON_REQUIRE_DATA("ansur2/ANSUR_II_FEMALE_train.csv");
+  auto table = ReadAnsurCsv(testing::DataPath("ansur2/ANSUR_II_FEMALE_train.csv"), Gender::kFemale);
+  ASSERT_TRUE(table.ok()) << table.status();
+  ASSERT_GE(table->num_subjects(), 20);
+  const std::vector<std::string> names = adapter().AcceptedNames();
+  ASSERT_EQ(names.size(), 20u);
+  const mesh::Triangles& faces = female_->mesh.faces;
+  const double template_quality = MeanTriangleQuality(female_->mesh.positions, faces);
+  double worst_girth = 0.0, worst_length = 0.0, sum_girth = 0.0, sum_length = 0.0;
+  double worst_quality_change = 0.0, max_abduction = 0.0;
+  int girths = 0, lengths = 0, max_iterations = 0;
+  for (int row = 0; row < 20; ++row) {
+    MeasurementMap targets;
+    for (const std::string& name : names) {
+      const int column = table->ColumnIndex(name);
+      if (column >= 0) targets[name] = table->values(row, column);
+    }
+    ASSERT_EQ(targets.size(), 19u);  // every accepted name but tryon's own underbust girth
+    auto result = adapter().Adapt(targets);
+    ASSERT_TRUE(result.ok()) << "subject " << row << ": " << result.status();
+    for (const auto& [name, value] : targets) {
+      const double error = std::abs(result->measured.at(name) - value);
+      if (Definition(name).kind == MeasurementKind::kGirth) {
+        EXPECT_LE(error, 5.0) << "subject " << row << " " << name;
+        worst_girth = std::max(worst_girth, error);
+        sum_girth += error;
+        ++girths;
+      } else {
+        EXPECT_LE(error, 3.0) << "subject " << row << " " << name;
+        worst_length = std::max(worst_length, error);
+        sum_length += error;
+        ++lengths;
+      }
+    }
+    EXPECT_EQ(FlippedTriangles(female_->mesh.positions, result->positions, faces), 0)
+        << "subject " << row;
+    const double quality = MeanTriangleQuality(result->positions, faces);
+    EXPECT_NEAR(quality, template_quality, 0.3 * template_quality) << "subject " << row;
+    worst_quality_change =
+        std::max(worst_quality_change, std::abs(quality - template_quality) / template_quality);
+    max_iterations = std::max(max_iterations, result->iterations);
+    max_abduction = std::max({max_abduction, result->abduction[0], result->abduction[1]});
+    // The skeleton is the one of the adapted body.
+    Skeleton check = result->skeleton;
+    ASSERT_TRUE(check.UpdateJoints(result->positions).ok());
+    EXPECT_LT((check.bone(0).head - result->skeleton.bone(0).head).norm(), 1e-9);
+  }
+  // What the loop reaches (its tolerances are 0.5 mm for girths and 0.3 mm for lengths): well
+  // inside the 5 mm / 3 mm.
+  EXPECT_LE(worst_girth, 1.0);
+  EXPECT_LE(worst_length, 1.0);
+  EXPECT_LE(worst_quality_change, 0.05);
+  std::cout << "  20 subjects: girth error mean " << sum_girth / girths << " max " << worst_girth
+            << " mm; length error mean " << sum_length / lengths << " max " << worst_length
+            << " mm; triangle quality within " << 100.0 * worst_quality_change
+            << "% of the template's " << template_quality << "; at most " << max_iterations
+            << " correction rounds; limbs turned out by at most " << max_abduction << " rad\n";
+  EXPECT_LE(max_abduction, 0.12 + 1e-9);
+}
+
+TEST_F(BodyAdaptationTest, AdaptsTheBaseTemplateToMaleSubjects) {
+  TRYON_REQUIRE_DATA("ansur2/ANSUR_II_MALE_train.csv");
+  auto table = ReadAnsurCsv(testing::DataPath("ansur2/ANSUR_II_MALE_train.csv"), Gender::kMale);
+  ASSERT_TRUE(table.ok()) << table.status();
+  auto base_adapter = BodyAdapter::Prepare(*base_);
+  ASSERT_TRUE(base_adapter.ok()) << base_adapter.status();
+  for (int row = 0; row < 3; ++row) {
+    MeasurementMap targets;
+    for (const std::string& name : (*base_adapter)->AcceptedNames()) {
+      const int column = table->ColumnIndex(name);
+      if (column >= 0) targets[name] = table->values(row, column);
+    }
+    auto result = (*base_adapter)->Adapt(targets);
+    ASSERT_TRUE(result.ok()) << result.status();
+    for (const auto& [name, value] : targets) {
+      EXPECT_NEAR(result->measured.at(name), value, 1.0) << "subject " << row << " " << name;
+    }
+    EXPECT_EQ(FlippedTriangles(base_->mesh.positions, result->positions, base_->mesh.faces), 0);
+  }
+}
+
+TEST_F(BodyAdaptationTest, ConcurrentRequestsGiveTheSerialResults) {
+  const std::vector<MeasurementMap> requests = {
+      {{"stature", 1700.0}, {"waistcircumference", 900.0}},
+      {{"chestcircumference", 950.0}, {"bicepscircumferenceflexed", 300.0}},
+      {{"crotchheight", 700.0}, {"thighcircumference", 600.0}},
+      {{"neckcircumference", 320.0}, {"biacromialbreadth", 360.0}}};
+  std::vector<mesh::Positions> serial;
+  for (const MeasurementMap& r : requests) {
+    auto result = adapter().Adapt(r);
+    ASSERT_TRUE(result.ok()) << result.status();
+    serial.push_back(result->positions);
+  }
+  std::vector<mesh::Positions> parallel(requests.size());
+  std::vector<std::thread> threads;
+  for (size_t i = 0; i < requests.size(); ++i) {
+    threads.emplace_back([&, i] {
+      auto result = adapter().Adapt(requests[i]);
+      if (result.ok()) parallel[i] = result->positions;
+    });
+  }
+  for (std::thread& t : threads) t.join();
+  for (size_t i = 0; i < requests.size(); ++i) {
+    ASSERT_EQ(parallel[i].rows(), serial[i].rows()) << i;
+    EXPECT_EQ((parallel[i] - serial[i]).cwiseAbs().maxCoeff(), 0.0) << i;
+  }
+}
+
+TEST_F(BodyAdaptationTest, SkeletonFollowsTheBody) {
+  MeasurementMap targets = {
+      {"stature", 1750.0}, {"shoulderelbowlength", 330.0}, {"thighcircumference", 650.0}};
+  auto result = adapter().Adapt(targets);
+  ASSERT_TRUE(result.ok()) << result.status();
+  const Skeleton& s = result->skeleton;
+  // The knee joint stays in the knee, the elbow joint is further from the shoulder joint.
+  const MeasurementDefinition& knee = Definition("lowerthighcircumference");
+  const GirthInstance& ring = knee.girths[0].side == "left" ? knee.girths[0] : knee.girths[1];
+  const Eigen::Vector3d center = ring.center.Evaluate(result->positions);
+  EXPECT_LT((s.bone(s.FindBone("upperleg02.L")).tail - center).norm(),
+            0.6 * result->measured.at("lowerthighcircumference") / (2.0 * M_PI));
+  const Skeleton& t = female_->skeleton;
+  auto upper_arm = [](const Skeleton& k) {
+    return (k.bone(k.FindBone("upperarm02.L")).tail - k.bone(k.FindBone("upperarm01.L")).head)
+        .norm();
+  };
+  EXPECT_GT(upper_arm(s), 1.2 * upper_arm(t));
+  // Taller: the head joint rises with the body.
+  EXPECT_GT(
+      s.bone(s.FindBone("head")).head.y() - result->positions.col(1).minCoeff(),
+      t.bone(t.FindBone("head")).head.y() - female_->mesh.positions.col(1).minCoeff() + 100.0);
+}
+
+TEST_F(BodyAdaptationTest, StatureAloneScalesTheHeightChain) {
+  const double stature = 1700.0;
+  auto result = adapter().Adapt({{"stature", stature}});
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_NEAR(result->measured.at("stature"), stature, 0.5);
+  // The chain heights keep the template's proportions; girths stay (nothing asked).
+  const double ratio = stature / Definition("stature").template_value;
+  for (const char* name : {"crotchheight", "tibialheight", "cervicaleheight"}) {
+    EXPECT_NEAR(result->measured.at(name), ratio * Definition(name).template_value, 2.0) << name;
+  }
+  EXPECT_NEAR(result->measured.at("waistcircumference"),
+              Definition("waistcircumference").template_value, 3.0);
+}
+
+TEST_F(BodyAdaptationTest, GirthAloneKeepsTheLengths) {
+  auto result = adapter().Adapt({{"waistcircumference", 850.0}});
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_NEAR(result->measured.at("waistcircumference"), 850.0, 0.5);
+  EXPECT_NEAR(result->measured.at("stature"), Definition("stature").template_value, 1.0);
+  EXPECT_EQ(FlippedTriangles(female_->mesh.positions, result->positions, female_->mesh.faces), 0);
+}
+
+TEST_F(BodyAdaptationTest, RejectsBadTargets) {
+  auto check = [&](const MeasurementMap& targets, const std::string& expected) {
+    auto result = adapter().Adapt(targets);
+    EXPECT_EQ(result.status().code(), absl::StatusCode::kInvalidArgument) << expected;
+    EXPECT_THAT(result.status().message(), HasSubstr(expected));
+  };
+  check({{"waistcircumference", -800.0}}, "waistcircumference");
+  check({{"waistcircumference", 0.0}}, "positive");
+  check({{"stature", std::numeric_limits<double>::quiet_NaN()}}, "stature");
+  check({{"stature", 16500.0}}, "outside the range");  // centimetres typed as millimetres x10
+  check({{"wristcircumference", 15.5}}, "outside the range");  // centimetres
+  check({{"waist", 800.0}}, "unknown measurement 'waist'");
+  check({{"weightkg", 60.0}}, "unknown measurement 'weightkg'");
+  check({{"thighlength", 300.0}}, "derived");
+  check({{"stature", 1600.0}, {"crotchheight", 1650.0}}, "must be above");
+  check({{"tibialheight", 500.0}, {"crotchheight", 480.0}}, "crotchheight");
+}
+
+TEST_F(BodyAdaptationTest, StopsWhenCancelled) {
+  jobs::CancelToken token;
+  token.Cancel();
+  EXPECT_EQ(adapter().Adapt({{"stature", 1700.0}}, token).status().code(),
+            absl::StatusCode::kCancelled);
+  EXPECT_EQ(BodyAdapter::Prepare(*female_, {}, token).status().code(),
+            absl::StatusCode::kCancelled);
+}
+
+TEST_F(BodyAdaptationTest, PrepareRejectsATemplateWithoutWeights) {
+  BodyTemplate broken = *base_;
+  broken.weights = SkinWeights();
+  auto adapter = BodyAdapter::Prepare(broken);
+  EXPECT_EQ(adapter.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(adapter.status().message(), HasSubstr("weights"));
+  BodyAdapterOptions bad;
+  bad.max_ratio = 0.1;
+  EXPECT_EQ(BodyAdapter::Prepare(*base_, bad).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace tryon::body
