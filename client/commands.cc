@@ -15,6 +15,8 @@
 #include "client/mesh_files.h"
 #include "client/server_process.h"
 #include "client/tryon_client.h"
+#include "core/body/makehuman_template.h"
+#include "core/body/template_file.h"
 #include "core/mesh/draco_codec.h"
 #include "core/util/flag_parser.h"
 #include "grpc/health/v1/health.grpc.pb.h"
@@ -117,6 +119,17 @@ std::string StatsText(const google::protobuf::Map<std::string, double>& stats) {
   return out;
 }
 
+// One line per measurement: value, where it came from, its uncertainty, what the body measures.
+void PrintMeasurements(const google::protobuf::RepeatedPtrField<v1::MeasurementValue>& rows) {
+  std::cout << absl::StrFormat("  %-34s %10s  %-9s %8s %10s\n", "measurement", "value", "source",
+                               "+-sd", "measured");
+  for (const v1::MeasurementValue& m : rows) {
+    std::cout << absl::StrFormat("  %-34s %10.1f  %-9s %8s %10s\n", m.name(), m.value(), m.source(),
+                                 m.source() == "given" ? "" : absl::StrFormat("%.1f", m.stddev()),
+                                 m.has_measured() ? absl::StrFormat("%.1f", m.measured()) : "");
+  }
+}
+
 void PrintEvent(const v1::JobEvent& event) {
   if (event.has_accepted()) {
     std::cout << "job " << event.job_id() << " accepted (queue position "
@@ -132,6 +145,7 @@ void PrintEvent(const v1::JobEvent& event) {
                                  event.progress().message());
   } else if (event.has_result()) {
     const v1::JobResult& r = event.result();
+    if (r.measurements_size() > 0) PrintMeasurements(r.measurements());
     std::cout << "  result: " << r.meshes_size() << " mesh(es);" << StatsText(r.quality()) << "\n"
               << absl::StrFormat("  total: queue %.2f ms, run %.2f ms\n", r.queue_ms(), r.run_ms());
   } else if (event.has_error()) {
@@ -381,6 +395,86 @@ int ConvertCommand(const Args& args) {
   if (absl::Status s = SaveMesh(*mesh, positional[1], options); !s.ok()) return Fail(s);
   std::cout << "wrote " << positional[1] << " (" << mesh->num_vertices() << " vertices, "
             << mesh->num_faces() << " faces)\n";
+  return kOk;
+}
+
+int PredictCommand(const Args& args_in) {
+  Args args = args_in;
+  ConnectionOptions connection;
+  connection.timeout = std::chrono::seconds(10);
+  const std::string usage =
+      "usage: tryon predict --gender female|male --measure NAME=MM [--measure ...] "
+      "[--method gaussian|svd] [--format text|json]\n"
+      "Predicts every ANSUR II measurement from the ones given (names are ANSUR II columns, mm;\n"
+      "weightkg in kg), each with its source (given or predicted) and uncertainty (conditional\n"
+      "standard deviation). Answered at once by the server, without the job queue.\n"
+      "  e.g. tryon predict --gender female --measure stature=1650 --measure weightkg=62";
+  if (absl::Status s = ExtractConnection(args, &connection); !s.ok()) return Usage(s, usage);
+  std::string gender, method, format = "text";
+  std::vector<std::string> measures;
+  util::FlagParser p(usage);
+  p.AddString("gender", &gender, "female or male");
+  p.AddRepeated("measure", &measures, "NAME=VALUE, an ANSUR II column name");
+  p.AddString("method", &method, "gaussian (default) or svd (the paper's method)");
+  p.AddString("format", &format, "text or json");
+  if (absl::Status s = p.Parse(args); !s.ok()) return Usage(s, p.Help());
+  if (p.help_requested()) {
+    std::cout << p.Help();
+    return kOk;
+  }
+  if (format != "text" && format != "json") {
+    return Usage(absl::InvalidArgumentError("--format is text or json"), p.Help());
+  }
+  v1::PredictRequest request;
+  request.set_gender(gender);
+  request.set_method(method);
+  if (absl::Status s = ParseMeasures(measures, request.mutable_measurements()); !s.ok()) {
+    return Usage(s, p.Help());
+  }
+  auto stub = v1::Tryon::NewStub(MakeChannel(connection));
+  grpc::ClientContext context;
+  context.set_deadline(std::chrono::system_clock::now() + connection.timeout);
+  v1::PredictResponse response;
+  grpc::Status status = stub->Predict(&context, request, &response);
+  if (!status.ok()) return Fail(status);
+  if (format == "json") {
+    std::string json;
+    google::protobuf::util::JsonPrintOptions options;
+    options.always_print_primitive_fields = true;
+    (void)google::protobuf::util::MessageToJsonString(response, &json, options);
+    std::cout << json << "\n";
+  } else {
+    std::cout << "method: " << response.method() << "\n";
+    PrintMeasurements(response.measurements());
+  }
+  return kOk;
+}
+
+int TemplateCommand(const Args& args) {
+  const std::string usage =
+      "usage: tryon template import-makehuman MAKEHUMAN_DIR -o FILE.drc\n"
+      "Writes tryon's template file (body mesh in mm, skeleton, skin weights) from MakeHuman's\n"
+      "base.obj, default.mhskel and default_weights.mhw. Put it in the directory you pass to\n"
+      "tryon-server --templates; jobs name it by its file name.";
+  std::string output;
+  util::FlagParser p(usage);
+  p.AddString("output", &output, "template file to write (.drc)");
+  p.Alias("o", "output");
+  std::vector<std::string> positional;
+  if (absl::Status s = p.Parse(args, &positional); !s.ok()) return Usage(s, p.Help());
+  if (p.help_requested()) {
+    std::cout << p.Help();
+    return kOk;
+  }
+  if (positional.size() != 2 || positional[0] != "import-makehuman" || output.empty()) {
+    return Usage(absl::InvalidArgumentError("give import-makehuman MAKEHUMAN_DIR -o FILE.drc"),
+                 p.Help());
+  }
+  auto body = body::LoadMakeHumanTemplate(positional[1]);
+  if (!body.ok()) return Fail(body.status());
+  if (absl::Status s = body::WriteTemplateFile(*body, output); !s.ok()) return Fail(s);
+  std::cout << "wrote " << output << " (" << body->mesh.num_vertices() << " vertices, "
+            << body->skeleton.num_bones() << " bones)\n";
   return kOk;
 }
 

@@ -19,6 +19,8 @@ int PutCommand(const Args& args);
 int HealthCommand(const Args& args);
 int ConvertCommand(const Args& args);
 int BenchCommand(const Args& args);
+int PredictCommand(const Args& args);
+int TemplateCommand(const Args& args);
 int DemoCommand(const Args& args);
 
 }  // namespace tryon::client

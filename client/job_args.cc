@@ -107,29 +107,29 @@ absl::StatusOr<JobArgs> ParseTransfer(const std::vector<std::string>& rest) {
 
 absl::StatusOr<JobArgs> ParseAdaptBody(const std::vector<std::string>& rest) {
   JobArgs args;
-  std::string gender, template_name;
+  std::string gender, template_name, pose_file;
   std::vector<std::string> measures;
-  int bits = 0;
+  int bits = 0, frame = 0;
   int64_t timeout_ms = 0;
   std::string tag;
   util::FlagParser p(kAdaptUsage);
   p.AddString("gender", &gender, "female or male");
   p.AddString("template", &template_name, "template name (default: the server's first)");
   p.AddRepeated("measure", &measures, "NAME=MILLIMETRES, an ANSUR II column name");
+  p.AddString("pose", &pose_file, "BVH file to pose the body with");
+  p.AddInt("frame", &frame, "frame of the BVH file (0-based)");
   AddCommon(p, args, &bits, &timeout_ms, &tag);
   if (absl::Status s = p.Parse(rest); !s.ok()) return s;
   if (p.help_requested()) return absl::NotFoundError(p.Help());
   v1::AdaptBodyJob* job = args.request.mutable_adapt_body();
   job->set_gender(gender);
   job->set_template_name(template_name);
-  for (const std::string& m : measures) {
-    const size_t eq = m.find('=');
-    double value = 0;
-    if (eq == std::string::npos || !absl::SimpleAtod(m.substr(eq + 1), &value)) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("--measure '", m, "' is not NAME=MILLIMETRES"));
-    }
-    (*job->mutable_measurements())[m.substr(0, eq)] = value;
+  if (absl::Status s = ParseMeasures(measures, job->mutable_measurements()); !s.ok()) return s;
+  if (!pose_file.empty()) {
+    auto bvh = ReadFileBytes(pose_file);
+    if (!bvh.ok()) return bvh.status();
+    job->mutable_pose()->mutable_bvh()->set_bvh(*std::move(bvh));
+    job->mutable_pose()->mutable_bvh()->set_frame(frame);
   }
   ApplyCommon(args, bits, timeout_ms, tag);
   return args;
@@ -170,6 +170,20 @@ absl::StatusOr<JobArgs> ParseJobArgs(const std::vector<std::string>& args) {
   if (args[0] == "fit") return ParseFit(rest);
   return absl::InvalidArgumentError(
       absl::StrCat("unknown job type '", args[0], "' (transfer, adapt-body or fit)"));
+}
+
+absl::Status ParseMeasures(const std::vector<std::string>& flags,
+                           google::protobuf::Map<std::string, double>* out) {
+  for (const std::string& m : flags) {
+    const size_t eq = m.find('=');
+    double value = 0;
+    if (eq == 0 || eq == std::string::npos || !absl::SimpleAtod(m.substr(eq + 1), &value)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("--measure '", m, "' is not NAME=VALUE (e.g. stature=1650)"));
+    }
+    (*out)[m.substr(0, eq)] = value;
+  }
+  return absl::OkStatus();
 }
 
 std::string JobArgsHelp() {

@@ -23,4 +23,8 @@ absl::StatusOr<JobArgs> ParseJobArgs(const std::vector<std::string>& args);
 
 std::string JobArgsHelp();
 
+// `--measure NAME=VALUE` flags into a proto map (adapt-body and predict share them).
+absl::Status ParseMeasures(const std::vector<std::string>& flags,
+                           google::protobuf::Map<std::string, double>* out);
+
 }  // namespace tryon::client

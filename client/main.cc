@@ -20,11 +20,13 @@ constexpr char kHelp[] =
     "  get JOB_ID            a job's state, timings and result (-o writes the result meshes)\n"
     "  cancel JOB_ID         cancel a queued or running job\n"
     "  put FILE              upload a mesh once; jobs then name it as asset:SHA256\n"
+    "  predict [flags]       body measurements from a few known ones (ANSUR II), at once\n"
     "Operations:\n"
     "  health                the server's grpc.health.v1 status\n"
     "  bench [flags] JOB ... load test (ghz-style: -c -n -z --rps --connections --format json)\n"
     "Files:\n"
     "  convert IN OUT        OBJ <-> Draco (.obj, .drc), keeping vertex order\n"
+    "  template import-makehuman DIR -o FILE.drc   a body template for tryon-server --templates\n"
     "  demo                  start a local server, run a real transfer on sample meshes it makes,\n"
     "                        write the results, stop the server\n"
     "\n"
@@ -44,7 +46,7 @@ int main(int argc, char** argv) {
       {"run", RunCommand},       {"submit", SubmitCommand},   {"watch", WatchCommand},
       {"get", GetCommand},       {"cancel", CancelCommand},   {"put", PutCommand},
       {"health", HealthCommand}, {"convert", ConvertCommand}, {"bench", BenchCommand},
-      {"demo", DemoCommand},
+      {"demo", DemoCommand},     {"predict", PredictCommand}, {"template", TemplateCommand},
   };
   if (argc < 2 || std::strcmp(argv[1], "--help") == 0 || std::strcmp(argv[1], "-h") == 0 ||
       std::strcmp(argv[1], "help") == 0) {

@@ -1,6 +1,7 @@
 # tryon_server_lib: the gRPC service (moves bytes, validates, queues, reports); main is separate
 # so the end-to-end tests can run a real server in process.
 add_library(tryon_server_lib STATIC
+  body_models.cc
   job.cc
   job_executor.cc
   job_registry.cc

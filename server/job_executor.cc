@@ -3,6 +3,8 @@
 #include <spdlog/spdlog.h>
 
 #include "absl/strings/str_cat.h"
+#include "core/body/template_file.h"
+#include "core/jobs/adapt_body_job.h"
 #include "core/mesh/draco_codec.h"
 #include "core/status_macros.h"
 #include "server/status_convert.h"
@@ -67,7 +69,8 @@ void JobExecutor::Execute(const std::shared_ptr<Job>& job) {
   v1::JobResult result;
   grpc::Status status;
   try {
-    status = RunTransfer(*job, runner, &result);
+    status = job->request().has_adapt_body() ? RunAdaptBody(*job, runner, &result)
+                                             : RunTransfer(*job, runner, &result);
   } catch (const std::bad_alloc&) {
     status = grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
                           "out of memory while running the job; send smaller meshes");
@@ -158,6 +161,67 @@ grpc::Status JobExecutor::RunTransfer(Job& job, jobs::StageRunner& runner, v1::J
     return absl::OkStatus();
   });
   if (!encoded.ok()) return ToGrpcStatus(encoded);
+  for (const auto& [key, value] : output->quality) (*result->mutable_quality())[key] = value;
+  return grpc::Status::OK;
+}
+
+}  // namespace tryon::server
+
+namespace tryon::server {
+
+grpc::Status JobExecutor::RunAdaptBody(Job& job, jobs::StageRunner& runner, v1::JobResult* result) {
+  const v1::AdaptBodyJob& request = job.request().adapt_body();
+  std::shared_ptr<const body::BodyAdapter> adapter;
+  absl::Status prepared = runner.Run("prepare", [&](jobs::StageStats& stats) -> absl::Status {
+    bool prepared_now = false;
+    auto found = body_models_.Adapter(request.template_name(), runner.cancel(), &prepared_now);
+    if (!found.ok()) return found.status();
+    adapter = *std::move(found);
+    stats.Set("cache_hit", prepared_now ? 0 : 1);
+    stats.Set("vertices", adapter->body_template().mesh.num_vertices());
+    return absl::OkStatus();
+  });
+  if (!prepared.ok()) return ToGrpcStatus(prepared);
+
+  jobs::AdaptBodyJobInput input;
+  input.gender = request.gender();
+  for (const auto& [name, value] : request.measurements()) input.measurements[name] = value;
+  if (request.pose().has_bvh()) {
+    input.pose.kind = jobs::BodyPoseRequest::Kind::kBvhFrame;
+    input.pose.bvh_text = request.pose().bvh().bvh();
+    input.pose.frame = request.pose().bvh().frame();
+  } else if (request.pose().has_rotations()) {
+    input.pose.kind = jobs::BodyPoseRequest::Kind::kBoneRotations;
+    for (const auto& [bone, q] : request.pose().rotations().rotations()) {
+      input.pose.rotations[bone] = Eigen::Quaterniond(q.w(), q.x(), q.y(), q.z());
+    }
+  }
+  auto predictor = body_models_.Predictor("");
+  if (!predictor.ok()) return ToGrpcStatus(predictor.status());
+  auto output = jobs::RunAdaptBodyJob(input, *adapter, *predictor, runner);
+  if (!output.ok()) return ToGrpcStatus(output.status());
+
+  absl::Status encoded = runner.Run("encode", [&](jobs::StageStats& stats) -> absl::Status {
+    // The template format: mesh, skin weights and skeleton travel together.
+    auto bytes = body::EncodeTemplate(output->body);
+    if (!bytes.ok()) return bytes.status();
+    v1::MeshOutput* out = result->add_meshes();
+    out->set_name("body");
+    out->set_num_vertices(output->body.mesh.num_vertices());
+    out->set_num_faces(output->body.mesh.num_faces());
+    stats.Set("bytes", static_cast<double>(bytes->size()));
+    out->set_draco(*std::move(bytes));
+    return absl::OkStatus();
+  });
+  if (!encoded.ok()) return ToGrpcStatus(encoded);
+  for (const jobs::MeasurementRow& row : output->table) {
+    v1::MeasurementValue* m = result->add_measurements();
+    m->set_name(row.name);
+    m->set_value(row.value);
+    m->set_source(row.given ? "given" : "predicted");
+    m->set_stddev(row.stddev);
+    if (row.measured) m->set_measured(*row.measured);
+  }
   for (const auto& [key, value] : output->quality) (*result->mutable_quality())[key] = value;
   return grpc::Status::OK;
 }

@@ -9,6 +9,7 @@
 #include "core/mesh/tri_mesh.h"
 #include "core/mesh/validate.h"
 #include "core/util/lru_cache.h"
+#include "server/body_models.h"
 #include "server/job.h"
 #include "server/metrics.h"
 #include "server/request_meshes.h"
@@ -18,22 +19,25 @@ namespace tryon::server {
 class JobExecutor {
  public:
   JobExecutor(mesh::MeshLimits limits, Metrics& metrics, DecodedMeshCache& decoded_cache,
-              jobs::PreparedTargetCache& solver_cache)
+              jobs::PreparedTargetCache& solver_cache, BodyModels& body_models)
       : limits_(limits),
         metrics_(metrics),
         decoded_cache_(decoded_cache),
-        solver_cache_(solver_cache) {}
+        solver_cache_(solver_cache),
+        body_models_(body_models) {}
 
   // Runs the job to its end: the job is finished (succeeded, failed or cancelled) on return.
   void Execute(const std::shared_ptr<Job>& job);
 
  private:
   grpc::Status RunTransfer(Job& job, jobs::StageRunner& runner, v1::JobResult* result);
+  grpc::Status RunAdaptBody(Job& job, jobs::StageRunner& runner, v1::JobResult* result);
 
   const mesh::MeshLimits limits_;
   Metrics& metrics_;
   DecodedMeshCache& decoded_cache_;
   jobs::PreparedTargetCache& solver_cache_;
+  BodyModels& body_models_;
 };
 
 }  // namespace tryon::server

@@ -39,6 +39,14 @@ void Register(util::FlagParser& p, ServerConfig& c) {
   p.AddInt("shutdown-grace-seconds", &c.shutdown_grace_seconds, "time running jobs get on SIGTERM",
            "TRYON_SHUTDOWN_GRACE_SECONDS");
   p.AddString("log-level", &c.log_level, "trace, debug, info, warn, error", "TRYON_LOG_LEVEL");
+  p.AddString("ansur-dir", &c.ansur_dir,
+              "directory of ANSUR_II_{FEMALE,MALE}_train.csv: enables Predict and the prediction "
+              "of missing measurements in adapt_body",
+              "TRYON_ANSUR_DIR");
+  p.AddString("templates", &c.templates_dir,
+              "directory of body templates (.drc from `tryon template import-makehuman`) for "
+              "adapt_body",
+              "TRYON_TEMPLATES");
 }
 
 }  // namespace
@@ -57,6 +65,8 @@ std::vector<std::string> ServerConfig::Describe() const {
       absl::StrCat("job_retention_seconds=", job_retention_seconds),
       absl::StrCat("shutdown_grace_seconds=", shutdown_grace_seconds),
       absl::StrCat("log_level=", log_level),
+      absl::StrCat("ansur_dir=", ansur_dir.empty() ? "(none)" : ansur_dir),
+      absl::StrCat("templates=", templates_dir.empty() ? "(none)" : templates_dir),
   };
 }
 

@@ -22,6 +22,8 @@ struct ServerConfig {
   int job_retention_seconds = 600;              // TRYON_JOB_RETENTION_SECONDS
   int shutdown_grace_seconds = 30;              // TRYON_SHUTDOWN_GRACE_SECONDS
   std::string log_level = "info";               // TRYON_LOG_LEVEL
+  std::string ansur_dir;      // TRYON_ANSUR_DIR ("" = no Predict, no prediction in adapt_body)
+  std::string templates_dir;  // TRYON_TEMPLATES ("" = no adapt_body)
 
   // One line per setting, for the start-up log.
   std::vector<std::string> Describe() const;

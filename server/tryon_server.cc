@@ -32,13 +32,15 @@ TryonServer::TryonServer(ServerConfig config)
   mesh::MeshLimits limits;
   limits.max_vertices = config_.max_vertices;
   limits.max_faces = 2 * config_.max_vertices;
-  executor_ = std::make_unique<JobExecutor>(limits, metrics_, decoded_cache_, solver_cache_);
+  executor_ =
+      std::make_unique<JobExecutor>(limits, metrics_, decoded_cache_, solver_cache_, body_models_);
   pool_ = std::make_unique<WorkerPool>(
       ResolveWorkers(config_.workers), config_.queue_size,
       [this](const std::shared_ptr<Job>& job) { executor_->Execute(job); });
   ServiceLimits service_limits;
   service_limits.max_asset_bytes = config_.max_message_mb << 20;
-  service_ = std::make_unique<TryonService>(service_limits, *pool_, registry_, assets_, metrics_);
+  service_ = std::make_unique<TryonService>(service_limits, *pool_, registry_, assets_, metrics_,
+                                            body_models_);
   metrics_.SetStateProbes(StateProbes{
       [this] { return pool_->queue_depth(); },
       [this] { return pool_->busy(); },
@@ -52,6 +54,9 @@ TryonServer::TryonServer(ServerConfig config)
 TryonServer::~TryonServer() { Drain(std::chrono::milliseconds(0)); }
 
 absl::Status TryonServer::Start() {
+  if (absl::Status s = body_models_.Load(config_.ansur_dir, config_.templates_dir); !s.ok()) {
+    return s;
+  }
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;

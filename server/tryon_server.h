@@ -10,6 +10,7 @@
 #include "absl/status/status.h"
 #include "core/jobs/transfer_job.h"
 #include "server/asset_store.h"
+#include "server/body_models.h"
 #include "server/job_executor.h"
 #include "server/job_registry.h"
 #include "server/metrics.h"
@@ -44,6 +45,7 @@ class TryonServer {
   DecodedMeshCache decoded_cache_;
   jobs::PreparedTargetCache solver_cache_;
   InMemoryJobRegistry registry_;
+  BodyModels body_models_;  // loaded in Start
   std::unique_ptr<JobExecutor> executor_;
   std::unique_ptr<WorkerPool> pool_;
   std::unique_ptr<TryonService> service_;

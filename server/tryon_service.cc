@@ -1,5 +1,6 @@
 #include "server/tryon_service.h"
 
+#include <cmath>
 #include <deque>
 #include <random>
 
@@ -87,6 +88,27 @@ grpc::Status CheckTransfer(const v1::TransferJob& job, AssetStore& assets, Job::
   if (iterations < 0 || iterations > 1000) {
     return Invalid(absl::StrCat("transfer.options.smoothing_iterations must be in [0, 1000], got ",
                                 iterations));
+  }
+  return grpc::Status::OK;
+}
+
+grpc::Status CheckAdaptBody(const v1::AdaptBodyJob& job) {
+  if (job.gender().empty()) return Invalid("adapt_body.gender is missing: female or male");
+  for (const auto& [name, value] : job.measurements()) {
+    if (!std::isfinite(value)) {
+      return Invalid(absl::StrCat("adapt_body.measurements['", name, "'] is not a finite number"));
+    }
+  }
+  if (job.pose().has_bvh()) {
+    if (job.pose().bvh().bvh().empty()) return Invalid("adapt_body.pose.bvh.bvh is empty");
+    if (job.pose().bvh().frame() < 0) return Invalid("adapt_body.pose.bvh.frame must be >= 0");
+  }
+  for (const auto& [bone, q] : job.pose().rotations().rotations()) {
+    const double norm2 = q.w() * q.w() + q.x() * q.x() + q.y() * q.y() + q.z() * q.z();
+    if (!std::isfinite(norm2) || norm2 < 1e-12) {
+      return Invalid(absl::StrCat("adapt_body.pose.rotations['", bone,
+                                  "'] is not a usable quaternion (zero or not finite)"));
+    }
   }
   return grpc::Status::OK;
 }
@@ -285,13 +307,17 @@ grpc::Status TryonService::Admit(grpc::CallbackServerContext* context,
       if (auto s = CheckTransfer(request.transfer(), assets_, &pinned); !s.ok()) return s;
       break;
     case v1::JobRequest::kAdaptBody:
-      return grpc::Status(grpc::StatusCode::UNIMPLEMENTED,
-                          "job type adapt_body (body adaptation) is declared in tryon.v1 but not "
-                          "implemented by this server yet; only transfer runs today");
+      type = "adapt_body";
+      if (auto s = CheckAdaptBody(request.adapt_body()); !s.ok()) return s;
+      if (auto s = ToGrpcStatus(body_models_.CheckTemplate(request.adapt_body().template_name()));
+          !s.ok()) {
+        return s;
+      }
+      break;
     case v1::JobRequest::kFit:
       return grpc::Status(grpc::StatusCode::UNIMPLEMENTED,
                           "job type fit (pose-independent garment fitting) is declared in tryon.v1 "
-                          "but not implemented by this server yet; only transfer runs today");
+                          "but not implemented by this server yet; transfer and adapt_body run");
     case v1::JobRequest::JOB_NOT_SET:
       return Invalid("JobRequest names no job: set one of transfer, adapt_body, fit");
   }
@@ -404,6 +430,41 @@ grpc::ServerUnaryReactor* TryonService::Cancel(grpc::CallbackServerContext* cont
 grpc::ServerReadReactor<v1::AssetChunk>* TryonService::PutAsset(grpc::CallbackServerContext*,
                                                                 v1::AssetRef* response) {
   return new PutAssetReactor(limits_, assets_, metrics_, response);
+}
+
+}  // namespace tryon::server
+
+namespace tryon::server {
+
+grpc::ServerUnaryReactor* TryonService::Predict(grpc::CallbackServerContext* context,
+                                                const v1::PredictRequest* request,
+                                                v1::PredictResponse* response) {
+  // Microseconds of linear algebra: answered on the RPC thread, no queue.
+  auto* reactor = context->DefaultReactor();
+  auto finish = [&](const grpc::Status& status) {
+    if (!status.ok()) metrics_.RpcRejected("Predict", StatusCodeName(status.error_code()));
+    reactor->Finish(status);
+    return reactor;
+  };
+  if (!body_models_.has_survey()) {
+    return finish(grpc::Status(grpc::StatusCode::FAILED_PRECONDITION,
+                               "the server has no anthropometric survey: start it with "
+                               "--ansur-dir DIR (the ANSUR_II_*_train.csv files)"));
+  }
+  auto predictor = body_models_.Predictor(request->method());
+  if (!predictor.ok()) return finish(ToGrpcStatus(predictor.status()));
+  body::MeasurementMap known(request->measurements().begin(), request->measurements().end());
+  auto prediction = (*predictor)->Predict(known, request->gender());
+  if (!prediction.ok()) return finish(ToGrpcStatus(prediction.status()));
+  response->set_method(prediction->method);
+  for (const body::PredictedMeasurement& m : prediction->measurements) {
+    v1::MeasurementValue* out = response->add_measurements();
+    out->set_name(m.name);
+    out->set_value(m.value);
+    out->set_source(body::SourceName(m.source));
+    out->set_stddev(m.stddev);
+  }
+  return finish(grpc::Status::OK);
 }
 
 }  // namespace tryon::server

@@ -7,6 +7,7 @@
 #include <memory>
 
 #include "server/asset_store.h"
+#include "server/body_models.h"
 #include "server/job_registry.h"
 #include "server/metrics.h"
 #include "server/worker_pool.h"
@@ -22,8 +23,13 @@ struct ServiceLimits {
 class TryonService final : public v1::Tryon::CallbackService {
  public:
   TryonService(ServiceLimits limits, WorkerPool& pool, JobRegistry& registry, AssetStore& assets,
-               Metrics& metrics)
-      : limits_(limits), pool_(pool), registry_(registry), assets_(assets), metrics_(metrics) {}
+               Metrics& metrics, BodyModels& body_models)
+      : limits_(limits),
+        pool_(pool),
+        registry_(registry),
+        assets_(assets),
+        metrics_(metrics),
+        body_models_(body_models) {}
 
   grpc::ServerWriteReactor<v1::JobEvent>* Run(grpc::CallbackServerContext* context,
                                               const v1::JobRequest* request) override;
@@ -39,6 +45,9 @@ class TryonService final : public v1::Tryon::CallbackService {
                                    v1::CancelResponse* response) override;
   grpc::ServerReadReactor<v1::AssetChunk>* PutAsset(grpc::CallbackServerContext* context,
                                                     v1::AssetRef* response) override;
+  grpc::ServerUnaryReactor* Predict(grpc::CallbackServerContext* context,
+                                    const v1::PredictRequest* request,
+                                    v1::PredictResponse* response) override;
 
  private:
   // Validates and queues a job. On success *job is registered and its accepted event published.
@@ -53,6 +62,7 @@ class TryonService final : public v1::Tryon::CallbackService {
   JobRegistry& registry_;
   AssetStore& assets_;
   Metrics& metrics_;
+  BodyModels& body_models_;
   std::atomic<uint64_t> next_job_{1};
 };
 

@@ -312,11 +312,19 @@ class JobCommandsTest(CliTestCase):
         self.assertEqual(proc.returncode, 1, describe(proc))
         self.assertIn("tryon: NOT_FOUND", proc.stderr)
 
-    def test_unimplemented_job(self):
+    def test_adapt_body_without_template_says_how_to_import_one(self):
         proc = tryon("run", "adapt-body", "--gender", "female", "--measure", "stature=1650",
                      *self.server_args())
         self.assertEqual(proc.returncode, 1, describe(proc))
-        self.assertIn("tryon: UNIMPLEMENTED", proc.stderr)
+        self.assertIn("tryon: FAILED_PRECONDITION", proc.stderr)
+        self.assertIn("tryon template import-makehuman", proc.stderr)
+
+    def test_predict_without_survey_says_which_flag(self):
+        proc = tryon("predict", "--gender", "female", "--measure", "stature=1650",
+                     *self.server_args())
+        self.assertEqual(proc.returncode, 1, describe(proc))
+        self.assertIn("tryon: FAILED_PRECONDITION", proc.stderr)
+        self.assertIn("--ansur-dir", proc.stderr)
 
 
 class BadInputTest(CliTestCase):

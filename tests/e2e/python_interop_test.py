@@ -11,6 +11,7 @@ The server is always stopped with SIGTERM in a finally, and must exit 0.
 """
 
 import hashlib
+import json
 import math
 import os
 import shutil
@@ -512,14 +513,15 @@ class InteropTest(unittest.TestCase):
     def test_empty_request_invalid_argument(self):
         self.assertRunFails(pb.JobRequest(), grpc.StatusCode.INVALID_ARGUMENT)
 
-    def test_adapt_body_unimplemented(self):
+    def test_adapt_body_without_template_is_failed_precondition(self):
+        # This server runs without --templates: the job is refused at once, saying what to do.
         request = pb.JobRequest(adapt_body=pb.AdaptBodyJob(
-            template_name="default", gender="female",
-            measurements={"stature": 1650.0, "waistcircumference": 780.0}))
-        self.assertRunFails(request, grpc.StatusCode.UNIMPLEMENTED)
+            gender="female", measurements={"stature": 1650.0, "waistcircumference": 780.0}))
+        self.assertRunFails(request, grpc.StatusCode.FAILED_PRECONDITION)
         with self.assertRaises(grpc.RpcError) as cm:
             self.stub.Submit(request, timeout=RPC_TIMEOUT_S)
-        self.assertEqual(cm.exception.code(), grpc.StatusCode.UNIMPLEMENTED)
+        self.assertEqual(cm.exception.code(), grpc.StatusCode.FAILED_PRECONDITION)
+        self.assertIn("import-makehuman", cm.exception.details())
 
     def test_fit_unimplemented(self):
         F = Fixture
@@ -592,6 +594,78 @@ class RealDataTest(unittest.TestCase):
             self.assertEqual(out_faces, faces)
             dev = max_deviation(verts, expected)
             self.assertLess(dev, 1e-4 * bbox_diagonal(expected), "max deviation %g cm" % dev)
+
+
+class BodyApiTest(unittest.TestCase):
+    """Predict and adapt_body from Python, on a second server with the survey and a template."""
+
+    @classmethod
+    def setUpClass(cls):
+        cls.server = None
+        makehuman = os.path.join(DATA_DIR, "makehuman")
+        ansur = os.path.join(DATA_DIR, "ansur2")
+        if not (os.path.isdir(makehuman) and os.path.isdir(ansur)):
+            raise unittest.SkipTest("shared data missing: %s, %s" % (makehuman, ansur))
+        templates = os.path.join(WORK, "templates")
+        os.makedirs(templates)
+        cli("template", "import-makehuman", makehuman, "-o",
+            os.path.join(templates, "makehuman.drc"))
+        cls.server = e2e_support.ServerProcess(
+            SERVER_BIN, ("--ansur-dir", ansur, "--templates", templates))
+        cls.channel = grpc.insecure_channel(cls.server.address)
+        cls.stub = tryon_pb2_grpc.TryonStub(cls.channel)
+
+    @classmethod
+    def tearDownClass(cls):
+        if cls.server is not None:
+            cls.channel.close()
+            code = cls.server.stop()
+            if code != 0:
+                raise AssertionError("second tryon-server exited %s" % code)
+
+    def test_predict_keeps_given_values(self):
+        response = self.stub.Predict(pb.PredictRequest(
+            gender="male", measurements={"stature": 1800.0, "weightkg": 85.0}),
+            timeout=RPC_TIMEOUT_S)
+        by_name = {m.name: m for m in response.measurements}
+        self.assertEqual(by_name["stature"].value, 1800.0)
+        self.assertEqual(by_name["stature"].source, "given")
+        chest = by_name["chestcircumference"]
+        self.assertEqual(chest.source, "predicted")
+        # An 1800 mm, 85 kg man: chest around 1000-1100 mm; the survey's SD given both is ~40 mm.
+        self.assertTrue(950 < chest.value < 1150, chest.value)
+        self.assertTrue(10 < chest.stddev < 80, chest.stddev)
+
+    def test_cli_predict_and_adapt_body(self):
+        # The same capabilities as a shop's data team would use them from the shell.
+        proc = cli("predict", "--server", self.server.address, "--gender", "female",
+                   "--measure", "stature=1650", "--format", "json")
+        rows = {m["name"]: m for m in json.loads(proc.stdout)["measurements"]}
+        self.assertEqual(rows["stature"]["source"], "given")
+        self.assertEqual(rows["waistcircumference"]["source"], "predicted")
+        out = os.path.join(WORK, "body.obj")
+        proc = cli("run", "adapt-body", "--server", self.server.address, "--gender", "female",
+                   "--measure", "stature=1650", "--measure", "waistcircumference=780",
+                   "--pose", os.path.join(DATA_DIR, "makehuman", "poses", "walk1.bvh"),
+                   "--frame", "7", "-o", out)
+        self.assertIn("waistcircumference", proc.stdout)
+        self.assertIn("stage adapt", proc.stdout)
+        with open(out) as f:
+            vertices = sum(1 for line in f if line.startswith("v "))
+        self.assertEqual(vertices, 13380)
+
+    def test_adapt_body_meets_the_given_measurements(self):
+        request = pb.JobRequest(adapt_body=pb.AdaptBodyJob(
+            gender="female", measurements={"stature": 1620.0, "buttockcircumference": 1000.0}))
+        events, error = run_events(self.stub, request)
+        self.assertIsNone(error, error and error.details())
+        result = events[-1].result
+        self.assertEqual(result.meshes[0].num_vertices, 13380)
+        given = [m for m in result.measurements if m.source == "given"]
+        self.assertEqual(len(given), 2)
+        for m in given:
+            self.assertTrue(m.HasField("measured"), m.name)
+            self.assertAlmostEqual(m.measured, m.value, delta=1.0, msg=m.name)
 
 
 def main():

@@ -170,18 +170,39 @@ TEST(ServiceTest, BadMeshesAreInvalidArgumentNamingTheMeshAndTheServerGoesOn) {
               HasSubstr("tryon_jobs_total{code=\"INVALID_ARGUMENT\",type=\"transfer\"} 4"));
 }
 
-TEST(ServiceTest, DeclaredButUnbuiltJobTypesAreUnimplemented) {
-  TestServer server;
+TEST(ServiceTest, BodyJobsWithoutTemplateOrSurveyAreFailedPreconditionAtOnce) {
+  TestServer server;  // no --templates, no --ansur-dir
   ASSERT_TRUE(server.start_status().ok());
   auto client = server.Client();
   grpc::Status status;
   v1::JobRequest adapt;
   adapt.mutable_adapt_body()->set_gender("female");
-  RunJob(client, adapt, &status);
-  EXPECT_EQ(status.error_code(), grpc::StatusCode::UNIMPLEMENTED);
-  EXPECT_THAT(status.error_message(), HasSubstr("adapt_body"));
+  v1::SubmitResponse submitted;
+  status = client.Submit(adapt, &submitted);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  EXPECT_THAT(status.error_message(), HasSubstr("tryon template import-makehuman"));
+  auto stub =
+      v1::Tryon::NewStub(grpc::CreateChannel(server.address(), grpc::InsecureChannelCredentials()));
+  grpc::ClientContext context;
+  context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
+  v1::PredictRequest predict;
+  predict.set_gender("female");
+  v1::PredictResponse predicted;
+  status = stub->Predict(&context, predict, &predicted);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  EXPECT_THAT(status.error_message(), HasSubstr("--ansur-dir"));
+}
+
+TEST(ServiceTest, DeclaredButUnbuiltJobTypesAreUnimplemented) {
+  TestServer server;
+  ASSERT_TRUE(server.start_status().ok());
+  auto client = server.Client();
+  grpc::Status status;
   v1::JobRequest fit;
   fit.mutable_fit();
+  RunJob(client, fit, &status);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::UNIMPLEMENTED);
+  EXPECT_THAT(status.error_message(), HasSubstr("fit"));
   v1::SubmitResponse response;
   status = client.Submit(fit, &response);
   EXPECT_EQ(status.error_code(), grpc::StatusCode::UNIMPLEMENTED);
@@ -308,7 +329,7 @@ TEST(ServiceTest, FullQueueIsResourceExhausted) {
   ASSERT_TRUE(client.Cancel(queued.job_id(), &cancelled).ok());
   EXPECT_EQ(cancelled.state(), v1::JOB_STATE_CANCELLED);
   ASSERT_TRUE(client.Cancel(running.job_id(), &cancelled).ok());
-  EXPECT_LT(MsUntilIdle(server.server()), 200);
+  EXPECT_LT(MsUntilIdle(server.server()), 200 * kTimingScale);
   EXPECT_THAT(
       server.server().metrics().Scrape(),
       HasSubstr("tryon_rpc_rejected_total{code=\"RESOURCE_EXHAUSTED\",method=\"Submit\"} 1"));
@@ -325,7 +346,7 @@ TEST(ServiceTest, CancelledJobFreesItsWorkerWithin200Ms) {
   v1::CancelResponse cancelled;
   ASSERT_TRUE(client.Cancel(submitted.job_id(), &cancelled).ok());
   const double ms = MsUntilIdle(server.server());
-  EXPECT_LT(ms, 200);
+  EXPECT_LT(ms, 200 * kTimingScale);
   std::printf("worker freed %.1f ms after Cancel\n", ms);
   v1::JobStatus job;
   ASSERT_TRUE(client.Get(submitted.job_id(), false, &job).ok());
@@ -344,7 +365,7 @@ TEST(ServiceTest, ExpiredJobFreesItsWorkerWithin200Ms) {
   ASSERT_TRUE(client.Submit(request, &submitted).ok());
   std::this_thread::sleep_until(start + std::chrono::milliseconds(700));
   const double ms = MsUntilIdle(server.server());
-  EXPECT_LT(ms, 200);
+  EXPECT_LT(ms, 200 * kTimingScale);
   std::printf("worker freed %.1f ms after the deadline\n", ms);
   v1::JobStatus job;
   ASSERT_TRUE(client.Get(submitted.job_id(), false, &job).ok());
@@ -373,7 +394,7 @@ TEST(ServiceTest, ClientCancellingRunCancelsTheJob) {
   ASSERT_TRUE(cancelled_at_set);
   MsUntilIdle(server.server());
   const double ms = std::chrono::duration<double, std::milli>(Clock::now() - cancelled_at).count();
-  EXPECT_LT(ms, 200);
+  EXPECT_LT(ms, 200 * kTimingScale);
 }
 
 TEST(ServiceTest, RunDeadlineCancelsTheJob) {
@@ -384,7 +405,7 @@ TEST(ServiceTest, RunDeadlineCancelsTheJob) {
   auto client = server.Client(std::chrono::milliseconds(800));
   grpc::Status status = client.Run(request, [](const v1::JobEvent&) {});
   EXPECT_EQ(status.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
-  EXPECT_LT(MsUntilIdle(server.server()), 200);
+  EXPECT_LT(MsUntilIdle(server.server()), 200 * kTimingScale);
 }
 
 grpc::health::v1::HealthCheckResponse::ServingStatus Health(const std::string& address) {

@@ -8,7 +8,14 @@
 #include "core/mesh/tri_mesh.h"
 #include "server/tryon_server.h"
 
+#ifndef TRYON_TIMING_SCALE
+#define TRYON_TIMING_SCALE 1
+#endif
+
 namespace tryon::testing {
+
+// Latency bounds in tests are multiplied by this (20 under ThreadSanitizer, else 1).
+inline constexpr double kTimingScale = TRYON_TIMING_SCALE;
 
 // Metrics are off unless a test asks: stopping the HTTP exposer costs ~2 s per server.
 inline server::ServerConfig TestConfig(int workers = 2, int queue_size = 16,

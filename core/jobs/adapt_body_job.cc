@@ -1,0 +1,127 @@
+#include "core/jobs/adapt_body_job.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
+#include "core/body/bvh.h"
+#include "core/body/skinning.h"
+#include "core/status_macros.h"
+
+namespace tryon::jobs {
+namespace {
+
+absl::StatusOr<body::Pose> ResolvePose(const BodyPoseRequest& request,
+                                       const body::Skeleton& skeleton, StageStats& stats) {
+  switch (request.kind) {
+    case BodyPoseRequest::Kind::kRest:
+      return body::Pose::Rest(skeleton);
+    case BodyPoseRequest::Kind::kBvhFrame: {
+      ASSIGN_OR_RETURN(body::Bvh bvh, body::ParseBvh(request.bvh_text, "pose"));
+      ASSIGN_OR_RETURN(body::BvhPoseResult posed,
+                       body::PoseFromBvhFrame(bvh, request.frame, skeleton));
+      stats.Set("bvh_matched_joints", posed.matched_joints);
+      stats.Set("bvh_ignored_joints", posed.ignored_joints);
+      return posed.pose;
+    }
+    case BodyPoseRequest::Kind::kBoneRotations: {
+      body::Pose pose = body::Pose::Rest(skeleton);
+      for (const auto& [name, rotation] : request.rotations) {
+        const int bone = skeleton.FindBone(name);
+        if (bone < 0) {
+          return absl::InvalidArgumentError(
+              absl::StrCat("pose names bone '", name, "', which the template's skeleton lacks"));
+        }
+        pose.rotations[bone] = rotation;
+      }
+      return pose;
+    }
+  }
+  return absl::InternalError("unknown pose kind");
+}
+
+}  // namespace
+
+absl::StatusOr<AdaptBodyJobOutput> RunAdaptBodyJob(const AdaptBodyJobInput& input,
+                                                   const body::BodyAdapter& adapter,
+                                                   const body::MeasurementPredictor* predictor,
+                                                   StageRunner& runner) {
+  const std::vector<std::string> accepted = adapter.AcceptedNames();
+  AdaptBodyJobOutput output;
+  body::MeasurementMap targets;
+
+  RETURN_IF_ERROR(runner.Run("predict", [&](StageStats& stats) -> absl::Status {
+    if (predictor == nullptr) {
+      const bool complete = std::all_of(accepted.begin(), accepted.end(), [&](const auto& name) {
+        return input.measurements.count(name) != 0;
+      });
+      if (!complete) {
+        return absl::FailedPreconditionError(
+            "the server has no anthropometric survey to predict missing measurements: start it "
+            "with --ansur-dir (the ANSUR II CSVs), or give every measurement: " +
+            absl::StrJoin(accepted, ", "));
+      }
+      for (const auto& [name, value] : input.measurements) {
+        output.table.push_back({name, value, true, 0, std::nullopt});
+      }
+    } else {
+      ASSIGN_OR_RETURN(body::Prediction prediction,
+                       predictor->Predict(input.measurements, input.gender));
+      for (const body::PredictedMeasurement& m : prediction.measurements) {
+        output.table.push_back(
+            {m.name, m.value, m.source == body::MeasurementSource::kGiven, m.stddev, std::nullopt});
+      }
+      stats.Set("given", static_cast<double>(input.measurements.size()));
+      stats.Set("predicted",
+                static_cast<double>(prediction.measurements.size() - input.measurements.size()));
+    }
+    for (const MeasurementRow& row : output.table) {
+      if (std::find(accepted.begin(), accepted.end(), row.name) != accepted.end()) {
+        targets[row.name] = row.value;
+      }
+    }
+    stats.Set("targets", static_cast<double>(targets.size()));
+    return absl::OkStatus();
+  }));
+
+  body::AdaptedBody adapted;
+  RETURN_IF_ERROR(runner.Run("adapt", [&](StageStats& stats) -> absl::Status {
+    ASSIGN_OR_RETURN(adapted, adapter.Adapt(targets, runner.cancel()));
+    double worst = 0;
+    for (MeasurementRow& row : output.table) {
+      if (auto it = adapted.measured.find(row.name); it != adapted.measured.end()) {
+        row.measured = it->second;
+        if (targets.count(row.name) != 0) worst = std::max(worst, std::abs(it->second - row.value));
+      }
+    }
+    stats.Set("iterations", adapted.iterations);
+    stats.Set("max_abs_error_mm", worst);
+    output.quality.emplace_back("max_measurement_error_mm", worst);
+    output.quality.emplace_back("iterations", adapted.iterations);
+    return absl::OkStatus();
+  }));
+
+  RETURN_IF_ERROR(runner.Run("pose", [&](StageStats& stats) -> absl::Status {
+    // The adapter already carried the skeleton (its binding is prepared once per template).
+    body::BodyTemplate body = adapter.body_template();
+    body.mesh.positions = adapted.positions;
+    body.mesh.normals.resize(0, 3);
+    body.skeleton = adapted.skeleton;
+    ASSIGN_OR_RETURN(body::Pose pose, ResolvePose(input.pose, body.skeleton, stats));
+    ASSIGN_OR_RETURN(body::BoneTransforms transforms,
+                     body::ComputeBoneTransforms(body.skeleton, pose));
+    ASSIGN_OR_RETURN(body.mesh.positions,
+                     body::SkinPositions(body.mesh.positions, body.weights, transforms));
+    body.skeleton = body::PoseSkeleton(body.skeleton, transforms);
+    body.mesh.name = "body";
+    body.mesh.metadata["units"] = "mm";
+    stats.Set("vertices", body.mesh.num_vertices());
+    stats.Set("posed", input.pose.kind == BodyPoseRequest::Kind::kRest ? 0 : 1);
+    output.body = std::move(body);
+    return absl::OkStatus();
+  }));
+  return output;
+}
+
+}  // namespace tryon::jobs

@@ -1,0 +1,196 @@
+// The body RPCs on a real server with the real survey and the MakeHuman template: Predict
+// (answered at once) and the adapt_body job (prediction, adaptation, posing).
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "core/body/makehuman_template.h"
+#include "core/body/template_file.h"
+#include "tests/server/test_server.h"
+#include "tests/test_data.h"
+
+namespace tryon::testing {
+namespace {
+
+using ::testing::HasSubstr;
+
+// One server for the suite: preparing the template's adapter (factorization, bindings) costs
+// about a second, and every test after the first reuses it, as a real server would.
+class BodyServiceTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    if (!DataExists("makehuman/base.obj") || !DataExists("ansur2/ANSUR_II_FEMALE_train.csv")) {
+      return;
+    }
+    templates_ =
+        std::filesystem::temp_directory_path() / ("tryon-templates-" + std::to_string(::getpid()));
+    std::filesystem::create_directories(templates_);
+    auto body = body::LoadMakeHumanTemplate(DataPath("makehuman"));
+    ASSERT_TRUE(body.ok()) << body.status();
+    ASSERT_TRUE(body::WriteTemplateFile(*body, (templates_ / "makehuman.drc").string()).ok());
+    server::ServerConfig config = TestConfig();
+    config.ansur_dir = DataPath("ansur2");
+    config.templates_dir = templates_.string();
+    server_ = new TestServer(config);
+    ASSERT_TRUE(server_->start_status().ok()) << server_->start_status();
+  }
+  static void TearDownTestSuite() {
+    delete server_;
+    server_ = nullptr;
+    if (!templates_.empty()) std::filesystem::remove_all(templates_);
+  }
+  void SetUp() override {
+    TRYON_REQUIRE_DATA("makehuman/base.obj");
+    TRYON_REQUIRE_DATA("ansur2/ANSUR_II_FEMALE_train.csv");
+    ASSERT_NE(server_, nullptr);
+  }
+
+  grpc::Status Predict(const v1::PredictRequest& request, v1::PredictResponse* response) {
+    auto stub = v1::Tryon::NewStub(
+        grpc::CreateChannel(server_->address(), grpc::InsecureChannelCredentials()));
+    grpc::ClientContext context;
+    context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+    return stub->Predict(&context, request, response);
+  }
+
+  static v1::JobRequest Adapt(std::map<std::string, double> measurements) {
+    v1::JobRequest request;
+    request.mutable_adapt_body()->set_gender("female");
+    for (const auto& [k, v] : measurements)
+      (*request.mutable_adapt_body()->mutable_measurements())[k] = v;
+    return request;
+  }
+
+  static inline TestServer* server_ = nullptr;
+  static inline std::filesystem::path templates_;
+};
+
+TEST_F(BodyServiceTest, PredictKeepsGivenValuesAndReportsUncertainty) {
+  v1::PredictRequest request;
+  request.set_gender("female");
+  (*request.mutable_measurements())["stature"] = 1650;
+  (*request.mutable_measurements())["weightkg"] = 62;
+  v1::PredictResponse response;
+  ASSERT_TRUE(Predict(request, &response).ok());
+  EXPECT_EQ(response.measurements_size(), 93);  // every ANSUR II measurement column
+  for (const v1::MeasurementValue& m : response.measurements()) {
+    if (m.name() == "stature") {
+      EXPECT_EQ(m.value(), 1650);
+      EXPECT_EQ(m.source(), "given");
+      EXPECT_EQ(m.stddev(), 0);
+    }
+    if (m.name() == "crotchheight") {
+      EXPECT_EQ(m.source(), "predicted");
+      // Women of 1650 mm have a crotch height near 0.46 x stature; the survey's conditional SD
+      // given stature and weight is about 19 mm (docs/BODY_PREDICTION.md).
+      EXPECT_NEAR(m.value(), 760, 40);
+      EXPECT_GT(m.stddev(), 10);
+      EXPECT_LT(m.stddev(), 30);
+    }
+  }
+}
+
+TEST_F(BodyServiceTest, PredictRejectsUnknownNamesAndAbsurdValues) {
+  v1::PredictRequest request;
+  request.set_gender("female");
+  (*request.mutable_measurements())["statue"] = 1650;
+  v1::PredictResponse response;
+  grpc::Status status = Predict(request, &response);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr("stature"));  // the close name is suggested
+  request.clear_measurements();
+  (*request.mutable_measurements())["stature"] = 16500;
+  EXPECT_EQ(Predict(request, &response).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  request.set_gender("robot");
+  EXPECT_EQ(Predict(request, &response).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+}
+
+TEST_F(BodyServiceTest, AdaptBodyMeetsTheGivenMeasurementsAndCarriesTheSkeleton) {
+  auto client = server_->Client();
+  std::vector<v1::JobEvent> events;
+  grpc::Status status = client.Run(Adapt({{"stature", 1650}, {"waistcircumference", 780}}),
+                                   [&](const v1::JobEvent& e) { events.push_back(e); });
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  const v1::JobResult& result = events.back().result();
+  ASSERT_EQ(result.meshes_size(), 1);
+  int given = 0;
+  for (const v1::MeasurementValue& m : result.measurements()) {
+    if (m.source() != "given") continue;
+    ++given;
+    ASSERT_TRUE(m.has_measured()) << m.name();
+    // The adapter iterates until girths are within 0.5 mm and lengths within 0.3 mm.
+    EXPECT_NEAR(m.measured(), m.value(), 1.0) << m.name();
+  }
+  EXPECT_EQ(given, 2);
+  auto body = body::DecodeTemplate(result.meshes(0).draco(), "body");
+  ASSERT_TRUE(body.ok()) << body.status();
+  EXPECT_EQ(body->mesh.num_vertices(), 13380);
+  EXPECT_EQ(body->skeleton.num_bones(), 163);
+  const double height =
+      body->mesh.positions.col(1).maxCoeff() - body->mesh.positions.col(1).minCoeff();
+  EXPECT_NEAR(height, 1650, 5);  // stature is the vertex height of the rest-pose body
+}
+
+TEST_F(BodyServiceTest, AdaptBodyRejectsBadRequestsClearly) {
+  auto client = server_->Client();
+  auto run = [&](const v1::JobRequest& request) {
+    return client.Run(request, [](const v1::JobEvent&) {});
+  };
+  grpc::Status status = run(Adapt({{"stature", -3}}));
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr("stature"));
+  v1::JobRequest unknown_template = Adapt({{"stature", 1650}});
+  unknown_template.mutable_adapt_body()->set_template_name("nobody");
+  status = run(unknown_template);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_THAT(status.error_message(), HasSubstr("makehuman"));
+  v1::JobRequest bad_pose = Adapt({{"stature", 1650}});
+  bad_pose.mutable_adapt_body()->mutable_pose()->mutable_bvh()->set_bvh("HIERARCHY\nROOT\n{");
+  status = run(bad_pose);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr("line"));
+  v1::JobRequest bad_bone = Adapt({{"stature", 1650}});
+  (*bad_bone.mutable_adapt_body()
+        ->mutable_pose()
+        ->mutable_rotations()
+        ->mutable_rotations())["tail.L"]
+      .set_w(1);
+  status = run(bad_bone);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr("tail.L"));
+}
+
+TEST_F(BodyServiceTest, AdaptBodyPosesWithABvhFrame) {
+  auto client = server_->Client();
+  auto bvh = [] {
+    std::ifstream in(DataPath("makehuman/poses/walk1.bvh"));
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  }();
+  v1::JobRequest request = Adapt({{"stature", 1700}});
+  request.mutable_adapt_body()->mutable_pose()->mutable_bvh()->set_bvh(bvh);
+  request.mutable_adapt_body()->mutable_pose()->mutable_bvh()->set_frame(7);
+  std::vector<v1::JobEvent> events;
+  grpc::Status status = client.Run(request, [&](const v1::JobEvent& e) { events.push_back(e); });
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  auto posed = body::DecodeTemplate(events.back().result().meshes(0).draco(), "posed");
+  ASSERT_TRUE(posed.ok());
+  // Walking moves the arms and legs: the posed body differs from the rest pose by centimetres
+  // at the extremities, yet keeps its vertex count and its height within a walking stride's dip.
+  v1::JobRequest rest = Adapt({{"stature", 1700}});
+  events.clear();
+  ASSERT_TRUE(client.Run(rest, [&](const v1::JobEvent& e) { events.push_back(e); }).ok());
+  auto rest_body = body::DecodeTemplate(events.back().result().meshes(0).draco(), "rest");
+  ASSERT_TRUE(rest_body.ok());
+  const double max_motion =
+      (posed->mesh.positions - rest_body->mesh.positions).rowwise().norm().maxCoeff();
+  EXPECT_GT(max_motion, 50);
+  EXPECT_LT(max_motion, 1700);
+}
+
+}  // namespace
+}  // namespace tryon::testing
