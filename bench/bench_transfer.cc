@@ -5,13 +5,13 @@
 // (the default, V unknowns), 0 = Sumner's V + F unknowns.
 // Targets (issue): 100k triangles factor <= 0.5 s, a later pose <= 50 ms.
 
-#include <benchmark/benchmark.h>
-
 #include <cmath>
 #include <filesystem>
 #include <map>
 #include <memory>
 #include <utility>
+
+#include <benchmark/benchmark.h>
 
 #include "core/geometry/primitives.h"
 #include "core/mesh/obj_io.h"

@@ -4,11 +4,12 @@
 // in the base mesh's own units and frame (MakeHuman's base.obj: decimetres, Y up); converting to
 // millimetres is the caller's, after applying.
 
-#include <Eigen/Core>
 #include <cstdint>
 #include <string>
 #include <string_view>
 #include <vector>
+
+#include <Eigen/Core>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"

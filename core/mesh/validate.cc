@@ -1,9 +1,10 @@
 #include "core/mesh/validate.h"
 
-#include <Eigen/Geometry>
 #include <cmath>
 #include <cstdint>
 #include <string>
+
+#include <Eigen/Geometry>
 
 #include "absl/strings/str_cat.h"
 #include "core/status_macros.h"

@@ -1,12 +1,13 @@
 #include "core/transfer/deformation_transfer.h"
 
+#include <algorithm>
+#include <cmath>
+#include <utility>
+
 #include <Eigen/Dense>
 #include <Eigen/OrderingMethods>
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
-#include <algorithm>
-#include <cmath>
-#include <utility>
 
 #include "absl/strings/str_cat.h"
 #include "core/geometry/connected_components.h"

@@ -25,10 +25,11 @@
 // normal, which an anisotropic A does not send to A n, so S_j equals A only in the source
 // triangle's plane.
 
-#include <Eigen/Core>
 #include <cstdint>
 #include <memory>
 #include <vector>
+
+#include <Eigen/Core>
 
 #include "absl/status/statusor.h"
 #include "core/jobs/cancel_token.h"

@@ -1,11 +1,11 @@
 #include "core/body/morph_target.h"
 
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
-
 #include <algorithm>
 #include <cmath>
 #include <iostream>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 
 #include "tests/test_data.h"
 

@@ -1,12 +1,12 @@
 #include "core/geometry/primitives.h"
 
-#include <gtest/gtest.h>
-
-#include <Eigen/Geometry>
 #include <cmath>
 #include <map>
 #include <numbers>
 #include <utility>
+
+#include <Eigen/Geometry>
+#include <gtest/gtest.h>
 
 namespace tryon::geometry {
 namespace {

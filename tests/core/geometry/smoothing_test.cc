@@ -1,11 +1,11 @@
 #include "core/geometry/smoothing.h"
 
-#include <gtest/gtest.h>
-
-#include <Eigen/Geometry>
 #include <cmath>
 #include <iostream>
 #include <random>
+
+#include <Eigen/Geometry>
+#include <gtest/gtest.h>
 
 #include "core/geometry/primitives.h"
 

@@ -1,8 +1,5 @@
 #include "core/mesh/draco_codec.h"
 
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
-
 #include <algorithm>
 #include <array>
 #include <chrono>
@@ -14,6 +11,9 @@
 #include <string>
 #include <tuple>
 #include <vector>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 
 #include "core/mesh/obj_io.h"
 #include "draco/compression/decode.h"

@@ -1,11 +1,11 @@
 #include "core/mesh/validate.h"
 
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
-
 #include <cmath>
 #include <limits>
 #include <string>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 
 #include "core/mesh/obj_io.h"
 #include "tests/test_data.h"

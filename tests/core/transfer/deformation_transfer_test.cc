@@ -1,9 +1,5 @@
 #include "core/transfer/deformation_transfer.h"
 
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
-
-#include <Eigen/Geometry>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -11,6 +7,10 @@
 #include <random>
 #include <string>
 #include <thread>
+
+#include <Eigen/Geometry>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 
 #include "core/body/morph_target.h"
 #include "core/geometry/primitives.h"
