@@ -8,6 +8,7 @@
 
 #include "core/body/makehuman_template.h"
 #include "core/body/skinning.h"
+#include "tests/makehuman_fixture.h"
 #include "tests/test_data.h"
 
 namespace tryon::body {
@@ -214,19 +215,9 @@ TEST(BvhTest, NormalisesNamesButKeepsConnectorPrefixes) {
 
 class MakeHumanBvhTest : public ::testing::Test {
  protected:
-  static void SetUpTestSuite() {
-    if (!testing::DataExists("makehuman/base.obj")) return;
-    auto loaded = LoadMakeHumanTemplate(testing::DataPath("makehuman"));
-    ASSERT_TRUE(loaded.ok()) << loaded.status();
-    body_ = new BodyTemplate(*std::move(loaded));
-  }
-  static void TearDownTestSuite() {
-    delete body_;
-    body_ = nullptr;
-  }
-  static BodyTemplate* body_;
+  static void SetUpTestSuite() { body_ = testing::SharedMakeHumanTemplate(); }
+  static inline const BodyTemplate* body_ = nullptr;
 };
-BodyTemplate* MakeHumanBvhTest::body_ = nullptr;
 
 double Angle(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
   return std::atan2(a.cross(b).norm(), a.dot(b));

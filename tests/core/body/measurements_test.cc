@@ -13,6 +13,7 @@
 #include "core/body/makehuman_template.h"
 #include "core/body/morph_target.h"
 #include "core/geometry/primitives.h"
+#include "tests/makehuman_fixture.h"
 #include "tests/test_data.h"
 
 namespace tryon::body {
@@ -78,28 +79,23 @@ TEST(MeasurementsGeometryTest, BoundPointReproducesThePointAndFollowsAffineMaps)
 class MakeHumanMeasurementsTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    if (!testing::DataExists("makehuman/base.obj")) return;
-    auto loaded = LoadMakeHumanTemplate(testing::DataPath("makehuman"));
-    ASSERT_TRUE(loaded.ok()) << loaded.status();
-    body_ = new BodyTemplate(*std::move(loaded));
+    body_ = testing::SharedMakeHumanTemplate();
+    if (body_ == nullptr) return;
     auto set = DefineMeasurements(*body_);
     ASSERT_TRUE(set.ok()) << set.status();
     set_ = new MeasurementSet(*std::move(set));
   }
   static void TearDownTestSuite() {
     delete set_;
-    delete body_;
     set_ = nullptr;
-    body_ = nullptr;
   }
   void SetUp() override {
     TRYON_REQUIRE_DATA("makehuman/base.obj");
     ASSERT_NE(set_, nullptr);
   }
-  static BodyTemplate* body_;
+  static inline const BodyTemplate* body_ = nullptr;
   static MeasurementSet* set_;
 };
-BodyTemplate* MakeHumanMeasurementsTest::body_ = nullptr;
 MeasurementSet* MakeHumanMeasurementsTest::set_ = nullptr;
 
 TEST_F(MakeHumanMeasurementsTest, TemplateValuesArePlausible) {

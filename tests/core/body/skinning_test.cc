@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "core/body/makehuman_template.h"
+#include "tests/makehuman_fixture.h"
 #include "tests/test_data.h"
 
 namespace tryon::body {
@@ -118,19 +119,9 @@ TEST(SkinningTest, RejectsBadPosesAndWeights) {
 
 class MakeHumanSkinningTest : public ::testing::Test {
  protected:
-  static void SetUpTestSuite() {
-    if (!testing::DataExists("makehuman/base.obj")) return;
-    auto loaded = LoadMakeHumanTemplate(testing::DataPath("makehuman"));
-    ASSERT_TRUE(loaded.ok()) << loaded.status();
-    body_ = new BodyTemplate(*std::move(loaded));
-  }
-  static void TearDownTestSuite() {
-    delete body_;
-    body_ = nullptr;
-  }
-  static BodyTemplate* body_;
+  static void SetUpTestSuite() { body_ = testing::SharedMakeHumanTemplate(); }
+  static inline const BodyTemplate* body_ = nullptr;
 };
-BodyTemplate* MakeHumanSkinningTest::body_ = nullptr;
 
 TEST_F(MakeHumanSkinningTest, RestPoseReproducesTheTemplate) {
   TRYON_REQUIRE_DATA("makehuman/base.obj");
