@@ -37,6 +37,14 @@ const BodyTemplate* GetBody(std::string& error) {
   return body.get();
 }
 
+// The template, or nullptr after marking the benchmark skipped with the load error.
+const BodyTemplate* BodyOrSkip(benchmark::State& state) {
+  std::string error;
+  const BodyTemplate* body = GetBody(error);
+  if (body == nullptr) state.SkipWithError(error.c_str());
+  return body;
+}
+
 void BM_LoadMakeHumanTemplate(benchmark::State& state) {
   for (auto _ : state) {
     auto body = tryon::body::LoadMakeHumanTemplate(kMakeHuman);
@@ -49,12 +57,8 @@ void BM_LoadMakeHumanTemplate(benchmark::State& state) {
 }
 
 void BM_EncodeTemplate(benchmark::State& state) {
-  std::string error;
-  const BodyTemplate* body = GetBody(error);
-  if (body == nullptr) {
-    state.SkipWithError(error.c_str());
-    return;
-  }
+  const BodyTemplate* body = BodyOrSkip(state);
+  if (body == nullptr) return;
   size_t bytes = 0;
   for (auto _ : state) {
     auto encoded = tryon::body::EncodeTemplate(*body);
@@ -65,12 +69,8 @@ void BM_EncodeTemplate(benchmark::State& state) {
 }
 
 void BM_DecodeTemplate(benchmark::State& state) {
-  std::string error;
-  const BodyTemplate* body = GetBody(error);
-  if (body == nullptr) {
-    state.SkipWithError(error.c_str());
-    return;
-  }
+  const BodyTemplate* body = BodyOrSkip(state);
+  if (body == nullptr) return;
   const std::string bytes = *tryon::body::EncodeTemplate(*body);
   for (auto _ : state) {
     auto decoded = tryon::body::DecodeTemplate(bytes, "makehuman.drc");
@@ -84,12 +84,8 @@ void BM_DecodeTemplate(benchmark::State& state) {
 
 // A walk frame's pose: bone transforms + skinning of all vertices per iteration.
 void BM_SkinBody(benchmark::State& state) {
-  std::string error;
-  const BodyTemplate* body = GetBody(error);
-  if (body == nullptr) {
-    state.SkipWithError(error.c_str());
-    return;
-  }
+  const BodyTemplate* body = BodyOrSkip(state);
+  if (body == nullptr) return;
   auto bvh = tryon::body::ReadBvh(kMakeHuman + "/poses/walk1.bvh");
   if (!bvh.ok()) {
     state.SkipWithError(std::string(bvh.status().message()).c_str());
@@ -108,12 +104,8 @@ void BM_SkinBody(benchmark::State& state) {
 }
 
 void BM_BvhFrameToPose(benchmark::State& state) {
-  std::string error;
-  const BodyTemplate* body = GetBody(error);
-  if (body == nullptr) {
-    state.SkipWithError(error.c_str());
-    return;
-  }
+  const BodyTemplate* body = BodyOrSkip(state);
+  if (body == nullptr) return;
   auto bvh = tryon::body::ReadBvh(kMakeHuman + "/poses/walk1.bvh");
   if (!bvh.ok()) {
     state.SkipWithError(std::string(bvh.status().message()).c_str());

@@ -8,7 +8,7 @@
 
 #include "core/body/makehuman_template.h"
 #include "core/body/skinning.h"
-#include "tests/makehuman_fixture.h"
+#include "tests/shared_data_fixtures.h"
 #include "tests/test_data.h"
 
 namespace tryon::body {

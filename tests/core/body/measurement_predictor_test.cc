@@ -11,6 +11,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "tests/shared_data_fixtures.h"
 #include "tests/test_data.h"
 
 namespace tryon::body {
@@ -148,10 +149,8 @@ TEST(PredictorValidation, SyntheticSurveyErrors) {
 class AnsurPredictor : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    if (!tryon::testing::DataExists("ansur2/ANSUR_II_FEMALE_train.csv")) return;
-    auto survey = LoadAnsur(tryon::testing::DataPath("ansur2"));
-    ASSERT_TRUE(survey.ok()) << survey.status();
-    survey_ = new AnthropometricSurvey(*std::move(survey));
+    survey_ = tryon::testing::SharedAnsurSurvey();
+    if (survey_ == nullptr) return;
     auto gaussian = ConditionalGaussianPredictor::Fit(*survey_);
     ASSERT_TRUE(gaussian.ok()) << gaussian.status();
     gaussian_ = gaussian->release();
@@ -162,7 +161,6 @@ class AnsurPredictor : public ::testing::Test {
   static void TearDownTestSuite() {
     delete gaussian_;
     delete svd_;
-    delete survey_;
     gaussian_ = nullptr;
     svd_ = nullptr;
     survey_ = nullptr;
@@ -174,11 +172,10 @@ class AnsurPredictor : public ::testing::Test {
   }
   static std::vector<const MeasurementPredictor*> Both() { return {gaussian_, svd_}; }
 
-  static AnthropometricSurvey* survey_;
+  static inline const AnthropometricSurvey* survey_ = nullptr;
   static MeasurementPredictor* gaussian_;
   static MeasurementPredictor* svd_;
 };
-AnthropometricSurvey* AnsurPredictor::survey_ = nullptr;
 MeasurementPredictor* AnsurPredictor::gaussian_ = nullptr;
 MeasurementPredictor* AnsurPredictor::svd_ = nullptr;
 

@@ -13,7 +13,7 @@
 #include "core/body/makehuman_template.h"
 #include "core/body/morph_target.h"
 #include "core/geometry/primitives.h"
-#include "tests/makehuman_fixture.h"
+#include "tests/shared_data_fixtures.h"
 #include "tests/test_data.h"
 
 namespace tryon::body {

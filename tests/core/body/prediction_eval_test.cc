@@ -17,6 +17,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "tests/shared_data_fixtures.h"
 #include "tests/test_data.h"
 
 namespace tryon::body {
@@ -53,35 +54,35 @@ struct Method {
   PredictorFactory factory;
 };
 
+// A fitted predictor (or its error) as the base type the cross-validation takes.
+template <typename T>
+absl::StatusOr<std::unique_ptr<MeasurementPredictor>> AsPredictor(
+    absl::StatusOr<std::unique_ptr<T>> fitted) {
+  if (!fitted.ok()) return fitted.status();
+  return std::unique_ptr<MeasurementPredictor>(std::move(*fitted));
+}
+
 std::vector<Method> Methods() {
   return {
       {"gaussian",
        [](const AnthropometricSurvey& s) -> absl::StatusOr<std::unique_ptr<MeasurementPredictor>> {
-         auto p = ConditionalGaussianPredictor::Fit(s);
-         if (!p.ok()) return p.status();
-         return std::unique_ptr<MeasurementPredictor>(std::move(*p));
+         return AsPredictor(ConditionalGaussianPredictor::Fit(s));
        }},
       {"gaussian_log",
        [](const AnthropometricSurvey& s) -> absl::StatusOr<std::unique_ptr<MeasurementPredictor>> {
          ConditionalGaussianOptions options;
          options.log_space = true;
-         auto p = ConditionalGaussianPredictor::Fit(s, options);
-         if (!p.ok()) return p.status();
-         return std::unique_ptr<MeasurementPredictor>(std::move(*p));
+         return AsPredictor(ConditionalGaussianPredictor::Fit(s, options));
        }},
       {"svd",
        [](const AnthropometricSurvey& s) -> absl::StatusOr<std::unique_ptr<MeasurementPredictor>> {
-         auto p = CorrelationSvdPredictor::Fit(s);
-         if (!p.ok()) return p.status();
-         return std::unique_ptr<MeasurementPredictor>(std::move(*p));
+         return AsPredictor(CorrelationSvdPredictor::Fit(s));
        }},
       {"svd_raw",
        [](const AnthropometricSurvey& s) -> absl::StatusOr<std::unique_ptr<MeasurementPredictor>> {
          CorrelationSvdOptions options;
          options.standardize = false;
-         auto p = CorrelationSvdPredictor::Fit(s, options);
-         if (!p.ok()) return p.status();
-         return std::unique_ptr<MeasurementPredictor>(std::move(*p));
+         return AsPredictor(CorrelationSvdPredictor::Fit(s, options));
        }},
   };
 }
@@ -90,10 +91,8 @@ std::vector<Method> Methods() {
 class PredictionEval : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    if (!tryon::testing::DataExists("ansur2/ANSUR_II_FEMALE_train.csv")) return;
-    auto survey = LoadAnsur(tryon::testing::DataPath("ansur2"));
-    ASSERT_TRUE(survey.ok()) << survey.status();
-    survey_ = new AnthropometricSurvey(*std::move(survey));
+    survey_ = tryon::testing::SharedAnsurSurvey();
+    if (survey_ == nullptr) return;
     results_ = new std::map<std::string, CrossValidationResult>();
     for (Gender gender : {Gender::kFemale, Gender::kMale}) {
       for (const KnownSet& set : StandardKnownSets()) {
@@ -107,7 +106,6 @@ class PredictionEval : public ::testing::Test {
   }
   static void TearDownTestSuite() {
     delete results_;
-    delete survey_;
     results_ = nullptr;
     survey_ = nullptr;
   }
@@ -124,10 +122,9 @@ class PredictionEval : public ::testing::Test {
     return results_->at(Key(gender, set, method));
   }
 
-  static AnthropometricSurvey* survey_;
+  static inline const AnthropometricSurvey* survey_ = nullptr;
   static std::map<std::string, CrossValidationResult>* results_;
 };
-AnthropometricSurvey* PredictionEval::survey_ = nullptr;
 std::map<std::string, CrossValidationResult>* PredictionEval::results_ = nullptr;
 
 TEST_F(PredictionEval, PrintsTheTables) {

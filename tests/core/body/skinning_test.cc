@@ -6,7 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "core/body/makehuman_template.h"
-#include "tests/makehuman_fixture.h"
+#include "tests/shared_data_fixtures.h"
 #include "tests/test_data.h"
 
 namespace tryon::body {

@@ -1,4 +1,4 @@
-#include "tests/makehuman_fixture.h"
+#include "tests/shared_data_fixtures.h"
 
 #include <memory>
 
@@ -18,6 +18,20 @@ const body::BodyTemplate* SharedMakeHumanTemplate() {
     return loaded;
   }();
   return body.get();
+}
+
+const body::AnthropometricSurvey* SharedAnsurSurvey() {
+  static const std::unique_ptr<const body::AnthropometricSurvey> survey = []() {
+    std::unique_ptr<const body::AnthropometricSurvey> loaded;
+    if (!DataExists("ansur2/ANSUR_II_FEMALE_train.csv")) return loaded;
+    auto result = body::LoadAnsur(DataPath("ansur2"));
+    EXPECT_TRUE(result.ok()) << result.status();
+    if (result.ok()) {
+      loaded = std::make_unique<const body::AnthropometricSurvey>(*std::move(result));
+    }
+    return loaded;
+  }();
+  return survey.get();
 }
 
 }  // namespace tryon::testing
