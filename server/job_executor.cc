@@ -1,5 +1,9 @@
 #include "server/job_executor.h"
 
+#include <future>
+#include <string>
+#include <vector>
+
 #include <spdlog/spdlog.h>
 
 #include "absl/strings/str_cat.h"
@@ -7,6 +11,7 @@
 #include "core/jobs/adapt_body_job.h"
 #include "core/mesh/draco_codec.h"
 #include "core/status_macros.h"
+#include "core/util/parallel_for.h"
 #include "server/status_convert.h"
 
 namespace tryon::server {
@@ -97,34 +102,6 @@ void JobExecutor::Execute(const std::shared_ptr<Job>& job) {
 
 grpc::Status JobExecutor::RunTransfer(Job& job, jobs::StageRunner& runner, v1::JobResult* result) {
   const v1::TransferJob& request = job.request().transfer();
-  jobs::TransferJobInput input;
-
-  absl::Status decoded = runner.Run("decode", [&](jobs::StageStats& stats) -> absl::Status {
-    std::vector<NamedMeshInput> inputs;
-    inputs.push_back({&request.source_reference(), "source_reference"});
-    for (int i = 0; i < request.source_deformed_size(); ++i) {
-      inputs.push_back(
-          {&request.source_deformed(i), request.source_deformed_size() == 1
-                                            ? std::string("source_deformed")
-                                            : absl::StrCat("source_deformed[", i, "]")});
-    }
-    inputs.push_back({&request.target(), "target"});
-    DecodeStats decode_stats;
-    auto meshes =
-        DecodeRequestMeshes(inputs, job.assets(), decoded_cache_, runner.cancel(), &decode_stats);
-    if (!meshes.ok()) return meshes.status();
-    input.source_reference = std::move(meshes->front());
-    input.target = std::move(meshes->back());
-    for (size_t i = 1; i + 1 < meshes->size(); ++i) {
-      input.source_deformed.push_back(std::move((*meshes)[i]));
-    }
-    stats.Set("bytes", static_cast<double>(decode_stats.bytes_decoded));
-    stats.Set("meshes", static_cast<double>(inputs.size()));
-    stats.Set("cache_hits", decode_stats.cache_hits);
-    return absl::OkStatus();
-  });
-  if (!decoded.ok()) return ToGrpcStatus(decoded);
-
   jobs::TransferJobOptions options;
   options.limits = limits_;
   switch (request.options().smoothing()) {
@@ -140,29 +117,106 @@ grpc::Status JobExecutor::RunTransfer(Job& job, jobs::StageRunner& runner, v1::J
   if (request.options().smoothing_iterations() > 0) {
     options.smoothing_iterations = request.options().smoothing_iterations();
   }
-  auto output = jobs::RunTransferJob(input, options, &solver_cache_, runner);
-  if (!output.ok()) return ToGrpcStatus(output.status());
+  if (request.source_deformed_size() == 0) {
+    return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                        "transfer needs at least one source_deformed mesh");
+  }
 
+  // The references first: the target's factorisation (phase 1) needs only them, so the poses
+  // decode on another thread meanwhile and their decode time hides behind it.
+  jobs::TransferReferences references;
+  absl::Status decoded = runner.Run("decode", [&](jobs::StageStats& stats) -> absl::Status {
+    DecodeStats decode_stats;
+    auto meshes = DecodeRequestMeshes(
+        {{&request.source_reference(), "source_reference"}, {&request.target(), "target"}},
+        job.assets(), decoded_cache_, runner.cancel(), &decode_stats);
+    if (!meshes.ok()) return meshes.status();
+    references.source_reference = (*meshes)[0];
+    references.target = (*meshes)[1];
+    stats.Set("bytes", static_cast<double>(decode_stats.bytes_decoded));
+    stats.Set("meshes", 2);
+    stats.Set("cache_hits", decode_stats.cache_hits);
+    return absl::OkStatus();
+  });
+  if (!decoded.ok()) return ToGrpcStatus(decoded);
+
+  struct DecodedPoses {
+    absl::StatusOr<std::vector<jobs::MeshPtr>> meshes;
+    DecodeStats stats;
+    double wall_ms = 0;
+  };
+  std::future<DecodedPoses> poses_future = std::async(std::launch::async, [&] {
+    const auto start = Job::Clock::now();
+    std::vector<NamedMeshInput> inputs;
+    for (int i = 0; i < request.source_deformed_size(); ++i) {
+      inputs.push_back(
+          {&request.source_deformed(i), request.source_deformed_size() == 1
+                                            ? std::string("source_deformed")
+                                            : absl::StrCat("source_deformed[", i, "]")});
+    }
+    DecodedPoses out;
+    out.meshes =
+        DecodeRequestMeshes(inputs, job.assets(), decoded_cache_, job.cancel_token(), &out.stats);
+    out.wall_ms = MsSince(start);
+    return out;
+  });
+  // Joins the decode thread on every path out (std::future from std::async waits on destruction,
+  // but an explicit wait keeps the order obvious).
+  struct JoinOnExit {
+    std::future<DecodedPoses>& f;
+    ~JoinOnExit() {
+      if (f.valid()) f.wait();
+    }
+  } join{poses_future};
+
+  auto prepared = jobs::PrepareTransfer(references, options, &solver_cache_, runner);
+  if (!prepared.ok()) return ToGrpcStatus(prepared.status());
+
+  std::vector<jobs::MeshPtr> poses;
+  absl::Status poses_decoded =
+      runner.Run("decode_poses", [&](jobs::StageStats& stats) -> absl::Status {
+        DecodedPoses decoded_poses = poses_future.get();
+        if (!decoded_poses.meshes.ok()) return decoded_poses.meshes.status();
+        poses = *std::move(decoded_poses.meshes);
+        stats.Set("bytes", static_cast<double>(decoded_poses.stats.bytes_decoded));
+        stats.Set("meshes", static_cast<double>(poses.size()));
+        stats.Set("cache_hits", decoded_poses.stats.cache_hits);
+        stats.Set("decode_ms", decoded_poses.wall_ms);  // overlapped with "prepare"
+        return absl::OkStatus();
+      });
+  if (!poses_decoded.ok()) return ToGrpcStatus(poses_decoded);
+
+  auto output = jobs::ApplyTransfer(*prepared, poses, options, runner);
+  if (!output.ok()) return ToGrpcStatus(output.status());
+  if (absl::Status s = EncodeResults(output->results, job, runner, result); !s.ok()) {
+    return ToGrpcStatus(s);
+  }
+  for (const auto& [key, value] : output->quality) (*result->mutable_quality())[key] = value;
+  return grpc::Status::OK;
+}
+
+absl::Status JobExecutor::EncodeResults(const std::vector<mesh::TriMesh>& meshes, const Job& job,
+                                        jobs::StageRunner& runner, v1::JobResult* result) {
   mesh::DracoEncodeOptions encode_options;
   encode_options.position_quantization_bits = job.request().output().position_quantization_bits();
-  absl::Status encoded = runner.Run("encode", [&](jobs::StageStats& stats) -> absl::Status {
+  return runner.Run("encode", [&](jobs::StageStats& stats) -> absl::Status {
+    // One encode per result, side by side: Draco's encoder is single-threaded.
+    std::vector<absl::StatusOr<std::string>> encoded(meshes.size(), std::string());
+    util::ParallelFor(static_cast<int>(meshes.size()), util::HardwareThreads(),
+                      [&](int i) { encoded[i] = mesh::EncodeDraco(meshes[i], encode_options); });
     int64_t bytes = 0;
-    for (const mesh::TriMesh& m : output->results) {
-      auto draco = mesh::EncodeDraco(m, encode_options);
-      if (!draco.ok()) return draco.status();
+    for (size_t i = 0; i < meshes.size(); ++i) {
+      if (!encoded[i].ok()) return encoded[i].status();
       v1::MeshOutput* out = result->add_meshes();
-      out->set_name(m.name);
-      out->set_num_vertices(m.num_vertices());
-      out->set_num_faces(m.num_faces());
-      bytes += static_cast<int64_t>(draco->size());
-      out->set_draco(*std::move(draco));
+      out->set_name(meshes[i].name);
+      out->set_num_vertices(meshes[i].num_vertices());
+      out->set_num_faces(meshes[i].num_faces());
+      bytes += static_cast<int64_t>(encoded[i]->size());
+      out->set_draco(*std::move(encoded[i]));
     }
     stats.Set("bytes", static_cast<double>(bytes));
     return absl::OkStatus();
   });
-  if (!encoded.ok()) return ToGrpcStatus(encoded);
-  for (const auto& [key, value] : output->quality) (*result->mutable_quality())[key] = value;
-  return grpc::Status::OK;
 }
 
 }  // namespace tryon::server

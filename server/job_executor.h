@@ -4,6 +4,7 @@
 // stage report into a JobEvent, a log line and a metric. No geometry happens here.
 
 #include <memory>
+#include <vector>
 
 #include "core/jobs/transfer_job.h"
 #include "core/mesh/tri_mesh.h"
@@ -32,6 +33,9 @@ class JobExecutor {
  private:
   grpc::Status RunTransfer(Job& job, jobs::StageRunner& runner, v1::JobResult* result);
   grpc::Status RunAdaptBody(Job& job, jobs::StageRunner& runner, v1::JobResult* result);
+  // The "encode" stage: every result mesh to Draco (side by side), appended to `result`.
+  absl::Status EncodeResults(const std::vector<mesh::TriMesh>& meshes, const Job& job,
+                             jobs::StageRunner& runner, v1::JobResult* result);
 
   const mesh::MeshLimits limits_;
   Metrics& metrics_;

@@ -29,7 +29,7 @@ absl::Status CheckDeclaredCounts(const v1::MeshInput& in, const mesh::TriMesh& m
 
 }  // namespace
 
-absl::StatusOr<std::vector<mesh::TriMesh>> DecodeRequestMeshes(
+absl::StatusOr<std::vector<std::shared_ptr<const mesh::TriMesh>>> DecodeRequestMeshes(
     const std::vector<NamedMeshInput>& inputs, const Job::AssetMap& assets, DecodedMeshCache& cache,
     const jobs::CancelToken& cancel, DecodeStats* stats) {
   // One decode task per inline mesh and per distinct asset the cache does not hold.
@@ -76,9 +76,10 @@ absl::StatusOr<std::vector<mesh::TriMesh>> DecodeRequestMeshes(
     tasks[t].mesh = std::make_shared<const mesh::TriMesh>(*std::move(decoded));
   });
 
-  std::vector<mesh::TriMesh> meshes;
+  std::vector<std::shared_ptr<const mesh::TriMesh>> meshes;
   meshes.reserve(inputs.size());
   for (size_t i = 0; i < inputs.size(); ++i) {
+    if (absl::Status s = cancel.Check(); !s.ok()) return s;  // renaming copies cost ~1 ms each
     std::shared_ptr<const mesh::TriMesh> source;
     if (task_of[i] >= 0) {
       const Task& task = tasks[task_of[i]];
@@ -87,9 +88,15 @@ absl::StatusOr<std::vector<mesh::TriMesh>> DecodeRequestMeshes(
     } else {
       source = cached.at(inputs[i].input->asset_sha256());
     }
-    meshes.push_back(*source);
-    meshes.back().name = inputs[i].name;
-    if (absl::Status s = CheckDeclaredCounts(*inputs[i].input, meshes.back()); !s.ok()) return s;
+    if (source->name != inputs[i].name) {
+      // A cached asset decoded in another role: error messages must name this role, so this
+      // (rare) case pays for a copy; meshes decoded for their role are shared as they are.
+      auto renamed = std::make_shared<mesh::TriMesh>(*source);
+      renamed->name = inputs[i].name;
+      source = std::move(renamed);
+    }
+    if (absl::Status s = CheckDeclaredCounts(*inputs[i].input, *source); !s.ok()) return s;
+    meshes.push_back(std::move(source));
   }
   for (const Task& task : tasks) {
     stats->bytes_decoded += static_cast<int64_t>(task.bytes->size());

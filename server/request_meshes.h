@@ -4,6 +4,7 @@
 // decodes run side by side. Each mesh is named by its role ("target", "source_deformed[2]") and
 // checked against the counts the request declares.
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -28,8 +29,9 @@ struct DecodeStats {
   int cache_hits = 0;  // inputs served without a decode (cache, or named twice in the job)
 };
 
-// Meshes in the order of `inputs`; the first failing input (in that order) names the error.
-absl::StatusOr<std::vector<mesh::TriMesh>> DecodeRequestMeshes(
+// Meshes in the order of `inputs`, shared with the cache (never copied unless a cached asset is
+// used under another role name); the first failing input (in that order) names the error.
+absl::StatusOr<std::vector<std::shared_ptr<const mesh::TriMesh>>> DecodeRequestMeshes(
     const std::vector<NamedMeshInput>& inputs, const Job::AssetMap& assets, DecodedMeshCache& cache,
     const jobs::CancelToken& cancel, DecodeStats* stats);
 

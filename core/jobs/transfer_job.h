@@ -1,10 +1,15 @@
 #pragma once
-// The `transfer` job without RPC: validate, optionally smooth the references, prepare (factor)
-// the target's deformation-transfer system, or take it from the cache, then solve once per pose.
+// The `transfer` job without RPC, in two phases so that a caller can overlap them with I/O:
+//  1. PrepareTransfer: everything that depends on the references only (validation, smoothing,
+//     the target's factorisation), taken from the cache when the same target was seen before;
+//  2. ApplyTransfer: one solve per pose of the source.
+// The server decodes the poses while phase 1 runs; RunTransferJob chains both for other callers.
+// Meshes are shared by pointer: a mesh decoded once (or held by the asset cache) is never copied.
 
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "absl/status/statusor.h"
@@ -24,10 +29,17 @@ struct TransferJobOptions {
   mesh::MeshLimits limits;
 };
 
+using MeshPtr = std::shared_ptr<const mesh::TriMesh>;
+
+// What phase 1 needs: the two references.
+struct TransferReferences {
+  MeshPtr source_reference;
+  MeshPtr target;
+};
+
 struct TransferJobInput {
-  mesh::TriMesh source_reference;
-  std::vector<mesh::TriMesh> source_deformed;  // one result per pose
-  mesh::TriMesh target;
+  TransferReferences references;
+  std::vector<MeshPtr> source_deformed;  // one result per pose
 };
 
 struct TransferJobOutput {
@@ -43,7 +55,27 @@ struct PreparedTarget {
 };
 using PreparedTargetCache = util::LruCache<uint64_t, PreparedTarget>;
 
-// Runs the job's stages through `runner`. `cache` may be null (no caching).
+// The outcome of phase 1: what every pose of this job needs.
+struct PreparedTransfer {
+  TransferReferences references;
+  mesh::Positions source_reference;  // after smoothing (the gradients' rest shape)
+  std::shared_ptr<const transfer::DeformationTransfer> solver;
+  bool cache_hit = false;
+  std::vector<std::pair<std::string, double>> quality;
+};
+
+// Phase 1 (stages "validate", "smooth" when asked, "prepare"). `cache` may be null.
+absl::StatusOr<PreparedTransfer> PrepareTransfer(const TransferReferences& references,
+                                                 const TransferJobOptions& options,
+                                                 PreparedTargetCache* cache, StageRunner& runner);
+
+// Phase 2 (stage "transfer"): validates each pose against the source reference and solves it.
+absl::StatusOr<TransferJobOutput> ApplyTransfer(const PreparedTransfer& prepared,
+                                                const std::vector<MeshPtr>& source_deformed,
+                                                const TransferJobOptions& options,
+                                                StageRunner& runner);
+
+// Both phases in order.
 absl::StatusOr<TransferJobOutput> RunTransferJob(const TransferJobInput& input,
                                                  const TransferJobOptions& options,
                                                  PreparedTargetCache* cache, StageRunner& runner);

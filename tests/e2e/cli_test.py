@@ -218,7 +218,7 @@ class RunTest(CliTestCase):
         out = self.path("out.obj")
         proc = self.ok("run", *self.transfer_args(), "-o", out, *self.server_args())
         self.assertRegex(proc.stdout, r"job \S+ accepted")
-        for stage in ("decode", "validate", "prepare", "transfer", "encode"):
+        for stage in ("decode", "validate", "prepare", "decode_poses", "transfer", "encode"):
             self.assertRegex(proc.stdout, r"(?m)^\s*stage %s\s+[\d.]+ ms" % stage)
         self.assertIn("wrote " + out, proc.stdout)
         self.assertResultObj(out)

@@ -328,7 +328,7 @@ class InteropTest(unittest.TestCase):
         self.assertEqual(kinds[-1], "result")
         self.assertTrue(all(e.job_id == events[0].job_id and e.job_id for e in events))
         finished = [e.stage_finished.name for e in events if e.HasField("stage_finished")]
-        for stage in ("decode", "validate", "prepare", "transfer", "encode"):
+        for stage in ("decode", "validate", "prepare", "decode_poses", "transfer", "encode"):
             self.assertIn(stage, finished)
         self.assertLess(finished.index("decode"), finished.index("validate"))
         self.assertLess(finished.index("transfer"), finished.index("encode"))
@@ -409,7 +409,7 @@ class InteropTest(unittest.TestCase):
         self.assertEqual(status.result.meshes[0].draco, b"", "omit_meshes=true still sent bytes")
         self.assertEqual(status.result.meshes[0].num_vertices, len(Fixture.tgt_v))
         stage_names = [s.name for s in status.stages]
-        for stage in ("decode", "validate", "prepare", "transfer", "encode"):
+        for stage in ("decode", "validate", "prepare", "decode_poses", "transfer", "encode"):
             self.assertIn(stage, stage_names)
 
         full = self.stub.Get(pb.GetRequest(job_id=submitted.job_id), timeout=RPC_TIMEOUT_S)

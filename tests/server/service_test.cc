@@ -77,8 +77,9 @@ TEST(ServiceTest, TransferReproducesASimilarityOnAnotherShape) {
     if (e.has_stage_finished()) stages.push_back(e.stage_finished().name());
     EXPECT_EQ(e.job_id(), events.front().job_id());
   }
-  EXPECT_THAT(stages,
-              ::testing::ElementsAre("decode", "validate", "prepare", "transfer", "encode"));
+  // The poses decode while "prepare" factors the target; "decode_poses" collects them.
+  EXPECT_THAT(stages, ::testing::ElementsAre("decode", "validate", "prepare", "decode_poses",
+                                             "transfer", "encode"));
 
   const v1::JobResult& result = events.back().result();
   ASSERT_EQ(result.meshes_size(), 1);
@@ -246,12 +247,18 @@ TEST(ServiceTest, PutAssetReturnsTheSha256AndJobsCanNameIt) {
   grpc::Status status;
   auto events = RunJob(client, request, &status);
   ASSERT_TRUE(status.ok()) << status.error_message();
-  // Three references, one decode: the other two come from the decoded-mesh cache.
+  // Three references, one decode: the target in "decode" and the pose in "decode_poses" come
+  // from the decoded-mesh cache.
+  double hits = 0, bytes_decoded = 0;
   for (const auto& e : events) {
-    if (e.has_stage_finished() && e.stage_finished().name() == "decode") {
-      EXPECT_EQ(e.stage_finished().stats().at("cache_hits"), 2);
+    if (e.has_stage_finished() &&
+        (e.stage_finished().name() == "decode" || e.stage_finished().name() == "decode_poses")) {
+      hits += e.stage_finished().stats().at("cache_hits");
+      bytes_decoded += e.stage_finished().stats().at("bytes");
     }
   }
+  EXPECT_EQ(hits, 2);
+  EXPECT_EQ(bytes_decoded, static_cast<double>(bytes.size()));
 }
 
 TEST(ServiceTest, OversizedAssetChunkIsInvalidArgument) {
@@ -317,7 +324,9 @@ TEST(ServiceTest, FullQueueIsResourceExhausted) {
   const v1::JobRequest request = LongJob(client);
   v1::SubmitResponse running, queued, refused;
   ASSERT_TRUE(client.Submit(request, &running).ok());
-  ASSERT_TRUE(WaitForStage(client, running.job_id(), "decode"));
+  // After "prepare" the job is in its pose loop, which checks the token between poses (the
+  // factorisation itself cannot be interrupted).
+  ASSERT_TRUE(WaitForStage(client, running.job_id(), "prepare"));
   ASSERT_TRUE(client.Submit(request, &queued).ok());
   EXPECT_EQ(queued.queue_position(), 0);
   grpc::Status status = client.Submit(request, &refused);
