@@ -1,0 +1,479 @@
+#include "core/correspondence/nonrigid_icp.h"
+
+#include <algorithm>
+#include <cmath>
+#include <set>
+#include <string>
+#include <utility>
+
+#include <Eigen/Dense>
+#include <Eigen/OrderingMethods>
+#include <Eigen/SparseCholesky>
+#include <Eigen/SparseCore>
+
+#include "absl/strings/str_cat.h"
+#include "core/geometry/connected_components.h"
+#include "core/geometry/triangle_index.h"
+#include "core/util/parallel_for.h"
+
+namespace tryon::correspondence {
+namespace {
+
+// Same degeneracy rule as the transfer phase: doubled area below this fraction of the longest
+// squared edge makes the frame numerically singular.
+constexpr double kDegenerateRatio = 1e-12;
+constexpr int kCancelStride = 4096;
+constexpr int kMaxThreads = 2;
+
+using SparseMatrix = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
+using Solver = Eigen::SimplicialLDLT<SparseMatrix, Eigen::Lower, Eigen::AMDOrdering<int>>;
+using Rows3 = Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>;
+using Triplet = Eigen::Triplet<double, int>;
+
+std::string Describe(const mesh::TriMesh& m, const char* role) {
+  return absl::StrCat(role, " mesh '", m.name, "'");
+}
+
+absl::Status CheckMesh(const mesh::TriMesh& m, const char* role) {
+  const std::string what = Describe(m, role);
+  if (m.num_faces() == 0) return absl::InvalidArgumentError(absl::StrCat(what, " has no faces"));
+  for (int f = 0; f < m.num_faces(); ++f) {
+    for (int k = 0; k < 3; ++k) {
+      const int v = m.faces(f, k);
+      if (v < 0 || v >= m.num_vertices()) {
+        return absl::InvalidArgumentError(absl::StrCat(what, ": face ", f, " has vertex index ", v,
+                                                       " out of range [0, ", m.num_vertices(),
+                                                       ")"));
+      }
+    }
+  }
+  for (int v = 0; v < m.num_vertices(); ++v) {
+    if (!m.positions.row(v).allFinite()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(what, ": vertex ", v, " has a non-finite coordinate"));
+    }
+  }
+  return absl::OkStatus();
+}
+
+absl::Status CheckOptions(const NonRigidIcpOptions& o) {
+  auto bad = [](const char* field, double value, const char* rule) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("non-rigid ICP options: ", field, " = ", value, " must be ", rule));
+  };
+  if (!(o.smoothness_weight > 0.0) || !std::isfinite(o.smoothness_weight)) {
+    return bad("smoothness_weight", o.smoothness_weight, "finite and > 0");
+  }
+  if (!(o.identity_weight > 0.0) || !std::isfinite(o.identity_weight)) {
+    return bad("identity_weight", o.identity_weight, "finite and > 0");
+  }
+  if (!(o.closest_weight_start > 0.0) || !std::isfinite(o.closest_weight_start)) {
+    return bad("closest_weight_start", o.closest_weight_start, "finite and > 0");
+  }
+  if (!(o.closest_weight_end >= o.closest_weight_start) || !std::isfinite(o.closest_weight_end)) {
+    return bad("closest_weight_end", o.closest_weight_end, "finite and >= closest_weight_start");
+  }
+  if (o.closest_weight_steps < 0 || o.closest_weight_steps > 100) {
+    return bad("closest_weight_steps", o.closest_weight_steps, "in [0, 100]");
+  }
+  if (o.iterations_per_step < 1 || o.iterations_per_step > 1000) {
+    return bad("iterations_per_step", o.iterations_per_step, "in [1, 1000]");
+  }
+  if (!(o.length_scale >= 0.0) || !std::isfinite(o.length_scale)) {
+    return bad("length_scale", o.length_scale, "finite and >= 0 (0 = automatic)");
+  }
+  if (!(o.max_distance >= 0.0) || !std::isfinite(o.max_distance)) {
+    return bad("max_distance", o.max_distance, "finite and >= 0 (0 = no limit)");
+  }
+  if (!(o.max_normal_angle_degrees > 0.0 && o.max_normal_angle_degrees <= 180.0)) {
+    return bad("max_normal_angle_degrees", o.max_normal_angle_degrees, "in (0, 180]");
+  }
+  return absl::OkStatus();
+}
+
+// Markers: in range, no duplicates, no source vertex with two targets.
+absl::Status CheckMarkers(const mesh::TriMesh& source, const mesh::TriMesh& target,
+                          const std::vector<Marker>& markers) {
+  std::vector<int> target_of(source.num_vertices(), -1);
+  std::vector<int> marker_of(source.num_vertices(), -1);
+  for (size_t m = 0; m < markers.size(); ++m) {
+    const Marker& marker = markers[m];
+    if (marker.source < 0 || marker.source >= source.num_vertices()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("marker ", m, ": source vertex ", marker.source, " is out of range [0, ",
+                       source.num_vertices(), ") of ", Describe(source, "source")));
+    }
+    if (marker.target < 0 || marker.target >= target.num_vertices()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("marker ", m, ": target vertex ", marker.target, " is out of range [0, ",
+                       target.num_vertices(), ") of ", Describe(target, "target")));
+    }
+    const int previous = marker_of[marker.source];
+    if (previous >= 0) {
+      if (target_of[marker.source] == marker.target) {
+        return absl::InvalidArgumentError(absl::StrCat("marker ", m, " duplicates marker ",
+                                                       previous, " (source vertex ", marker.source,
+                                                       " -> target vertex ", marker.target, ")"));
+      }
+      return absl::InvalidArgumentError(
+          absl::StrCat("marker ", m, " contradicts marker ", previous, ": source vertex ",
+                       marker.source, " is sent to target vertex ", marker.target,
+                       " and to target vertex ", target_of[marker.source]));
+    }
+    marker_of[marker.source] = static_cast<int>(m);
+    target_of[marker.source] = marker.target;
+  }
+  return absl::OkStatus();
+}
+
+bool IsDegenerate(const Eigen::Vector3d& p1, const Eigen::Vector3d& p2, const Eigen::Vector3d& p3) {
+  const double doubled_area = (p2 - p1).cross(p3 - p1).norm();
+  const double longest_sq =
+      std::max({(p2 - p1).squaredNorm(), (p3 - p2).squaredNorm(), (p1 - p3).squaredNorm()});
+  return !(doubled_area > kDegenerateRatio * longest_sq);
+}
+
+// Sumner's frame [v2-v1, v3-v1, v4-v1], v4-v1 = n / sqrt(|n|).
+Eigen::Matrix3d Frame(const Eigen::Vector3d& p1, const Eigen::Vector3d& p2,
+                      const Eigen::Vector3d& p3) {
+  Eigen::Matrix3d frame;
+  frame.col(0) = p2 - p1;
+  frame.col(1) = p3 - p1;
+  const Eigen::Vector3d n = frame.col(0).cross(frame.col(1));
+  frame.col(2) = n / std::sqrt(n.norm());
+  return frame;
+}
+
+// Area-weighted vertex normals (unnormalised is fine for the angle test).
+mesh::Positions VertexNormals(const mesh::Positions& p, const mesh::Triangles& faces) {
+  mesh::Positions normals = mesh::Positions::Zero(p.rows(), 3);
+  for (Eigen::Index f = 0; f < faces.rows(); ++f) {
+    const Eigen::RowVector3d a = p.row(faces(f, 0)), b = p.row(faces(f, 1)), c = p.row(faces(f, 2));
+    const Eigen::RowVector3d n = (b - a).cross(c - a);
+    for (int k = 0; k < 3; ++k) normals.row(faces(f, k)) += n;
+  }
+  return normals;
+}
+
+// Pairs of faces that share an edge (every pair around a non-manifold edge).
+std::vector<std::pair<int, int>> AdjacentFacePairs(const mesh::Triangles& faces) {
+  struct Edge {
+    int a, b, face;
+  };
+  std::vector<Edge> edges;
+  edges.reserve(faces.rows() * 3);
+  for (int f = 0; f < static_cast<int>(faces.rows()); ++f) {
+    for (int k = 0; k < 3; ++k) {
+      const int u = faces(f, k), w = faces(f, (k + 1) % 3);
+      if (u == w) continue;
+      edges.push_back({std::min(u, w), std::max(u, w), f});
+    }
+  }
+  std::sort(edges.begin(), edges.end(), [](const Edge& x, const Edge& y) {
+    return x.a != y.a ? x.a < y.a : x.b != y.b ? x.b < y.b : x.face < y.face;
+  });
+  std::vector<std::pair<int, int>> pairs;
+  pairs.reserve(edges.size() / 2 + 16);
+  for (size_t i = 0; i < edges.size();) {
+    size_t j = i;
+    while (j < edges.size() && edges[j].a == edges[i].a && edges[j].b == edges[i].b) ++j;
+    for (size_t p = i; p < j; ++p) {
+      for (size_t q = p + 1; q < j; ++q) {
+        if (edges[p].face != edges[q].face) pairs.emplace_back(edges[p].face, edges[q].face);
+      }
+    }
+    i = j;
+  }
+  // Two faces sharing two edges (folded duplicates) would appear twice; once is enough.
+  std::sort(pairs.begin(), pairs.end());
+  pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
+  return pairs;
+}
+
+// The assembled problem: unknowns are free vertices then fourth vertices.
+struct System {
+  std::vector<int> unknown_of_vertex;  // -1 fixed by a marker, -2 used by no face
+  std::vector<int> free_vertices;      // unknown u < free_vertices.size() is free_vertices[u]
+  int num_unknowns = 0;
+  SparseMatrix matrix;            // lower triangle of ws Ls + wi Li (+ structural diagonal)
+  std::vector<int> vertex_diag;   // value index of each free vertex's diagonal entry
+  std::vector<double> base_diag;  // its value without the closest-point term
+  Rows3 rhs;                      // constant part: identity term minus the fixed columns
+};
+
+}  // namespace
+
+absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_reference,
+                                              const mesh::TriMesh& target,
+                                              const std::vector<Marker>& markers,
+                                              const NonRigidIcpOptions& options,
+                                              const jobs::CancelToken& cancel) {
+  if (absl::Status s = CheckMesh(source_reference, "source"); !s.ok()) return s;
+  if (absl::Status s = CheckMesh(target, "target"); !s.ok()) return s;
+  if (absl::Status s = CheckOptions(options); !s.ok()) return s;
+  if (absl::Status s = CheckMarkers(source_reference, target, markers); !s.ok()) return s;
+
+  const mesh::Positions& ref = source_reference.positions;
+  const mesh::Triangles& faces = source_reference.faces;
+  const int num_vertices = source_reference.num_vertices();
+  const int num_faces = source_reference.num_faces();
+
+  // Fixed vertices and their positions; every component with faces needs a marker.
+  mesh::Positions current = ref;
+  std::vector<bool> fixed(num_vertices, false);
+  for (const Marker& m : markers) {
+    fixed[m.source] = true;
+    current.row(m.source) = target.positions.row(m.target);
+  }
+  std::vector<bool> used(num_vertices, false);
+  for (int f = 0; f < num_faces; ++f) {
+    for (int k = 0; k < 3; ++k) used[faces(f, k)] = true;
+  }
+  {
+    const geometry::Components components = geometry::ConnectedComponents(num_vertices, faces);
+    std::vector<int> first_vertex(components.count, -1), size(components.count, 0);
+    std::vector<bool> marked(components.count, false);
+    for (int v = 0; v < num_vertices; ++v) {
+      const int c = components.vertex_component[v];
+      if (first_vertex[c] < 0) first_vertex[c] = v;
+      ++size[c];
+      if (fixed[v]) marked[c] = true;
+    }
+    for (int c = 0; c < components.count; ++c) {
+      if (!marked[c] && used[first_vertex[c]]) {
+        return absl::InvalidArgumentError(
+            absl::StrCat(Describe(source_reference, "source"), ": connected component ", c, " (",
+                         size[c], " vertices, including vertex ", first_vertex[c],
+                         ") has no marker; every component needs at least one, since the first, "
+                         "markers-only solve can place a component only through its markers"));
+      }
+    }
+  }
+
+  // Length scale and per-face coefficient blocks G_f = E Q_f (rows v1, v2, v3, v4).
+  double length_scale = options.length_scale;
+  if (length_scale == 0.0) {
+    double sum = 0.0;
+    for (int f = 0; f < num_faces; ++f) {
+      for (int k = 0; k < 3; ++k) {
+        sum += (ref.row(faces(f, k)) - ref.row(faces(f, (k + 1) % 3))).norm();
+      }
+    }
+    length_scale = sum / (3.0 * num_faces);
+  }
+  std::vector<Eigen::Matrix<double, 4, 3>> coefficients(num_faces);
+  {
+    Eigen::Matrix<double, 4, 3> e;
+    e << -1, -1, -1, 1, 0, 0, 0, 1, 0, 0, 0, 1;
+    for (int f = 0; f < num_faces; ++f) {
+      const Eigen::Vector3d p1 = ref.row(faces(f, 0)), p2 = ref.row(faces(f, 1)),
+                            p3 = ref.row(faces(f, 2));
+      if (IsDegenerate(p1, p2, p3)) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            Describe(source_reference, "source"), ": face ", f, " (vertices ", faces(f, 0), ", ",
+            faces(f, 1), ", ", faces(f, 2), ") is degenerate (zero or near-zero area)"));
+      }
+      coefficients[f] = e * Frame(p1, p2, p3).inverse();
+    }
+  }
+  if (absl::Status s = cancel.Check(); !s.ok()) return s;
+
+  // Unknown numbering.
+  System sys;
+  sys.unknown_of_vertex.assign(num_vertices, -2);
+  for (int v = 0; v < num_vertices; ++v) {
+    if (!used[v]) continue;
+    if (fixed[v]) {
+      sys.unknown_of_vertex[v] = -1;
+    } else {
+      sys.unknown_of_vertex[v] = static_cast<int>(sys.free_vertices.size());
+      sys.free_vertices.push_back(v);
+    }
+  }
+  const int num_free = static_cast<int>(sys.free_vertices.size());
+  sys.num_unknowns = num_free + num_faces;
+  // Initial fourth vertices (only the markers-only solve's right-hand side uses fixed values; the
+  // fourth vertices are always unknowns).
+  sys.rhs = Rows3::Zero(sys.num_unknowns, 3);
+
+  // Assembly. An element is a list of (unknown-or-fixed-vertex, coefficient row) and a weight;
+  // its normal block w D D^T goes into the matrix, fixed columns into the right-hand side.
+  std::vector<Triplet> triplets;
+  const std::vector<std::pair<int, int>> pairs = AdjacentFacePairs(faces);
+  triplets.reserve(static_cast<size_t>(num_faces) * 10 + pairs.size() * 21 + num_free);
+  struct Slot {
+    int unknown;  // >= 0 unknown, -1 fixed
+    int vertex;   // the vertex for fixed slots
+  };
+  auto slot_of = [&](int f, int k) -> Slot {
+    if (k == 3) return {num_free + f, -1};
+    const int v = faces(f, k);
+    return {sys.unknown_of_vertex[v], v};
+  };
+  auto add_element = [&](const Slot* slots, const Eigen::Matrix<double, Eigen::Dynamic, 3>& d,
+                         int n, double weight) {
+    const Eigen::MatrixXd block = weight * d.topRows(n) * d.topRows(n).transpose();
+    for (int a = 0; a < n; ++a) {
+      const int ua = slots[a].unknown;
+      if (ua < 0) continue;
+      for (int b = 0; b < n; ++b) {
+        const int ub = slots[b].unknown;
+        if (ub < 0) {
+          sys.rhs.row(ua) -= block(a, b) * current.row(slots[b].vertex);
+        } else if (ub <= ua) {
+          triplets.emplace_back(ua, ub, block(a, b));
+        }
+      }
+    }
+  };
+  Eigen::Matrix<double, Eigen::Dynamic, 3> d(8, 3);
+  Slot slots[8];
+  for (int f = 0; f < num_faces; ++f) {
+    if (f % kCancelStride == 0) {
+      if (absl::Status s = cancel.Check(); !s.ok()) return s;
+    }
+    for (int k = 0; k < 4; ++k) slots[k] = slot_of(f, k);
+    d.topRows(4) = coefficients[f];
+    add_element(slots, d, 4, options.identity_weight);
+    // Identity right-hand side: wi G_f (the target T = I, column c for coordinate c).
+    for (int k = 0; k < 4; ++k) {
+      if (slots[k].unknown >= 0) {
+        sys.rhs.row(slots[k].unknown) += options.identity_weight * coefficients[f].row(k);
+      }
+    }
+  }
+  for (size_t p = 0; p < pairs.size(); ++p) {
+    if (p % kCancelStride == 0) {
+      if (absl::Status s = cancel.Check(); !s.ok()) return s;
+    }
+    const auto [fi, fj] = pairs[p];
+    int n = 0;
+    // T_i - T_j: +G_i on i's slots, -G_j on j's, merging shared vertices.
+    for (int k = 0; k < 4; ++k) {
+      slots[n] = slot_of(fi, k);
+      d.row(n++) = coefficients[fi].row(k);
+    }
+    for (int k = 0; k < 4; ++k) {
+      const int v = k < 3 ? faces(fj, k) : -1;
+      int merged = -1;
+      for (int a = 0; a < 3 && v >= 0; ++a) {
+        if (faces(fi, a) == v) merged = a;
+      }
+      if (merged >= 0) {
+        d.row(merged) -= coefficients[fj].row(k);
+      } else {
+        slots[n] = slot_of(fj, k);
+        d.row(n++) = -coefficients[fj].row(k);
+      }
+    }
+    add_element(slots, d, n, options.smoothness_weight);
+  }
+  for (int u = 0; u < num_free; ++u) triplets.emplace_back(u, u, 0.0);  // Ec's diagonal
+  sys.matrix.resize(sys.num_unknowns, sys.num_unknowns);
+  sys.matrix.setFromTriplets(triplets.begin(), triplets.end());
+  triplets = {};
+  sys.vertex_diag.resize(num_free);
+  sys.base_diag.resize(num_free);
+  for (int u = 0; u < num_free; ++u) {
+    // Lower storage, sorted rows: the diagonal is the column's first entry.
+    const int index = sys.matrix.outerIndexPtr()[u];
+    sys.vertex_diag[u] = index;
+    sys.base_diag[u] = sys.matrix.valuePtr()[index];
+  }
+  if (absl::Status s = cancel.Check(); !s.ok()) return s;
+
+  Solver solver;
+  solver.analyzePattern(sys.matrix);
+  NonRigidIcpResult result;
+  const double inv_l2 = 1.0 / (length_scale * length_scale);
+  auto factor = [&](double wc) -> absl::Status {
+    double* values = sys.matrix.valuePtr();
+    for (int u = 0; u < num_free; ++u) values[sys.vertex_diag[u]] = sys.base_diag[u] + wc * inv_l2;
+    solver.factorize(sys.matrix);
+    ++result.factorizations;
+    if (solver.info() != Eigen::Success) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(Describe(source_reference, "source"),
+                       ": the correspondence system could not be factored (numerically "
+                       "singular; look for near-degenerate triangles)"));
+    }
+    return cancel.Check();
+  };
+  auto solve = [&](const Rows3& rhs) -> absl::Status {
+    const Rows3 x = solver.solve(rhs);
+    if (!x.allFinite()) {
+      return absl::InternalError(absl::StrCat(Describe(source_reference, "source"),
+                                              ": the correspondence solve is not finite"));
+    }
+    for (int u = 0; u < num_free; ++u) current.row(sys.free_vertices[u]) = x.row(u);
+    return cancel.Check();
+  };
+
+  // Markers-only solve.
+  if (absl::Status s = factor(0.0); !s.ok()) return s;
+  if (absl::Status s = solve(sys.rhs); !s.ok()) return s;
+
+  // Closest valid points.
+  const geometry::TriangleIndex target_index(target.positions, target.faces);
+  const double cos_limit = std::cos(options.max_normal_angle_degrees * M_PI / 180.0);
+  const double max_sq =
+      options.max_distance > 0.0 ? options.max_distance * options.max_distance : HUGE_VAL;
+  mesh::Positions closest(num_vertices, 3);
+  std::vector<char> valid(num_vertices, 0);
+  auto find_closest = [&]() -> double {
+    const mesh::Positions normals = VertexNormals(current, faces);
+    util::ParallelFor(num_free, kMaxThreads, [&](int u) {
+      const int v = sys.free_vertices[u];
+      const Eigen::Vector3d q = current.row(v).transpose();
+      Eigen::Vector3d n = normals.row(v).transpose();
+      const double length = n.norm();
+      valid[v] = 0;
+      if (!(length > 0.0)) return;
+      n /= length;
+      const geometry::TriangleIndex::Hit hit = target_index.ClosestIf(
+          q, [&](int face) { return target_index.face_normal(face).dot(n) > cos_limit; });
+      if (hit.face < 0 || !(hit.squared_distance <= max_sq)) return;
+      closest.row(v) = hit.point.transpose();
+      valid[v] = 1;
+    });
+    double sum = 0.0;
+    int count = 0;
+    for (int u = 0; u < num_free; ++u) {
+      const int v = sys.free_vertices[u];
+      if (!valid[v]) continue;
+      sum += (closest.row(v) - current.row(v)).norm();
+      ++count;
+    }
+    return count > 0 ? sum / count : 0.0;
+  };
+
+  const int steps = options.closest_weight_steps;
+  for (int step = 0; step < steps; ++step) {
+    const double t = steps > 1 ? static_cast<double>(step) / (steps - 1) : 1.0;
+    const double wc = options.closest_weight_start *
+                      std::pow(options.closest_weight_end / options.closest_weight_start, t);
+    if (absl::Status s = factor(wc); !s.ok()) return s;
+    for (int iteration = 0; iteration < options.iterations_per_step; ++iteration) {
+      result.mean_distance.push_back(find_closest());
+      if (absl::Status s = cancel.Check(); !s.ok()) return s;
+      Rows3 rhs = sys.rhs;
+      for (int u = 0; u < num_free; ++u) {
+        const int v = sys.free_vertices[u];
+        // Without a valid point the vertex is held where it is (see the header).
+        rhs.row(u) += (wc * inv_l2) * (valid[v] ? closest.row(v) : current.row(v));
+      }
+      if (absl::Status s = solve(rhs); !s.ok()) return s;
+      ++result.iterations;
+    }
+  }
+  if (steps > 0) {
+    result.mean_distance.push_back(find_closest());
+    for (int u = 0; u < num_free; ++u) {
+      if (!valid[sys.free_vertices[u]]) result.unmatched_vertices.push_back(sys.free_vertices[u]);
+    }
+  }
+  result.deformed = std::move(current);
+  return result;
+}
+
+}  // namespace tryon::correspondence

@@ -1,0 +1,84 @@
+#pragma once
+// Sumner & Popovic 2004, section 5: the correspondence phase. The source reference is deformed
+// onto the target by minimising
+//   E = ws Es + wi Ei + wc Ec
+//   Es = sum over triangle pairs sharing an edge ||T_i - T_j||_F^2       (smoothness)
+//   Ei = sum over triangles ||T_i - I||_F^2                               (identity)
+//   Ec = sum over vertices ||v_i - c_i||^2 / L^2                          (closest point)
+// where T_i = V'_i V_i^-1 is triangle i's deformation gradient (the frames use Sumner's fourth
+// vertex, see core/transfer/deformation_transfer.h), c_i the closest VALID point of the target
+// (on a target triangle whose normal is within `max_normal_angle_degrees` of the vertex's
+// current normal, and within `max_distance` if set), and L a length scale that makes the
+// weights unit-free (Es and Ei are dimensionless; see NonRigidIcpOptions::length_scale).
+//
+// Unknowns: every source vertex that is not a marker plus one fourth vertex per triangle (Es
+// couples the fourth vertices of neighbouring triangles, so they cannot be eliminated locally as
+// the transfer phase does). Markers are hard constraints: their vertices sit at their target
+// vertex and leave the system. T_i is linear in the unknowns with the same coefficients for x, y
+// and z, so each solve is one sparse SPD matrix with three right-hand sides.
+//
+// Schedule: one markers-only solve (wc = 0), then wc rising geometrically from
+// `closest_weight_start` to `closest_weight_end` in `closest_weight_steps` steps, each step
+// `iterations_per_step` closest-point iterations. The matrix depends on wc only: a vertex
+// without a valid closest point keeps its term with c_i = its current position (a proximal
+// term; at a fixed point of the iteration it exerts no force, so the fixed point is the
+// paper's minimiser with that vertex's term removed). So the sparsity pattern is analysed once
+// and the matrix refactored numerically once per step; every other iteration is a
+// back-substitution.
+//
+// Constraint rule (validated up front): every connected component of the source that has faces
+// must hold at least one marker. The first solve has wc = 0, and there only markers fix a
+// component's translation; without one the system is singular. (Later steps would constrain it
+// through closest points, but a component must not depend on where the singular solve left
+// it.) Vertices used by no face are not unknowns and stay at their reference position.
+//
+// Input faults (INVALID_ARGUMENT naming the mesh and the item): empty meshes, face indices out of
+// range, non-finite coordinates, degenerate source triangles, a marker index out of range of its
+// mesh, the same marker given twice, one source vertex given two different targets, a component
+// without a marker, bad options. Several components, non-manifold edges (every pair of faces
+// around an edge is a smoothness pair), holes and any genus are fine.
+
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "core/correspondence/marker.h"
+#include "core/jobs/cancel_token.h"
+#include "core/mesh/tri_mesh.h"
+
+namespace tryon::correspondence {
+
+struct NonRigidIcpOptions {
+  double smoothness_weight = 1.0;  // ws
+  double identity_weight = 0.001;  // wi
+  // wc schedule after the markers-only solve: geometric from start to end in `steps` steps.
+  double closest_weight_start = 1.0;
+  double closest_weight_end = 5000.0;
+  int closest_weight_steps = 4;
+  int iterations_per_step = 3;
+  // L in Ec: distances are measured in units of L. 0 = the source reference's mean edge
+  // length, so that wc means the same on a coarse and a fine mesh and in mm or m.
+  double length_scale = 0.0;
+  // A closest point farther than this (in the meshes' units) is not valid; 0 = no limit.
+  double max_distance = 0.0;
+  // A target triangle is valid for a vertex when the angle between the triangle's normal and the
+  // vertex's current (area-weighted) normal is below this.
+  double max_normal_angle_degrees = 90.0;
+};
+
+struct NonRigidIcpResult {
+  mesh::Positions deformed;  // source vertex order, near the target's surface
+  // Mean distance from each validly matched vertex to its closest valid point, in the meshes'
+  // units, measured before each closest-point iteration's solve and once after the last.
+  std::vector<double> mean_distance;
+  int iterations = 0;  // solves after the markers-only one
+  int factorizations = 0;
+  // Vertices without a valid closest point at the final measurement (markers excluded).
+  std::vector<int> unmatched_vertices;
+};
+
+absl::StatusOr<NonRigidIcpResult> NonRigidIcp(
+    const mesh::TriMesh& source_reference, const mesh::TriMesh& target,
+    const std::vector<Marker>& markers, const NonRigidIcpOptions& options = {},
+    const jobs::CancelToken& cancel = jobs::NeverCancelled());
+
+}  // namespace tryon::correspondence

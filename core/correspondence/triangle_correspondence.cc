@@ -1,0 +1,148 @@
+#include "core/correspondence/triangle_correspondence.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "absl/strings/str_cat.h"
+#include "core/geometry/point_index.h"
+#include "core/util/parallel_for.h"
+
+namespace tryon::correspondence {
+namespace {
+
+constexpr int kMaxThreads = 2;
+
+absl::Status CheckMesh(const mesh::TriMesh& m, const char* role) {
+  const std::string what = absl::StrCat(role, " mesh '", m.name, "'");
+  if (m.num_faces() == 0) return absl::InvalidArgumentError(absl::StrCat(what, " has no faces"));
+  for (int f = 0; f < m.num_faces(); ++f) {
+    for (int k = 0; k < 3; ++k) {
+      const int v = m.faces(f, k);
+      if (v < 0 || v >= m.num_vertices()) {
+        return absl::InvalidArgumentError(absl::StrCat(what, ": face ", f, " has vertex index ", v,
+                                                       " out of range [0, ", m.num_vertices(),
+                                                       ")"));
+      }
+    }
+  }
+  if (!m.positions.allFinite()) {
+    return absl::InvalidArgumentError(absl::StrCat(what, " has a non-finite coordinate"));
+  }
+  return absl::OkStatus();
+}
+
+struct FaceFrames {
+  geometry::PointIndex3::Points centroids;
+  mesh::Positions normals;  // unit, zero for degenerate faces
+  double mean_edge = 0.0;
+};
+
+FaceFrames ComputeFrames(const mesh::TriMesh& m) {
+  FaceFrames out;
+  out.centroids.resize(m.num_faces(), 3);
+  out.normals.resize(m.num_faces(), 3);
+  double edges = 0.0;
+  for (int f = 0; f < m.num_faces(); ++f) {
+    const Eigen::RowVector3d a = m.positions.row(m.faces(f, 0));
+    const Eigen::RowVector3d b = m.positions.row(m.faces(f, 1));
+    const Eigen::RowVector3d c = m.positions.row(m.faces(f, 2));
+    out.centroids.row(f) = (a + b + c) / 3.0;
+    const Eigen::RowVector3d n = (b - a).cross(c - a);
+    const double length = n.norm();
+    out.normals.row(f) = length > 0.0 ? Eigen::RowVector3d(n / length) : Eigen::RowVector3d::Zero();
+    edges += (b - a).norm() + (c - b).norm() + (a - c).norm();
+  }
+  out.mean_edge = edges / (3.0 * m.num_faces());
+  return out;
+}
+
+// For every face of `from`, the compatible faces of `to` (nearest only, or all within reach).
+std::vector<std::vector<int>> Match(const FaceFrames& from, const FaceFrames& to,
+                                    const geometry::PointIndex3& to_index, double distance,
+                                    double cos_limit, bool all) {
+  const int n = static_cast<int>(from.centroids.rows());
+  std::vector<std::vector<int>> matches(n);
+  const double max_sq = distance * distance;
+  util::ParallelFor(n, kMaxThreads, [&](int f) {
+    const Eigen::Vector3d c = from.centroids.row(f).transpose();
+    const Eigen::Vector3d normal = from.normals.row(f).transpose();
+    auto compatible = [&](int g) { return to.normals.row(g).dot(normal) > cos_limit; };
+    if (all) {
+      for (int g : to_index.WithinRadius(c, distance)) {
+        if (compatible(g)) matches[f].push_back(g);
+      }
+    } else {
+      double sq = 0.0;
+      const int g = to_index.NearestIf(c, compatible, &sq);
+      if (g >= 0 && sq <= max_sq) matches[f].push_back(g);
+    }
+  });
+  return matches;
+}
+
+}  // namespace
+
+absl::StatusOr<TriangleCorrespondence> BuildTriangleCorrespondence(
+    const mesh::TriMesh& deformed_source, const mesh::TriMesh& target,
+    const TriangleCorrespondenceOptions& options, const jobs::CancelToken& cancel) {
+  if (absl::Status s = CheckMesh(deformed_source, "deformed source"); !s.ok()) return s;
+  if (absl::Status s = CheckMesh(target, "target"); !s.ok()) return s;
+  if (!(options.max_centroid_distance >= 0.0) || !std::isfinite(options.max_centroid_distance)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "triangle correspondence: max_centroid_distance = ", options.max_centroid_distance,
+        " must be finite and >= 0 (0 = automatic)"));
+  }
+  if (!(options.max_normal_angle_degrees > 0.0 && options.max_normal_angle_degrees <= 180.0)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "triangle correspondence: max_normal_angle_degrees = ", options.max_normal_angle_degrees,
+        " must be in (0, 180]"));
+  }
+  const FaceFrames source = ComputeFrames(deformed_source);
+  const FaceFrames target_frames = ComputeFrames(target);
+  TriangleCorrespondence result;
+  result.num_source_faces = deformed_source.num_faces();
+  result.num_target_faces = target.num_faces();
+  result.max_centroid_distance = options.max_centroid_distance > 0.0
+                                     ? options.max_centroid_distance
+                                     : 2.0 * std::max(source.mean_edge, target_frames.mean_edge);
+  const double cos_limit = std::cos(options.max_normal_angle_degrees * M_PI / 180.0);
+
+  const geometry::PointIndex3 source_index(source.centroids);
+  const geometry::PointIndex3 target_index(target_frames.centroids);
+  if (absl::Status s = cancel.Check(); !s.ok()) return s;
+  const std::vector<std::vector<int>> forward =
+      Match(source, target_frames, target_index, result.max_centroid_distance, cos_limit,
+            options.all_within_distance);
+  if (absl::Status s = cancel.Check(); !s.ok()) return s;
+  const std::vector<std::vector<int>> backward =
+      Match(target_frames, source, source_index, result.max_centroid_distance, cos_limit,
+            options.all_within_distance);
+  if (absl::Status s = cancel.Check(); !s.ok()) return s;
+
+  for (int s = 0; s < result.num_source_faces; ++s) {
+    for (int t : forward[s]) result.pairs.push_back({s, t});
+  }
+  for (int t = 0; t < result.num_target_faces; ++t) {
+    for (int s : backward[t]) result.pairs.push_back({s, t});
+  }
+  std::sort(result.pairs.begin(), result.pairs.end(),
+            [](const TrianglePair& a, const TrianglePair& b) {
+              return a.target_face != b.target_face ? a.target_face < b.target_face
+                                                    : a.source_face < b.source_face;
+            });
+  result.pairs.erase(std::unique(result.pairs.begin(), result.pairs.end()), result.pairs.end());
+  std::vector<char> source_used(result.num_source_faces, 0),
+      target_used(result.num_target_faces, 0);
+  for (const TrianglePair& p : result.pairs) {
+    source_used[p.source_face] = 1;
+    target_used[p.target_face] = 1;
+  }
+  result.unmatched_source_faces =
+      static_cast<int>(std::count(source_used.begin(), source_used.end(), 0));
+  result.unmatched_target_faces =
+      static_cast<int>(std::count(target_used.begin(), target_used.end(), 0));
+  return result;
+}
+
+}  // namespace tryon::correspondence
