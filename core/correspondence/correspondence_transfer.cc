@@ -56,11 +56,8 @@ absl::StatusOr<std::shared_ptr<const CorrespondenceTransfer>> CorrespondenceTran
   for (const TrianglePair& pair : correspondence.pairs) {
     out->pair_source_[fill[pair.target_face]++] = pair.source_face;
   }
-  const std::vector<int>& vertex_component = out->transfer_->vertex_component();
-  out->face_component_.resize(num_target_faces);
-  for (int t = 0; t < num_target_faces; ++t) {
-    out->face_component_[t] = vertex_component[target_reference.faces(t, 0)];
-  }
+  out->target_faces_ = target_reference.faces;
+  out->target_positions_ = target_reference.positions;
   return std::shared_ptr<const CorrespondenceTransfer>(std::move(out));
 }
 
@@ -79,26 +76,47 @@ absl::StatusOr<mesh::Positions> CorrespondenceTransfer::Apply(
   if (!source_gradients.ok()) return source_gradients.status();
   if (absl::Status s = cancel.Check(); !s.ok()) return s;
 
+  // Per target face: the mean of its matched source gradients. Per target vertex x: the motion
+  // the matched source triangles s of its faces predict for it to first order, the mean of
+  // d_s + S_s (x - r_s) - x (r_s, d_s: s's reference and deformed centroids), which is exact for
+  // an affine source motion wherever x sits. Per component: the mean over its vertices, i.e. the
+  // motion of the vertex centroid that Apply moves.
   const int num_components = transfer_->num_components();
+  const int num_target_vertices = transfer_->num_vertices();
   transfer::DeformationGradients target_gradients(num_target_faces_, Eigen::Matrix3d::Identity());
-  std::vector<Eigen::Vector3d> offsets(num_components, Eigen::Vector3d::Zero());
-  std::vector<int> counts(num_components, 0);
+  std::vector<Eigen::Vector3d> vertex_motion(num_target_vertices, Eigen::Vector3d::Zero());
+  std::vector<int> vertex_count(num_target_vertices, 0);
+  auto centroid = [&](const mesh::Positions& p, int s) -> Eigen::Vector3d {
+    return (p.row(source_faces_(s, 0)) + p.row(source_faces_(s, 1)) + p.row(source_faces_(s, 2)))
+               .transpose() /
+           3.0;
+  };
   for (int t = 0; t < num_target_faces_; ++t) {
     const int begin = pair_offsets_[t], end = pair_offsets_[t + 1];
     if (begin == end) continue;
     Eigen::Matrix3d sum = Eigen::Matrix3d::Zero();
-    Eigen::Vector3d motion = Eigen::Vector3d::Zero();
     for (int p = begin; p < end; ++p) {
       const int s = pair_source_[p];
-      sum += (*source_gradients)[s];
+      const Eigen::Matrix3d& gradient = (*source_gradients)[s];
+      sum += gradient;
+      const Eigen::Vector3d r = centroid(source_reference, s);
+      const Eigen::Vector3d d = centroid(source_deformed, s);
       for (int k = 0; k < 3; ++k) {
-        const int v = source_faces_(s, k);
-        motion += (source_deformed.row(v) - source_reference.row(v)).transpose();
+        const int v = target_faces_(t, k);
+        const Eigen::Vector3d x = target_positions_.row(v).transpose();
+        vertex_motion[v] += d + gradient * (x - r) - x;
+        ++vertex_count[v];
       }
     }
     target_gradients[t] = sum / static_cast<double>(end - begin);
-    offsets[face_component_[t]] += motion / 3.0;
-    counts[face_component_[t]] += end - begin;
+  }
+  std::vector<Eigen::Vector3d> offsets(num_components, Eigen::Vector3d::Zero());
+  std::vector<int> counts(num_components, 0);
+  const std::vector<int>& vertex_component = transfer_->vertex_component();
+  for (int v = 0; v < num_target_vertices; ++v) {
+    if (vertex_count[v] == 0) continue;
+    offsets[vertex_component[v]] += vertex_motion[v] / vertex_count[v];
+    ++counts[vertex_component[v]];
   }
   for (int c = 0; c < num_components; ++c) {
     if (counts[c] > 0) offsets[c] /= static_cast<double>(counts[c]);
@@ -108,8 +126,9 @@ absl::StatusOr<mesh::Positions> CorrespondenceTransfer::Apply(
 
 size_t CorrespondenceTransfer::memory_bytes() const {
   return transfer_->memory_bytes() + static_cast<size_t>(source_faces_.size()) * sizeof(int32_t) +
-         (pair_offsets_.size() + pair_source_.size() + face_component_.size()) * sizeof(int) +
-         sizeof(*this);
+         (pair_offsets_.size() + pair_source_.size()) * sizeof(int) +
+         static_cast<size_t>(target_faces_.size()) * sizeof(int32_t) +
+         static_cast<size_t>(target_positions_.size()) * sizeof(double) + sizeof(*this);
 }
 
 }  // namespace tryon::correspondence

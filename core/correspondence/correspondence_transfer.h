@@ -8,8 +8,13 @@
 // per-target-face mean of the matched source gradients. Unmatched target triangles get weight 0
 // (DeformationTransfer raises it to a tiny floor): they follow their neighbours. The weights depend
 // on the correspondence only, so the factor is built once (Prepare) and every pose is one Apply.
-// Translation: each target component is moved by the mean motion of the centroids of the source
-// triangles matched to its triangles (counted once per pair), so the result does not drift; a
+// Translation (DeformationTransfer solves the shape up to one translation per component): each
+// target vertex x is given the motion its matched source triangles s predict to first order,
+// mean of d_s + S_s (x - r_s) - x over the pairs of its faces (r_s, d_s: the reference and
+// deformed centroids of s, S_s its gradient), and each component is moved by the mean over its
+// vertices. This is the brief's "mean motion of the matched source centroids" plus a first-order
+// correction for where the target vertex sits relative to them; it makes an affine source motion
+// arrive exactly, in the common space of source and target. So the result does not drift; a
 // component with no matched triangle keeps its reference centroid.
 
 #include <cstddef>
@@ -55,7 +60,8 @@ class CorrespondenceTransfer {
   // Source faces of target face t: pair_source_[pair_offsets_[t] .. pair_offsets_[t + 1]).
   std::vector<int> pair_offsets_;
   std::vector<int> pair_source_;
-  std::vector<int> face_component_;  // target face -> target component
+  mesh::Triangles target_faces_;
+  mesh::Positions target_positions_;
 };
 
 }  // namespace tryon::correspondence

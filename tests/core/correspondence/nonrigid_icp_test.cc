@@ -161,8 +161,7 @@ TEST(NonRigidIcpTest, RejectsComponentWithoutMarker) {
   EXPECT_NE(r.status().message().find("source mesh 'pair': connected component 1"),
             std::string::npos)
       << r.status();
-  EXPECT_NE(r.status().message().find("including vertex " + std::to_string(nv)),
-            std::string::npos)
+  EXPECT_NE(r.status().message().find("including vertex " + std::to_string(nv)), std::string::npos)
       << r.status();
   // A vertex used by no face needs no marker and stays where it is.
   mesh::TriMesh with_loose = one;
@@ -178,10 +177,10 @@ TEST(NonRigidIcpTest, RejectsBadMeshesAndOptions) {
   mesh::TriMesh empty;
   empty.name = "nothing";
   EXPECT_EQ(NonRigidIcp(empty, cube, {}).status().code(), absl::StatusCode::kInvalidArgument);
-  EXPECT_EQ(NonRigidIcp(cube, empty, {{0, 0}}).status().code(),
-            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(NonRigidIcp(cube, empty, {{0, 0}}).status().code(), absl::StatusCode::kInvalidArgument);
   mesh::TriMesh degenerate = cube;
-  degenerate.positions.row(degenerate.faces(3, 1)) = degenerate.positions.row(degenerate.faces(3, 0));
+  degenerate.positions.row(degenerate.faces(3, 1)) =
+      degenerate.positions.row(degenerate.faces(3, 0));
   absl::StatusOr<NonRigidIcpResult> r = NonRigidIcp(degenerate, cube, {{0, 0}});
   EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(r.status().message().find("degenerate"), std::string::npos) << r.status();

@@ -40,10 +40,10 @@ inline mesh::TriMesh MakeCube(int n, const char* name = "cube") {
           }
           // Alternate the diagonal so the triangulation is not uniform.
           const bool flip = (i + j) % 2 == 1;
-          Eigen::RowVector3i t1 = flip ? Eigen::RowVector3i(q[0], q[1], q[3])
-                                       : Eigen::RowVector3i(q[0], q[1], q[2]);
-          Eigen::RowVector3i t2 = flip ? Eigen::RowVector3i(q[1], q[2], q[3])
-                                       : Eigen::RowVector3i(q[0], q[2], q[3]);
+          Eigen::RowVector3i t1 =
+              flip ? Eigen::RowVector3i(q[0], q[1], q[3]) : Eigen::RowVector3i(q[0], q[1], q[2]);
+          Eigen::RowVector3i t2 =
+              flip ? Eigen::RowVector3i(q[1], q[2], q[3]) : Eigen::RowVector3i(q[0], q[2], q[3]);
           if (side == 0) {  // outward is -e_a: reverse
             std::swap(t1[1], t1[2]);
             std::swap(t2[1], t2[2]);
