@@ -1,0 +1,208 @@
+#include "core/pattern/panel_correspondence.h"
+
+#include <algorithm>
+#include <cmath>
+#include <unordered_map>
+#include <unordered_set>
+
+#include "absl/strings/str_cat.h"
+#include "core/pattern/contour.h"
+#include "core/pattern/mutual_closest.h"
+#include "core/status_macros.h"
+
+namespace tryon::pattern {
+namespace {
+
+double PanelArea(const Panel& panel, Eigen::Vector2d* centroid) {
+  double area = 0.0;
+  Eigen::Vector2d weighted = Eigen::Vector2d::Zero();
+  for (int f = 0; f < panel.num_faces(); ++f) {
+    const Eigen::Vector2d a = panel.positions.row(panel.faces(f, 0)).transpose();
+    const Eigen::Vector2d b = panel.positions.row(panel.faces(f, 1)).transpose();
+    const Eigen::Vector2d c = panel.positions.row(panel.faces(f, 2)).transpose();
+    const Eigen::Vector2d ab = b - a, ac = c - a;
+    const double tri = 0.5 * std::abs(ab.x() * ac.y() - ab.y() * ac.x());
+    area += tri;
+    weighted += tri * (a + b + c) / 3.0;
+  }
+  if (centroid != nullptr) *centroid = area > 0 ? Eigen::Vector2d(weighted / area) : weighted;
+  return area;
+}
+
+// Per-corner scale-free Laplacians and positions of `corners` (vertex ids on `loops`).
+CornerSet MakeCornerSet(const Points2& positions, const std::vector<std::vector<int>>& loops,
+                        const std::vector<std::vector<int>>& loop_corners, double neighbourhood,
+                        std::vector<int>* corner_vertices) {
+  CornerSet set;
+  std::vector<Eigen::Vector2d> p, d;
+  for (size_t l = 0; l < loops.size(); ++l) {
+    if (loop_corners[l].empty()) continue;
+    const Points2 laplacians = ContourLaplacians(positions, loops[l], neighbourhood);
+    std::unordered_map<int, int> position_in_loop;
+    for (size_t i = 0; i < loops[l].size(); ++i) position_in_loop.emplace(loops[l][i], i);
+    for (int v : loop_corners[l]) {
+      corner_vertices->push_back(v);
+      p.push_back(positions.row(v).transpose());
+      d.push_back(laplacians.row(position_in_loop[v]).transpose());
+    }
+  }
+  set.positions.resize(static_cast<Eigen::Index>(p.size()), 2);
+  set.laplacians.resize(static_cast<Eigen::Index>(d.size()), 2);
+  for (size_t i = 0; i < p.size(); ++i) {
+    set.positions.row(static_cast<Eigen::Index>(i)) = p[i].transpose();
+    set.laplacians.row(static_cast<Eigen::Index>(i)) = d[i].transpose();
+  }
+  return set;
+}
+
+std::vector<int> UniqueVertices(const std::vector<std::vector<int>>& loops) {
+  std::vector<int> out;
+  for (const auto& loop : loops) out.insert(out.end(), loop.begin(), loop.end());
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
+  return out;
+}
+
+}  // namespace
+
+absl::Status ValidatePanel(const Panel& panel, const std::string& pattern_name) {
+  auto fault = [&](const std::string& what) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("pattern '", pattern_name, "': panel '", panel.label, "' ", what));
+  };
+  if (panel.num_vertices() < 3 || panel.num_faces() < 1) {
+    return fault(absl::StrCat("is degenerate (", panel.num_vertices(), " vertices, ",
+                              panel.num_faces(), " faces)"));
+  }
+  if (!panel.positions.allFinite()) return fault("has non-finite coordinates");
+  if (panel.faces.minCoeff() < 0 || panel.faces.maxCoeff() >= panel.num_vertices()) {
+    return fault("has a face index out of range");
+  }
+  const Eigen::RowVector2d extent =
+      panel.positions.colwise().maxCoeff() - panel.positions.colwise().minCoeff();
+  const double scale = std::max(1.0, panel.positions.cwiseAbs().maxCoeff());
+  if (extent.minCoeff() <= 1e-12 * scale) {
+    return fault(absl::StrCat("is degenerate (bounding box ", extent.x(), " x ", extent.y(), ")"));
+  }
+  if (PanelArea(panel, nullptr) <= 1e-18 * scale * scale) return fault("has zero area");
+  return absl::OkStatus();
+}
+
+Points2 AlignPanel(const Panel& source, const Panel& target, PanelAlignment alignment) {
+  const Eigen::RowVector2d smin = source.positions.colwise().minCoeff();
+  const Eigen::RowVector2d smax = source.positions.colwise().maxCoeff();
+  const Eigen::RowVector2d tmin = target.positions.colwise().minCoeff();
+  const Eigen::RowVector2d tmax = target.positions.colwise().maxCoeff();
+  const Eigen::RowVector2d ratio = (tmax - tmin).cwiseQuotient(smax - smin);
+  switch (alignment) {
+    case PanelAlignment::kBoundingBox:
+      return ((source.positions.rowwise() - smin).array().rowwise() * ratio.array()).matrix()
+                 .rowwise() +
+             tmin;
+    case PanelAlignment::kUniformBoundingBox: {
+      const double s = std::sqrt(ratio.x() * ratio.y());
+      const Eigen::RowVector2d sc = 0.5 * (smin + smax), tc = 0.5 * (tmin + tmax);
+      return ((source.positions.rowwise() - sc) * s).rowwise() + tc;
+    }
+    case PanelAlignment::kAreaCentroid: {
+      Eigen::Vector2d sc, tc;
+      const double sa = PanelArea(source, &sc), ta = PanelArea(target, &tc);
+      const double s = sa > 0 ? std::sqrt(ta / sa) : 1.0;
+      return ((source.positions.rowwise() - sc.transpose()) * s).rowwise() + tc.transpose();
+    }
+  }
+  return source.positions;
+}
+
+absl::StatusOr<PanelMatch> MatchPanels(const Panel& source, const Panel& target,
+                                       const PanelMatchOptions& options,
+                                       const jobs::CancelToken& cancel) {
+  RETURN_IF_ERROR(ValidatePanel(source, "source"));
+  RETURN_IF_ERROR(ValidatePanel(target, "target"));
+  PanelMatch match;
+  match.aligned_source = AlignPanel(source, target, options.alignment);
+  const Points2& s = match.aligned_source;
+  const Points2& t = target.positions;
+
+  // Contours and corners.
+  const std::vector<std::vector<int>> source_loops = BoundaryLoops(s, source.faces);
+  const std::vector<std::vector<int>> target_loops = BoundaryLoops(t, target.faces);
+  if (source_loops.empty() || target_loops.empty()) {
+    return absl::InvalidArgumentError(absl::StrCat("panel '", source.label, "' / '",
+                                                   target.label, "': a panel has no boundary"));
+  }
+  auto corners_of = [&](const Points2& p, const std::vector<std::vector<int>>& loops) {
+    std::vector<std::vector<int>> out;
+    for (const auto& loop : loops) out.push_back(DetectCorners(p, loop, options.corners));
+    return out;
+  };
+  const CornerSet source_set = MakeCornerSet(s, source_loops, corners_of(s, source_loops),
+                                             options.corners.neighbourhood, &match.source_corners);
+  const CornerSet target_set = MakeCornerSet(t, target_loops, corners_of(t, target_loops),
+                                             options.corners.neighbourhood, &match.target_corners);
+  const double diagonal = (t.colwise().maxCoeff() - t.colwise().minCoeff()).norm();
+  for (const auto& [i, j] : MatchCorners(source_set, target_set, diagonal,
+                                         options.corner_matching)) {
+    match.corner_pairs.emplace_back(match.source_corners[i], match.target_corners[j]);
+  }
+  RETURN_IF_ERROR(cancel.Check());
+
+  // Contour deformation onto the matched corners, then contour pairs.
+  const std::vector<int> source_contour = UniqueVertices(source_loops);
+  const std::vector<int> target_contour = UniqueVertices(target_loops);
+  std::unordered_map<int, int> local;
+  for (size_t i = 0; i < source_contour.size(); ++i) local.emplace(source_contour[i], i);
+  Points2 contour_rest(static_cast<Eigen::Index>(source_contour.size()), 2);
+  for (size_t i = 0; i < source_contour.size(); ++i) {
+    contour_rest.row(static_cast<Eigen::Index>(i)) = s.row(source_contour[i]);
+  }
+  Points2 contour_deformed = contour_rest;
+  if (!match.corner_pairs.empty()) {
+    std::vector<std::vector<int>> local_loops = source_loops;
+    for (auto& loop : local_loops) {
+      for (int& v : loop) v = local[v];
+    }
+    std::vector<int> constrained;
+    Points2 targets(static_cast<Eigen::Index>(match.corner_pairs.size()), 2);
+    for (size_t k = 0; k < match.corner_pairs.size(); ++k) {
+      constrained.push_back(local[match.corner_pairs[k].first]);
+      targets.row(static_cast<Eigen::Index>(k)) = t.row(match.corner_pairs[k].second);
+    }
+    ASSIGN_OR_RETURN(contour_deformed,
+                     DeformLaplacian2d(contour_rest,
+                                       LoopGraph(static_cast<int>(source_contour.size()),
+                                                 local_loops),
+                                       constrained, targets, options.contour_deformation));
+  }
+  Points2 target_contour_points(static_cast<Eigen::Index>(target_contour.size()), 2);
+  for (size_t i = 0; i < target_contour.size(); ++i) {
+    target_contour_points.row(static_cast<Eigen::Index>(i)) = t.row(target_contour[i]);
+  }
+  std::unordered_set<int> used_source, used_target;
+  match.contour_pairs = match.corner_pairs;
+  for (const auto& [a, b] : match.corner_pairs) used_source.insert(a), used_target.insert(b);
+  for (const auto& [i, j] : MutualClosestPairs(contour_deformed, target_contour_points)) {
+    const int a = source_contour[i], b = target_contour[j];
+    if (used_source.count(a) || used_target.count(b)) continue;
+    used_source.insert(a);
+    used_target.insert(b);
+    match.contour_pairs.emplace_back(a, b);
+  }
+  RETURN_IF_ERROR(cancel.Check());
+
+  // Whole-panel deformation with the contour pairs as constraints, then the dense pairs.
+  std::vector<int> constrained;
+  Points2 targets(static_cast<Eigen::Index>(match.contour_pairs.size()), 2);
+  for (size_t k = 0; k < match.contour_pairs.size(); ++k) {
+    constrained.push_back(match.contour_pairs[k].first);
+    targets.row(static_cast<Eigen::Index>(k)) = t.row(match.contour_pairs[k].second);
+  }
+  ASSIGN_OR_RETURN(match.deformed_source,
+                   DeformLaplacian2d(s, MeshGraph(source.num_vertices(), source.faces),
+                                     constrained, targets, options.panel_deformation));
+  RETURN_IF_ERROR(cancel.Check());
+  match.vertex_pairs = MutualClosestPairs(match.deformed_source, t);
+  return match;
+}
+
+}  // namespace tryon::pattern

@@ -1,0 +1,66 @@
+#pragma once
+// Dense vertex correspondence between one source panel and one target panel of the same
+// meaning (paper §5.3-5.5):
+//  1. align the source to the target by scale and translation (the artists draw paired panels in
+//     the same orientation): its bounding box onto the target's, per axis by default;
+//  2. contour loops of both, corners where cos(angle) > -0.8 (corners.h);
+//  3. corners matched by Eq. 3, mutual best (corner_matching.h);
+//  4. Laplacian deformation of the source contour onto the matched corners, then mutually
+//     closest contour vertex pairs between the deformed source contour and the target contour;
+//  5. Laplacian deformation of the whole source panel with all contour pairs as constraints
+//     (one factorisation per panel);
+//  6. mutually closest vertex pairs between the deformed source panel and the target panel.
+
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "core/jobs/cancel_token.h"
+#include "core/pattern/corner_matching.h"
+#include "core/pattern/corners.h"
+#include "core/pattern/laplacian_2d.h"
+#include "core/pattern/pattern.h"
+
+namespace tryon::pattern {
+
+enum class PanelAlignment {
+  kBoundingBox,         // per-axis scale: source bbox onto target bbox (default)
+  kUniformBoundingBox,  // one scale (the geometric mean of the two axis ratios), bbox centres
+  kAreaCentroid,        // one scale sqrt(area ratio), area centroids
+};
+
+struct PanelMatchOptions {
+  PanelAlignment alignment = PanelAlignment::kBoundingBox;
+  CornerOptions corners;
+  CornerMatchOptions corner_matching;
+  LaplacianDeformOptions contour_deformation;
+  LaplacianDeformOptions panel_deformation;
+};
+
+using IndexPairs = std::vector<std::pair<int, int>>;  // (source panel vertex, target panel vertex)
+
+struct PanelMatch {
+  std::vector<int> source_corners;  // panel vertex indices
+  std::vector<int> target_corners;
+  IndexPairs corner_pairs;
+  IndexPairs contour_pairs;  // including the corner pairs
+  IndexPairs vertex_pairs;   // the dense result, one-to-one
+  Points2 aligned_source;    // source positions after step 1 (target frame)
+  Points2 deformed_source;   // after step 5
+};
+
+// The scale-and-translation image of `source` in the frame of `target` (step 1).
+Points2 AlignPanel(const Panel& source, const Panel& target, PanelAlignment alignment);
+
+// INVALID_ARGUMENT (naming both panels) when a panel is degenerate: fewer than 3 vertices, no
+// faces, a zero-width or zero-height bounding box or zero area, no boundary; CANCELLED /
+// DEADLINE_EXCEEDED from `cancel`.
+absl::StatusOr<PanelMatch> MatchPanels(const Panel& source, const Panel& target,
+                                       const PanelMatchOptions& options = {},
+                                       const jobs::CancelToken& cancel = jobs::NeverCancelled());
+
+// INVALID_ARGUMENT naming `pattern_name` and the panel when it is degenerate (see above).
+absl::Status ValidatePanel(const Panel& panel, const std::string& pattern_name);
+
+}  // namespace tryon::pattern
