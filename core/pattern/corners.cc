@@ -40,6 +40,7 @@ std::vector<int> DetectCorners(const Points2& positions, const std::vector<int>&
   std::vector<int> corners;
   if (n < 3) return corners;
   const std::vector<double> cosines = ContourCosines(positions, loop, options.neighbourhood);
+  const std::vector<double> fine = ContourCosines(positions, loop, 0.5 * options.neighbourhood);
   const std::vector<double> arc = LoopArcLength(positions, loop);
   const double perimeter = arc[n];
   const double r = Radius(arc, options.neighbourhood);
@@ -48,7 +49,7 @@ std::vector<int> DetectCorners(const Points2& positions, const std::vector<int>&
     return std::min(d, perimeter - d);
   };
   for (size_t i = 0; i < n; ++i) {
-    if (cosines[i] <= options.cos_threshold) continue;
+    if (cosines[i] <= options.cos_threshold || fine[i] <= options.cos_threshold) continue;
     // Non-maximum suppression: the sharpest vertex within r; ties go to the earlier index.
     bool is_max = true;
     for (int dir : {-1, 1}) {

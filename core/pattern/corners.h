@@ -4,7 +4,9 @@
 // run has cos = -1). Pattern contours are dense polylines, so the "edges" are measured over an
 // arc-length neighbourhood rather than to the next vertex: a slightly noisy or finely sampled
 // curve then makes no corners, and of the run of vertices near one corner only the sharpest is
-// kept (non-maximum suppression over the same neighbourhood).
+// kept (non-maximum suppression over the same neighbourhood). A corner must be sharp at two
+// scales, r and r / 2: a true corner keeps its angle as the scale shrinks while a smooth curve
+// flattens (its turning halves), so tight curves do not pass for corners.
 
 #include <vector>
 
@@ -16,10 +18,11 @@ namespace tryon::pattern {
 
 struct CornerOptions {
   double cos_threshold = -0.8;  // the paper's threshold
-  // Half-width of the neighbourhood, as a fraction of the loop's perimeter (2% = ~5 cm on the
-  // tees' front panels, ~2 cm on their sleeves): wider than the vertex spacing so curves do not
-  // make corners, narrower than the shortest straight edge of a pattern so corners stay apart.
-  double neighbourhood = 0.02;
+  // Half-width r of the neighbourhood, as a fraction of the loop's perimeter (1% = 2.5-4.5 cm on
+  // the tees' body panels, ~1 cm on their sleeves): wider than the vertex spacing so noise makes
+  // no corners, narrower than half the shortest straight edge (the tees' ~10 cm shoulder seams)
+  // so neighbouring corners stay apart.
+  double neighbourhood = 0.01;
 };
 
 // Corner vertices of the closed loop (indices into positions, in loop order).

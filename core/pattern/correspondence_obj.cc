@@ -31,9 +31,9 @@ int AppendPanel(const Panel& panel, const Eigen::RowVector2d& offset, const std:
 
 std::string FormatPatternCorrespondenceObj(const PatternCorrespondence& correspondence,
                                            const CorrespondenceObjOptions& options) {
-  std::string vertices, elements, pair_lines, corner_lines;
+  std::string vertices, elements, pair_lines, corner_lines, corner_points;
   int next_vertex = 1;
-  double x = 0.0;
+  double y = 0.0;
   const int stride = std::max(1, options.pair_stride);
   const auto& pairs = correspondence.pairing.pairs;
   for (size_t i = 0; i < pairs.size() && i < correspondence.matches.size(); ++i) {
@@ -43,9 +43,10 @@ std::string FormatPatternCorrespondenceObj(const PatternCorrespondence& correspo
     const Eigen::RowVector2d smax = s.positions.colwise().maxCoeff();
     const Eigen::RowVector2d tmin = t.positions.colwise().minCoeff();
     const Eigen::RowVector2d tmax = t.positions.colwise().maxCoeff();
-    // Source on top of the line y = 0, target below it, both starting at x.
-    const Eigen::RowVector2d source_offset(x - smin.x(), options.gap / 2 - smin.y());
-    const Eigen::RowVector2d target_offset(x - tmin.x(), -options.gap / 2 - tmax.y());
+    // One row per pair, from the top down: source on the left, target to its right.
+    const Eigen::RowVector2d source_offset(-smin.x(), y - smax.y());
+    const Eigen::RowVector2d target_offset(smax.x() - smin.x() + options.gap - tmin.x(),
+                                           y - tmax.y());
     const int s0 = AppendPanel(s, source_offset, "source_" + s.label, &next_vertex, &vertices,
                                &elements);
     const int t0 = AppendPanel(t, target_offset, "target_" + t.label, &next_vertex, &vertices,
@@ -55,14 +56,16 @@ std::string FormatPatternCorrespondenceObj(const PatternCorrespondence& correspo
       absl::StrAppend(&pair_lines, "l ", s0 + match.vertex_pairs[k].first, " ",
                       t0 + match.vertex_pairs[k].second, "\n");
     }
+    for (int c : match.source_corners) absl::StrAppend(&corner_points, "p ", s0 + c, "\n");
+    for (int c : match.target_corners) absl::StrAppend(&corner_points, "p ", t0 + c, "\n");
     for (const auto& [a, b] : match.corner_pairs) {
       absl::StrAppend(&corner_lines, "l ", s0 + a, " ", t0 + b, "\n");
     }
-    x += std::max(smax.x() - smin.x(), tmax.x() - tmin.x()) + options.gap;
+    y -= std::max(smax.y() - smin.y(), tmax.y() - tmin.y()) + options.gap;
   }
-  return absl::StrCat("# tryon pattern correspondence: source panels above y = 0, target below\n",
+  return absl::StrCat("# tryon pattern correspondence: one row per panel pair, source left, target right\n",
                       vertices, elements, "g pairs\n", pair_lines, "g corner_pairs\n",
-                      corner_lines);
+                      corner_lines, "g corners\n", corner_points);
 }
 
 absl::Status WritePatternCorrespondenceObj(const PatternCorrespondence& correspondence,

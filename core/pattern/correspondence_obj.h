@@ -1,9 +1,9 @@
 #pragma once
 // A pattern correspondence drawn as an OBJ a person can open in any mesh viewer: per panel pair
-// one column, the source panel on top and the target panel below it (their own pattern
+// one row, the source panel on the left and the target panel to its right (their own pattern
 // coordinates, z = 0, offset so nothing overlaps), with `l` line elements joining a subsample
-// of the dense vertex pairs and every matched corner pair. Groups: source_<label>,
-// target_<label>, pairs, corner_pairs.
+// of the dense vertex pairs and every matched corner pair, and `p` point elements on every
+// detected corner. Groups: source_<label>, target_<label>, pairs, corner_pairs, corners.
 
 #include <string>
 

@@ -136,7 +136,9 @@ absl::StatusOr<PanelMatch> MatchPanels(const Panel& source, const Panel& target,
     for (const auto& loop : loops) out.push_back(DetectCorners(p, loop, options.corners));
     return out;
   };
-  const CornerSet source_set = MakeCornerSet(s, source_loops, corners_of(s, source_loops),
+  // Corners in each panel's own frame (angles as cut; the alignment's per-axis scale would
+  // change them), their Laplacians in the common frame where they are compared.
+  const CornerSet source_set = MakeCornerSet(s, source_loops, corners_of(source.positions, source_loops),
                                              options.corners.neighbourhood, &match.source_corners);
   const CornerSet target_set = MakeCornerSet(t, target_loops, corners_of(t, target_loops),
                                              options.corners.neighbourhood, &match.target_corners);
@@ -201,7 +203,35 @@ absl::StatusOr<PanelMatch> MatchPanels(const Panel& source, const Panel& target,
                    DeformLaplacian2d(s, MeshGraph(source.num_vertices(), source.faces),
                                      constrained, targets, options.panel_deformation));
   RETURN_IF_ERROR(cancel.Check());
-  match.vertex_pairs = MutualClosestPairs(match.deformed_source, t);
+  if (!options.border_to_border) {
+    match.vertex_pairs = MutualClosestPairs(match.deformed_source, t);
+    return match;
+  }
+  // Border vertices pair among border vertices, interior among interior.
+  auto split = [](const Points2& p, const std::vector<int>& border, std::vector<int>* interior) {
+    std::vector<bool> on_border(p.rows(), false);
+    for (int v : border) on_border[v] = true;
+    for (int v = 0; v < static_cast<int>(p.rows()); ++v) {
+      if (!on_border[v]) interior->push_back(v);
+    }
+  };
+  auto gather = [](const Points2& p, const std::vector<int>& ids) {
+    Points2 out(static_cast<Eigen::Index>(ids.size()), 2);
+    for (size_t i = 0; i < ids.size(); ++i) out.row(static_cast<Eigen::Index>(i)) = p.row(ids[i]);
+    return out;
+  };
+  std::vector<int> source_interior, target_interior;
+  split(match.deformed_source, source_contour, &source_interior);
+  split(t, target_contour, &target_interior);
+  for (const auto& [i, j] : MutualClosestPairs(gather(match.deformed_source, source_contour),
+                                               target_contour_points)) {
+    match.vertex_pairs.emplace_back(source_contour[i], target_contour[j]);
+  }
+  for (const auto& [i, j] : MutualClosestPairs(gather(match.deformed_source, source_interior),
+                                               gather(t, target_interior))) {
+    match.vertex_pairs.emplace_back(source_interior[i], target_interior[j]);
+  }
+  std::sort(match.vertex_pairs.begin(), match.vertex_pairs.end());
   return match;
 }
 

@@ -9,7 +9,9 @@
 //     closest contour vertex pairs between the deformed source contour and the target contour;
 //  5. Laplacian deformation of the whole source panel with all contour pairs as constraints
 //     (one factorisation per panel);
-//  6. mutually closest vertex pairs between the deformed source panel and the target panel.
+//  6. mutually closest vertex pairs between the deformed source panel and the target panel;
+//     by default border vertices only among border vertices and interior among interior, so a
+//     seam or hem vertex never pairs with a vertex just inside the other panel.
 
 #include <string>
 #include <utility>
@@ -36,6 +38,7 @@ struct PanelMatchOptions {
   CornerMatchOptions corner_matching;
   LaplacianDeformOptions contour_deformation;
   LaplacianDeformOptions panel_deformation;
+  bool border_to_border = true;  // step 6 as described above; false: all against all
 };
 
 using IndexPairs = std::vector<std::pair<int, int>>;  // (source panel vertex, target panel vertex)
