@@ -1,0 +1,136 @@
+#pragma once
+// Cloth relaxation, the last step of abnormality resolution (Lee, Ma and Choi 2013, section 6.2):
+// a short solve that gives the fitted garment back its own size and settles it on the target body.
+//
+// Model (the paper's mass-spring cloth, plus an orientation-aware shape term): stretch springs on
+// every edge at the REST length of C_R, and cross (bending) springs joining the two vertices
+// opposite each interior edge, at their rest distance in C_R (kRestShape: keeps the garment's
+// drape) or at the distance with the two triangles unfolded flat (kFlat: the paper's choice,
+// resists every fold). Solver: projective dynamics (Bouaziz et al. 2014) in its quasi-static form:
+// each iteration projects every spring to its rest length (local step, parallel), then solves one
+// prefactored sparse SPD system
+//   (m I + sum_s w_s A_s^T A_s) x = m y + sum_s w_s A_s^T p_s
+// for x, y, z together (global step; the matrix never changes, so it is factored once), where
+// y = x + (1 - damping)(x - x_previous) + gravity is the inertial target. The global step spreads a
+// global misfit (a uniformly stretched garment) in one iteration, unlike Jacobi/Gauss-Seidel
+// mass-spring or PBD iterations.
+//
+// Collisions: after every global step, each vertex closer to the body than `clearance` is
+// projected out along the closest-point direction. The BVH is queried only where a vertex may have
+// reached the body: a vertex remembers its last query (point, closest point, outward direction,
+// signed distance); it is re-queried once it has moved more than `requery_distance` from there,
+// and in between it is tested against the half-space of its remembered contact plane. A last exact
+// pass projects every vertex with the BVH, so the result is never left inside by the plane
+// approximation.
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "core/geometry/triangle_index.h"
+#include "core/jobs/cancel_token.h"
+#include "core/mesh/tri_mesh.h"
+
+namespace tryon::fitting {
+
+enum class BendingRest {
+  kRestShape,  // cross-spring rest length = distance in C_R
+  kFlat,       // distance with the two triangles unfolded into a plane (the paper)
+};
+
+struct ClothRelaxationOptions {
+  // Local/global iterations. 30 brings a 20%-stretched garment back within 1% of its rest
+  // lengths away from contacts (see the tests) and costs ~1-2 ms each for 10k vertices.
+  int iterations = 30;
+  double clearance = 2.0;           // distance kept from the skin, body units (mm)
+  double stretch_stiffness = 1.0;   // weight of an edge spring
+  double bending_stiffness = 0.05;  // weight of a cross spring; small: the fit may fold the cloth
+  // Weight of the as-rigid-as-possible shape term (Sorkine and Alexa 2007, uniform weights): every
+  // one-ring should be a ROTATED copy of its rest one-ring. Springs (stretch and cross) do not see
+  // orientation, so a fold can turn over at no cost; the ring's proper rotation (never a
+  // reflection) makes turning triangles over cost energy. 0 switches it off.
+  double shape_stiffness = 0.1;
+  // Weight of the inertial term per vertex, relative to the springs. It anchors the otherwise free
+  // translation and limits how far one iteration moves (a small value converges fastest).
+  double inertia = 0.05;
+  double damping = 0.9;  // 1 = no momentum (pure quasi-static); the paper uses a high damping
+  // Displacement per iteration added to the inertial target (mm); zero for a pure relaxation, a
+  // small downward value (0, -0.1, 0) lets loose parts hang.
+  Eigen::Vector3d gravity = Eigen::Vector3d::Zero();
+  BendingRest bending_rest = BendingRest::kRestShape;
+  // Weight holding a vertex within requery_distance of the skin to its place on the contact plane,
+  // relative to the springs. Springs alone pull contact vertices through the skin every global step
+  // and the projection throws them back, which lets a crease (armpit) buckle and turn triangles
+  // over; a held contact vertex moves only as far as the springs really push it. It changes the
+  // matrix's diagonal: refactored (numerically, same pattern) every refactor_interval iterations.
+  double contact_stiffness = 5.0;
+  int refactor_interval = 5;
+  double requery_distance = 4.0;  // see the header comment; body units
+  bool final_projection = true;   // the last exact collision pass (see the header comment)
+  int threads = 2;
+};
+
+struct ClothRelaxationResult {
+  mesh::Positions positions;
+  int iterations = 0;
+  int stretch_springs = 0;
+  int bending_springs = 0;
+  int64_t body_queries = 0;  // BVH signed-distance queries over all iterations
+  int contacts = 0;          // vertices projected by the final exact collision pass
+  int refactorizations = 0;  // numeric refactorisations for contact weights
+};
+
+// Everything that depends only on the rest garment and the options' stiffnesses: the springs and
+// the factored global matrix. Prepare once per garment, relax many times (several bodies).
+class ClothRelaxation {
+ public:
+  // INVALID_ARGUMENT for an empty or non-finite rest mesh, faces out of range, or non-positive
+  // stiffness/inertia.
+  static absl::StatusOr<std::unique_ptr<ClothRelaxation>> Prepare(
+      const mesh::TriMesh& rest, const ClothRelaxationOptions& options = {});
+
+  // Relaxes `initial` (rest.num_vertices() x 3, e.g. the smoothed, pushed-out transfer) against
+  // `body` (nullptr: no collisions). Uses the stiffnesses given to Prepare and the rest of
+  // `options` from this call. INVALID_ARGUMENT for a wrong size or non-finite input;
+  // CANCELLED/DEADLINE_EXCEEDED from `cancel` (polled every iteration).
+  absl::StatusOr<ClothRelaxationResult> Relax(
+      const mesh::Positions& initial, const geometry::TriangleIndex* body,
+      const ClothRelaxationOptions& options = {},
+      const jobs::CancelToken& cancel = jobs::NeverCancelled()) const;
+
+  int num_vertices() const { return num_vertices_; }
+  int num_springs() const { return static_cast<int>(rest_length_.size()); }
+
+  ~ClothRelaxation();
+
+ private:
+  struct Factor;
+  ClothRelaxation() = default;
+
+  std::string name_;
+  int num_vertices_ = 0;
+  int num_stretch_ = 0;
+  double inertia_weight_ = 0;
+  // Springs: endpoints, rest length, weight. The first num_stretch_ are edges.
+  std::vector<int> spring_a_, spring_b_;
+  std::vector<double> rest_length_, weight_;
+  // Per vertex, its springs with a sign (+1 when it is spring_a_): CSR, for a race-free parallel
+  // right-hand-side assembly.
+  std::vector<int> incident_offsets_, incident_spring_;
+  std::vector<double> incident_sign_;
+  // Shape term: weight, rest positions, one-ring neighbours (CSR).
+  double shape_weight_ = 0;
+  mesh::Positions rest_positions_;
+  mesh::Triangles faces_;
+  std::vector<int> ring_offsets_, ring_;
+  std::unique_ptr<Factor> factor_;
+};
+
+// One-shot convenience: Prepare + Relax.
+absl::StatusOr<ClothRelaxationResult> RelaxCloth(
+    const mesh::TriMesh& rest, const mesh::Positions& initial, const geometry::TriangleIndex* body,
+    const ClothRelaxationOptions& options = {},
+    const jobs::CancelToken& cancel = jobs::NeverCancelled());
+
+}  // namespace tryon::fitting

@@ -1,0 +1,117 @@
+#include "core/fitting/fit_quality.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "core/util/parallel_for.h"
+
+namespace tryon::fitting {
+namespace {
+
+constexpr int kChunk = 1024;
+
+// Value at quantile q in [0, 1] of sorted values (nearest rank).
+double Quantile(const std::vector<double>& sorted, double q) {
+  if (sorted.empty()) return 0;
+  const size_t i = static_cast<size_t>(std::lround(q * static_cast<double>(sorted.size() - 1)));
+  return sorted[std::min(i, sorted.size() - 1)];
+}
+
+}  // namespace
+
+absl::StatusOr<FitQuality> MeasureFitQuality(const mesh::TriMesh& rest,
+                                             const mesh::Positions& fitted,
+                                             const mesh::Positions& reference,
+                                             const geometry::TriangleIndex* body,
+                                             const FitQualityOptions& options) {
+  const int n = rest.num_vertices();
+  if (fitted.rows() != n || reference.rows() != n) {
+    return absl::InvalidArgumentError(absl::StrCat("mesh '", rest.name, "': fit quality got ",
+                                                   fitted.rows(), " fitted and ", reference.rows(),
+                                                   " reference positions for ", n, " vertices"));
+  }
+  if (rest.num_faces() > 0 && (rest.faces.minCoeff() < 0 || rest.faces.maxCoeff() >= n)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("mesh '", rest.name, "': a face index is outside [0, ", n, ")"));
+  }
+  FitQuality q;
+  q.vertices = n;
+  q.faces = rest.num_faces();
+
+  // Body distances, in parallel chunks.
+  if (body != nullptr && body->num_faces() > 0 && n > 0) {
+    std::vector<double> distance(n);
+    const int chunks = (n + kChunk - 1) / kChunk;
+    util::ParallelFor(chunks, std::max(1, options.threads), [&](int c) {
+      const int end = std::min(n, (c + 1) * kChunk);
+      for (int v = c * kChunk; v < end; ++v) {
+        distance[v] = body->SignedDistance(fitted.row(v).transpose());
+      }
+    });
+    double sum = 0;
+    for (double d : distance) {
+      q.inside += d < 0;
+      sum += std::abs(d);
+      q.max_body_distance = std::max(q.max_body_distance, std::abs(d));
+    }
+    q.inside_share = static_cast<double>(q.inside) / n;
+    q.mean_body_distance = sum / n;
+  }
+
+  // Unique edges and their stretch ratios.
+  std::vector<std::pair<int, int>> edges;
+  edges.reserve(3 * rest.num_faces());
+  for (int f = 0; f < rest.num_faces(); ++f) {
+    for (int k = 0; k < 3; ++k) {
+      const int a = rest.faces(f, k), b = rest.faces(f, (k + 1) % 3);
+      if (a != b) edges.emplace_back(std::min(a, b), std::max(a, b));
+    }
+  }
+  std::sort(edges.begin(), edges.end());
+  edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
+  std::vector<double> ratios;
+  ratios.reserve(edges.size());
+  int within = 0;
+  double sum_ratio = 0;
+  for (const auto& [a, b] : edges) {
+    const double rest_length = (rest.positions.row(a) - rest.positions.row(b)).norm();
+    if (!(rest_length > 0)) continue;  // a zero-length rest edge has no ratio
+    const double r = (fitted.row(a) - fitted.row(b)).norm() / rest_length;
+    ratios.push_back(r);
+    sum_ratio += r;
+    within += std::abs(r - 1.0) <= options.stretch_tolerance;
+  }
+  q.edges = static_cast<int>(ratios.size());
+  if (!ratios.empty()) {
+    std::sort(ratios.begin(), ratios.end());
+    q.stretch_within_share = static_cast<double>(within) / ratios.size();
+    q.stretch_min = ratios.front();
+    q.stretch_max = ratios.back();
+    q.stretch_mean = sum_ratio / ratios.size();
+    q.stretch_p05 = Quantile(ratios, 0.05);
+    q.stretch_p50 = Quantile(ratios, 0.5);
+    q.stretch_p95 = Quantile(ratios, 0.95);
+  }
+
+  // Flips relative to the reference configuration.
+  for (int f = 0; f < rest.num_faces(); ++f) {
+    auto normal = [&](const mesh::Positions& p) {
+      const Eigen::Vector3d a = p.row(rest.faces(f, 0)).transpose();
+      return Eigen::Vector3d(
+          (p.row(rest.faces(f, 1)).transpose() - a).cross(p.row(rest.faces(f, 2)).transpose() - a));
+    };
+    const Eigen::Vector3d now = normal(fitted), before = normal(reference);
+    if (!(now.squaredNorm() > 0) || !(before.squaredNorm() > 0)) {
+      ++q.degenerate;
+    } else if (now.dot(before) < 0) {
+      ++q.flipped;
+    }
+  }
+  return q;
+}
+
+}  // namespace tryon::fitting
