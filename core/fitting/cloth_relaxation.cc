@@ -70,9 +70,10 @@ void ExtractRotation(const Eigen::Matrix3d& a, int iterations, Eigen::Quaternion
     const Eigen::Vector3d omega =
         (m.col(0).cross(a.col(0)) + m.col(1).cross(a.col(1)) + m.col(2).cross(a.col(2))) /
         (std::abs(m.col(0).dot(a.col(0)) + m.col(1).dot(a.col(1)) + m.col(2).dot(a.col(2))) + 1e-9);
-    const double angle = omega.norm();
-    if (angle < 1e-9) break;
-    r = Eigen::Quaterniond(Eigen::AngleAxisd(angle, omega / angle)) * r;
+    if (omega.squaredNorm() < 1e-18) break;
+    // Rotation by |omega| about omega to first order (no trigonometry): the iteration's fixed
+    // point (omega = 0) is unchanged.
+    r = Eigen::Quaterniond(1.0, 0.5 * omega.x(), 0.5 * omega.y(), 0.5 * omega.z()) * r;
     r.normalize();
   }
 }
@@ -348,7 +349,8 @@ absl::StatusOr<ClothRelaxationResult> ClothRelaxation::Relax(
       projected.row(s) = length > 1e-12 ? Eigen::RowVector3d(delta * (rest_length_[s] / length))
                                         : Eigen::RowVector3d::Zero();
     });
-    if (shape && iteration > 0) fit_rotations(3);
+    // Rotations change slowly between iterations: refit every other one, warm-started.
+    if (shape && iteration > 0 && iteration % 2 == 0) fit_rotations(2);
     // Global step right-hand side: m y + sum_s w_s (+-) p_s, assembled per vertex.
     ForChunks(n, threads, [&](int v) {
       Eigen::RowVector3d y = x.row(v) + (1.0 - options.damping) * (x.row(v) - previous.row(v)) +
@@ -414,7 +416,13 @@ absl::StatusOr<ClothRelaxationResult> ClothRelaxation::Relax(
   if (collide && options.final_projection) {
     std::vector<uint8_t> pushed(n, 0);
     normals = GarmentVertexNormals(faces_, x);
+    std::atomic<int64_t> final_queries{0};
     ForChunks(n, threads, [&](int v) {
+      const ContactCache& c = cache[v];
+      const double moved = (x.row(v).transpose() - c.query).norm();
+      // Provably clear since its last query (as in the loop): no need to look again.
+      if (!c.crease && c.signed_distance - moved >= options.clearance) return;
+      final_queries.fetch_add(1, std::memory_order_relaxed);
       Eigen::Vector3d target;
       const Eigen::Vector3d normal = orientation * normals.row(v).transpose();
       if (ProjectOutside(*body, x.row(v).transpose(), options.clearance, &target, nullptr,
@@ -423,7 +431,7 @@ absl::StatusOr<ClothRelaxationResult> ClothRelaxation::Relax(
         pushed[v] = 1;
       }
     });
-    queries += n;
+    queries += final_queries.load();
     for (uint8_t p : pushed) result.contacts += p;
   }
   result.body_queries = queries.load();

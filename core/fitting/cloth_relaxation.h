@@ -65,7 +65,7 @@ struct ClothRelaxationOptions {
   // over; a held contact vertex moves only as far as the springs really push it. It changes the
   // matrix's diagonal: refactored (numerically, same pattern) every refactor_interval iterations.
   double contact_stiffness = 5.0;
-  int refactor_interval = 5;
+  int refactor_interval = 8;
   double requery_distance = 4.0;  // see the header comment; body units
   bool final_projection = true;   // the last exact collision pass (see the header comment)
   int threads = 2;
