@@ -3,25 +3,30 @@
 // a short solve that gives the fitted garment back its own size and settles it on the target body.
 //
 // Model (the paper's mass-spring cloth, plus an orientation-aware shape term): stretch springs on
-// every edge at the REST length of C_R, and cross (bending) springs joining the two vertices
-// opposite each interior edge, at their rest distance in C_R (kRestShape: keeps the garment's
-// drape) or at the distance with the two triangles unfolded flat (kFlat: the paper's choice,
-// resists every fold). Solver: projective dynamics (Bouaziz et al. 2014) in its quasi-static form:
-// each iteration projects every spring to its rest length (local step, parallel), then solves one
-// prefactored sparse SPD system
-//   (m I + sum_s w_s A_s^T A_s) x = m y + sum_s w_s A_s^T p_s
-// for x, y, z together (global step; the matrix never changes, so it is factored once), where
-// y = x + (1 - damping)(x - x_previous) + gravity is the inertial target. The global step spreads a
-// global misfit (a uniformly stretched garment) in one iteration, unlike Jacobi/Gauss-Seidel
-// mass-spring or PBD iterations.
+// every edge at the REST length of C_R, cross (bending) springs joining the two vertices opposite
+// each interior edge, at their rest distance in C_R (kRestShape: keeps the garment's drape) or at
+// the distance with the two triangles unfolded flat (kFlat: the paper's choice, resists every
+// fold), and an as-rigid-as-possible term per one-ring (see shape_stiffness). Solver: projective
+// dynamics (Bouaziz et al. 2014) in its quasi-static form: each iteration projects every spring to
+// its rest length and fits each ring's rotation (local step, parallel), then solves one sparse SPD
+// system
+//   (m I + C + sum_s w_s A_s^T A_s) x = m y + C x_c + sum_s w_s A_s^T p_s
+// for x, y, z together (global step), where y = x + (1 - damping)(x - x_previous) + gravity is the
+// inertial target and C the diagonal contact weights. Without contacts the matrix never changes
+// and is factored once in Prepare; the global step spreads a global misfit (a uniformly stretched
+// garment) in a few iterations, unlike Jacobi/Gauss-Seidel mass-spring or PBD iterations.
 //
-// Collisions: after every global step, each vertex closer to the body than `clearance` is
-// projected out along the closest-point direction. The BVH is queried only where a vertex may have
-// reached the body: a vertex remembers its last query (point, closest point, outward direction,
-// signed distance); it is re-queried once it has moved more than `requery_distance` from there,
-// and in between it is tested against the half-space of its remembered contact plane. A last exact
-// pass projects every vertex with the BVH, so the result is never left inside by the plane
-// approximation.
+// Collisions, every iteration after the global step: each vertex closer to the body than
+// `clearance` is projected out along the closest-point direction, with penetration.h's crease rule
+// (the skin that faces the garment's way). The BVH is queried only where a vertex may have reached
+// the body: a vertex remembers its last query (closest point, outward direction, signed distance);
+// it is re-queried once it has moved more than `requery_distance` from there, and in between it is
+// tested against the half-space of its remembered contact plane. Vertices within requery_distance
+// of the skin also get a contact weight in the matrix (C above, refreshed with a numeric
+// refactorisation every refactor_interval iterations) holding them at their projected place, so
+// the springs cannot drag them through the skin between two projections. A last exact pass
+// projects every vertex that may lie within the clearance, so the result is never left inside by
+// the plane approximation.
 
 #include <cstdint>
 #include <memory>
@@ -40,8 +45,9 @@ enum class BendingRest {
 };
 
 struct ClothRelaxationOptions {
-  // Local/global iterations. 30 brings a 20%-stretched garment back within 1% of its rest
-  // lengths away from contacts (see the tests) and costs ~1-2 ms each for 10k vertices.
+  // Local/global iterations. 30 bring a 20%-stretched grid back within 0.2% of its rest lengths
+  // and leave no flipped triangle on the MakeHuman suit tests (20 left one); each costs ~5 ms for
+  // 8.6k vertices on one core (bench_relaxation), most of it the two triangular solves.
   int iterations = 30;
   double clearance = 2.0;           // distance kept from the skin, body units (mm)
   double stretch_stiffness = 1.0;   // weight of an edge spring

@@ -68,9 +68,8 @@ TEST(FitQualityTest, BodyDistanceAndInsideCount) {
   ASSERT_TRUE(q.ok());
   EXPECT_EQ(q->inside, 1);
   EXPECT_NEAR(q->inside_share, 1.0 / 3.0, 1e-12);
-  // The vertices of the body are on the 100 mm sphere: the distances along the axes to the
-  // polygon are exact at the icosphere vertices (0, 0, +-100) and (0, 100, 0)? Only (0, 0, 100)
-  // is not necessarily one; allow the polygon's sag (< 0.5 mm at 3 subdivisions).
+  // Distances 10, 10 and 20 mm to the 100 mm sphere; the polygon (3 subdivisions) sags below the
+  // sphere by well under 0.5 mm, which is the tolerance.
   EXPECT_NEAR(q->mean_body_distance, 40.0 / 3.0, 0.5);
   EXPECT_NEAR(q->max_body_distance, 20.0, 0.5);
 }

@@ -278,6 +278,24 @@ void RunSuitOnMorphedBody(const std::string& morph_name, double min_within_share
   EXPECT_EQ(after->flipped, 0);
 }
 
+TEST(ClothRelaxationTest, SuitBindingPlacementHugsTheBaseBody) {
+  TRYON_REQUIRE_DATA("makehuman/clothes/female_casualsuit01/female_casualsuit01.mhclo");
+  TRYON_REQUIRE_DATA("makehuman/base.obj");
+  const body::BodyTemplate* base = tryon::testing::SharedMakeHumanTemplate();
+  const SuitCase* suit = LoadSuit();
+  ASSERT_NE(base, nullptr);
+  ASSERT_NE(suit, nullptr);
+  const geometry::TriangleIndex body(base->mesh.positions, base->mesh.faces);
+  auto q = MeasureFitQuality(suit->rest, suit->rest.positions, suit->rest.positions, &body);
+  ASSERT_TRUE(q.ok());
+  std::cout << "suit on the base body: mean distance " << q->mean_body_distance << " mm, max "
+            << q->max_body_distance << " mm, inside " << q->inside << " (" << 100 * q->inside_share
+            << "%)\n";
+  // A skin-tight suit sits a few mm from the skin; a wrong frame (the README's 8.17 dm offset gives
+  // 177 mm, the OBJ as stored 20 mm) would be far off.
+  EXPECT_LT(q->mean_body_distance, 10.0);
+}
+
 TEST(ClothRelaxationTest, SuitOnBodyWithWiderWaist) {
   TRYON_REQUIRE_DATA("makehuman/clothes/female_casualsuit01/female_casualsuit01.mhclo");
   TRYON_REQUIRE_DATA("makehuman/base.obj");
