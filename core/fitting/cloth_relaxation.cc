@@ -260,7 +260,7 @@ absl::StatusOr<ClothRelaxationResult> ClothRelaxation::Relax(
   result.bending_springs = springs - num_stretch_;
   Rows3 x = initial, previous = initial;
   Rows3 projected(springs, 3);
-  Cols3 rhs(n, 3);
+  Cols3 rhs(n, 3), solution(n, 3);
   std::vector<ContactCache> cache(collide ? n : 0);
   const bool shape = shape_weight_ > 0;
   std::vector<Eigen::Quaterniond> rotation(shape ? n : 0, Eigen::Quaterniond::Identity());
@@ -309,14 +309,17 @@ absl::StatusOr<ClothRelaxationResult> ClothRelaxation::Relax(
   SparseMatrix contact_matrix;
   const double contact_stiffness = options.contact_stiffness * options.stretch_stiffness;
   auto update_contacts = [&]() -> bool {
-    bool changed = false;
+    // Refactor only when the contact set changed by more than 1% of the vertices since the last
+    // factorisation (a vertex or two leaving the band is not worth ~5 ms).
+    std::vector<double> wanted(n);
+    int changed = 0;
     for (int v = 0; v < n; ++v) {
       const bool near = cache[v].signed_distance < options.clearance + options.requery_distance;
-      const double w = near ? contact_stiffness : 0.0;
-      changed = changed || w != contact_weight[v];
-      contact_weight[v] = w;
+      wanted[v] = near ? contact_stiffness : 0.0;
+      changed += wanted[v] != contact_weight[v];
     }
-    if (!changed) return true;
+    if (changed == 0 || (contact_solver && changed * 100 < n)) return true;
+    contact_weight = std::move(wanted);
     if (!contact_solver) {
       contact_matrix = factor_->matrix;
       contact_solver = std::make_unique<Solver>();
@@ -381,7 +384,9 @@ absl::StatusOr<ClothRelaxationResult> ClothRelaxation::Relax(
       rhs.row(v) = sum;
     });
     previous = x;
-    x = contact_solver ? Rows3(contact_solver->solve(rhs)) : Rows3(factor_->llt.solve(rhs));
+    // Column-major solution: the sparse triangular solves run column by column.
+    solution = contact_solver ? contact_solver->solve(rhs) : factor_->llt.solve(rhs);
+    x = solution;
     // Collisions against remembered contact planes, re-querying vertices that moved far.
     if (collide) {
       normals = GarmentVertexNormals(faces_, x);

@@ -193,11 +193,10 @@ TEST(FieldSmoothingTest, SuitRecoversSmoothFieldAtInvalidVertices) {
   std::cout << "suit: " << invalid << " invalid of " << n << ", re-solved "
             << smoothed->solved_vertices << ", kept " << smoothed->kept_unconstrained
             << ", error mean " << sum / invalid << " mm, max " << worst << " mm\n";
-  // The field changes by ~0.07 mm per mm and the suit's edges are ~15-25 mm long, so
-  // interpolating over one ring misses by well under a millimetre; isolated scrambled vertices
-  // sit mostly one ring from valid ones. 1 mm mean / 5 mm max leave room for clusters and
-  // borders (harmonic interpolation is not exact for a curved field) while a 200 mm outlier
-  // left behind would fail.
+  // The field's second derivative is at most 20 / 300^2 ~ 2e-4 per mm and the suit's edges are
+  // 9-44 mm (median 21), so harmonic interpolation over a ring misses by ~h^2 f'' ~ 0.1-0.4 mm
+  // (measured: 0.22 mm mean, 1.3 mm max where scrambled vertices cluster or touch a border).
+  // 1 mm mean / 5 mm max leave room for that, while one 200 mm outlier left behind would fail.
   EXPECT_EQ(smoothed->kept_unconstrained, 0);
   EXPECT_LT(sum / invalid, 1.0);
   EXPECT_LT(worst, 5.0);

@@ -271,8 +271,8 @@ void RunSuitOnMorphedBody(const std::string& morph_name, double min_within_share
   EXPECT_LE(after->inside_share, 0.005);
   // Stretch: the morph widens the body by up to ~3 cm locally; the suit (fitted to the base body)
   // must stretch there, but the relaxation spreads it along the garment so that nearly every edge
-  // ends within +-10% of its rest length (brief: >= 95%; the hoop the morph widens is a few
-  // hundred of the suit's ~4,300 edges).
+  // ends within +-10% of its rest length (brief: >= 95%; measured 97.5% and 97.7%, from 92.4% and
+  // 95.7% after the bare push-out; the suit has 6,436 edges, quads plus their diagonals).
   EXPECT_GE(after->stretch_within_share, min_within_share);
   // No triangle may end turned over relative to the garment as it was.
   EXPECT_EQ(after->flipped, 0);
