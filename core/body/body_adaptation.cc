@@ -8,21 +8,16 @@
 #include <utility>
 
 #include <Eigen/Dense>
-#include <Eigen/Sparse>
-#include <Eigen/SparseCholesky>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "core/body/laplacian_system.h"
 #include "core/geometry/vertex_adjacency.h"
 #include "core/status_macros.h"
 
 namespace tryon::body {
 
 namespace {
-
-using SparseMatrix = Eigen::SparseMatrix<double>;
-using Solver = Eigen::SimplicialLDLT<SparseMatrix, Eigen::Lower, Eigen::AMDOrdering<int>>;
-using Triplet = Eigen::Triplet<double>;
 
 // Limbs are turned away from the body in steps of this many radians, up to the maximum, while
 // the skin folds where they meet it.
@@ -223,37 +218,6 @@ class Polyline {
   std::vector<double> length_;
 };
 
-// Cotangent weights of the mesh, clamped positive, as the rows of L = I - D^-1 W.
-SparseMatrix CotangentLaplacian(const mesh::Positions& p, const mesh::Triangles& faces) {
-  const int n = static_cast<int>(p.rows());
-  std::map<std::pair<int, int>, double> weight;
-  for (int f = 0; f < faces.rows(); ++f) {
-    for (int k = 0; k < 3; ++k) {
-      const int i = faces(f, k), j = faces(f, (k + 1) % 3), o = faces(f, (k + 2) % 3);
-      const Eigen::Vector3d a = Row(p, i) - Row(p, o), b = Row(p, j) - Row(p, o);
-      const double cross = a.cross(b).norm();
-      const double cot = cross > 1e-12 ? a.dot(b) / cross : 0.0;
-      weight[{std::min(i, j), std::max(i, j)}] += 0.5 * cot;
-    }
-  }
-  std::vector<double> sum(n, 0.0);
-  for (auto& [edge, w] : weight) {
-    w = std::max(w, 1e-3);
-    sum[edge.first] += w;
-    sum[edge.second] += w;
-  }
-  std::vector<Triplet> triplets;
-  triplets.reserve(n + 2 * weight.size());
-  for (int i = 0; i < n; ++i) triplets.emplace_back(i, i, 1.0);
-  for (const auto& [edge, w] : weight) {
-    triplets.emplace_back(edge.first, edge.second, -w / sum[edge.first]);
-    triplets.emplace_back(edge.second, edge.first, -w / sum[edge.second]);
-  }
-  SparseMatrix laplacian(n, n);
-  laplacian.setFromTriplets(triplets.begin(), triplets.end());
-  return laplacian;
-}
-
 double Mean(const std::vector<double>& v) {
   double s = 0.0;
   for (double x : v) s += x;
@@ -285,11 +249,11 @@ struct BodyAdapter::Impl {
   std::vector<Eigen::Matrix3d> girth_directions;
   std::vector<std::vector<int>> rings_of_definition;
 
-  Eigen::VectorXd anchor;  // per vertex, the weight pulling it to its length-deformed place
-  SparseMatrix laplacian;
-  SparseMatrix laplacian_t;
-  SparseMatrix constraints_t;  // V x K: C^T
-  Solver solver;
+  // The Laplacian system with the ring points as constraints (rows in ring order), factored
+  // once; the contour refinement solves with it too.
+  std::shared_ptr<const RingConstrainedLaplacian> system;
+  // The contour refinement on the same system (§3.4).
+  std::unique_ptr<ContourRefiner> contour;
 
   // Linear blend skinning with every bone of each group scaled by `scale[group]` along its axis
   // and the upper arms (abduction[0]) and thighs (abduction[1]) turned sideways away from the
@@ -669,49 +633,158 @@ absl::StatusOr<std::shared_ptr<const BodyAdapter>> BodyAdapter::Prepare(
   RETURN_IF_ERROR(cancel.Check());
 
   // The Laplacian system, factored once.
-  impl.laplacian = CotangentLaplacian(impl.rest, body.mesh.faces);
-  impl.laplacian_t = impl.laplacian.transpose();
   {
-    std::vector<Triplet> triplets;
+    std::vector<EdgePoint> constraints;
+    constraints.reserve(rows);
     for (const Ring& ring : impl.rings) {
-      for (size_t i = 0; i < ring.girth->ring.size(); ++i) {
-        const EdgePoint& e = ring.girth->ring[i];
-        triplets.emplace_back(e.v0, ring.first_row + static_cast<int>(i), 1.0 - e.lambda);
-        triplets.emplace_back(e.v1, ring.first_row + static_cast<int>(i), e.lambda);
-      }
+      for (const EdgePoint& e : ring.girth->ring) constraints.push_back(e);
     }
-    impl.constraints_t.resize(impl.num_vertices, rows);
-    impl.constraints_t.setFromTriplets(triplets.begin(), triplets.end());
-  }
-  const double w2 = options.ring_weight * options.ring_weight;
-  SparseMatrix normal = impl.laplacian_t * impl.laplacian;
-  normal += w2 * SparseMatrix(impl.constraints_t * SparseMatrix(impl.constraints_t.transpose()));
-  {
     // Each vertex is also pulled, weakly, towards its length-deformed place: a regularisation
     // (the Laplacian alone leaves some nearly free modes, e.g. the corners of the mouth) that is
     // stronger where the girth map is the identity (head, hands, feet, which are carried rigidly
     // by the skeleton and would otherwise drift beyond the last ring).
     const int num_rings = static_cast<int>(impl.rings.size());
-    impl.anchor.resize(impl.num_vertices);
-    std::vector<Triplet> diagonal;
+    Eigen::VectorXd anchor(impl.num_vertices);
     for (int v = 0; v < impl.num_vertices; ++v) {
       const double unit = std::clamp(impl.scale_weights(v, num_rings), 0.0, 1.0);
-      impl.anchor(v) = kAnchorWeight + kRigidAnchorWeight * unit;
-      diagonal.emplace_back(v, v, impl.anchor(v));
+      anchor(v) = kAnchorWeight + kRigidAnchorWeight * unit;
     }
-    SparseMatrix anchors(impl.num_vertices, impl.num_vertices);
-    anchors.setFromTriplets(diagonal.begin(), diagonal.end());
-    normal += anchors;
+    RETURN_IF_ERROR(cancel.Check());
+    auto system =
+        RingConstrainedLaplacian::Create(impl.rest, body.mesh.faces, std::move(constraints),
+                                         std::move(anchor), options.ring_weight, cancel);
+    if (!system.ok()) {
+      if (system.status().code() != absl::StatusCode::kInternal) return system.status();
+      return absl::InternalError(
+          absl::StrCat("template '", body.mesh.name, "': the Laplacian system cannot be factored"));
+    }
+    impl.system = *std::move(system);
   }
-  RETURN_IF_ERROR(cancel.Check());
-  impl.solver.analyzePattern(normal);
-  RETURN_IF_ERROR(cancel.Check());
-  impl.solver.factorize(normal);
-  if (impl.solver.info() != Eigen::Success) {
-    return absl::InternalError(
-        absl::StrCat("template '", body.mesh.name, "': the Laplacian system cannot be factored"));
+  {
+    // The silhouette shows all but the arms; below the crotch it is the two legs.
+    SilhouetteRegion region;
+    region.shown.resize(impl.num_vertices);
+    for (int v = 0; v < impl.num_vertices; ++v) {
+      region.shown[v] = ms.parts[v] != BodyPart::kLeftArm && ms.parts[v] != BodyPart::kRightArm;
+    }
+    region.crotch_vertex = ms.Landmark("crotch");
+    std::vector<std::pair<int, int>> ring_rows;
+    for (const Ring& ring : impl.rings) {
+      ring_rows.emplace_back(ring.first_row, static_cast<int>(ring.girth->ring.size()));
+    }
+    ASSIGN_OR_RETURN(ContourRefiner refiner,
+                     ContourRefiner::Create(impl.system, body.mesh.faces, std::move(region),
+                                            std::move(ring_rows)));
+    impl.contour = std::make_unique<ContourRefiner>(std::move(refiner));
   }
   return std::shared_ptr<const BodyAdapter>(std::move(adapter));
+}
+
+namespace {
+
+// Named silhouette levels: the centre height of a girth's ring (mean over its instances).
+struct NamedLevel {
+  const char* name;
+  const char* girth;
+};
+constexpr NamedLevel kNamedLevels[] = {{"chest", "chestcircumference"},
+                                       {"underbust", "underbustcircumference"},
+                                       {"waist", "waistcircumference"},
+                                       {"hip", "buttockcircumference"},
+                                       {"thigh", "thighcircumference"}};
+
+double RingHeight(const MeasurementDefinition& def, const mesh::Positions& p) {
+  double sum = 0.0;
+  for (const GirthInstance& g : def.girths) sum += g.center.Evaluate(p).y();
+  return def.girths.empty() ? 0.0 : sum / static_cast<double>(def.girths.size());
+}
+
+// The levels with their names turned into heights above the floor of `p`; with `check_range`,
+// INVALID_ARGUMENT for a level below the knee girth's centre or above the cervicale.
+absl::StatusOr<std::vector<SilhouetteLevel>> ResolveLevels(const MeasurementSet& ms,
+                                                           const mesh::Positions& p,
+                                                           std::vector<SilhouetteLevel> levels,
+                                                           bool check_range) {
+  const double floor = p.col(1).minCoeff();
+  for (SilhouetteLevel& level : levels) {
+    if (level.name.empty()) continue;
+    int d = -1;
+    for (const NamedLevel& named : kNamedLevels) {
+      if (level.name == named.name) d = ms.Find(named.girth);
+    }
+    if (d < 0) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "unknown silhouette level '", level.name,
+          "'; named levels: ", absl::StrJoin(BodyAdapter::SilhouetteLevelNames(), ", "),
+          " (or give a height in mm above the floor)"));
+    }
+    level.height = RingHeight(ms.definitions[d], p) - floor;
+  }
+  if (!check_range) return levels;
+  const int knee = ms.Find("lowerthighcircumference");
+  const int cervicale = ms.Landmark("cervicale");
+  if (knee < 0 || cervicale < 0) {
+    return absl::InvalidArgumentError("silhouette: the template has no knee girth or cervicale");
+  }
+  const double lo = RingHeight(ms.definitions[knee], p) - floor;
+  const double hi = p(cervicale, 1) - floor;
+  for (const SilhouetteLevel& level : levels) {
+    if (!(level.height >= lo && level.height <= hi)) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "silhouette level ", level.name.empty() ? "" : absl::StrCat("'", level.name, "' "), "at ",
+          level.height, " mm is outside the refinable range of this body: ", lo, " to ", hi,
+          " mm above the floor (the knee girth to the cervicale)"));
+    }
+  }
+  return levels;
+}
+
+}  // namespace
+
+const std::vector<std::string>& BodyAdapter::SilhouetteLevelNames() {
+  static const std::vector<std::string>* names = [] {
+    auto* v = new std::vector<std::string>();
+    for (const NamedLevel& named : kNamedLevels) v->push_back(named.name);
+    return v;
+  }();
+  return *names;
+}
+
+absl::StatusOr<std::vector<SilhouetteWidth>> BodyAdapter::MeasureSilhouette(
+    const mesh::Positions& positions, const std::vector<SilhouetteLevel>& levels) const {
+  if (positions.rows() != impl_->num_vertices || !positions.allFinite()) {
+    return absl::InvalidArgumentError(absl::StrCat("silhouette: the body must have ",
+                                                   impl_->num_vertices, " finite vertices, got ",
+                                                   positions.rows()));
+  }
+  ASSIGN_OR_RETURN(const std::vector<SilhouetteLevel> resolved,
+                   ResolveLevels(*set_, positions, levels, false));
+  std::vector<double> heights;
+  for (const SilhouetteLevel& level : resolved) heights.push_back(level.height);
+  return body::MeasureSilhouette(positions, set_->faces, impl_->contour->region(), heights);
+}
+
+absl::StatusOr<RefinedBody> BodyAdapter::RefineContours(
+    const AdaptedBody& adapted, const std::vector<SilhouetteLevel>& silhouette,
+    const jobs::CancelToken& cancel) const {
+  RefinedBody refined;
+  refined.body = adapted;
+  if (adapted.positions.rows() != impl_->num_vertices || !adapted.positions.allFinite()) {
+    return absl::InvalidArgumentError(absl::StrCat("contour refinement: the body must have ",
+                                                   impl_->num_vertices, " finite vertices, got ",
+                                                   adapted.positions.rows()));
+  }
+  if (silhouette.empty()) {
+    refined.contour.positions = adapted.positions;
+    return refined;
+  }
+  ASSIGN_OR_RETURN(const std::vector<SilhouetteLevel> levels,
+                   ResolveLevels(*set_, adapted.positions, silhouette, true));
+  ASSIGN_OR_RETURN(refined.contour, impl_->contour->Refine(adapted.positions, levels, cancel));
+  refined.body.positions = refined.contour.positions;
+  ASSIGN_OR_RETURN(refined.body.skeleton, impl_->binding.Apply(refined.body.positions));
+  ASSIGN_OR_RETURN(refined.body.measured, MeasureBody(refined.body.positions, *set_));
+  return refined;
 }
 
 std::vector<std::string> BodyAdapter::AcceptedNames() const {
@@ -852,7 +925,6 @@ absl::StatusOr<AdaptedBody> BodyAdapter::Adapt(const MeasurementMap& targets,
   std::array<double, 2> abduction = {0.0, 0.0};
   AdaptedBody result;
   result.requested = targets;
-  const double w2 = options.ring_weight * options.ring_weight;
   mesh::Positions x;
   for (int round = 0;; ++round) {
     RETURN_IF_ERROR(cancel.Check());
@@ -922,7 +994,7 @@ absl::StatusOr<AdaptedBody> BodyAdapter::Adapt(const MeasurementMap& targets,
       }
     }
     // Constraint targets p' and the turned differential coordinates.
-    Eigen::MatrixXd ring_positions(impl.constraints_t.cols(), 3);
+    Eigen::MatrixXd ring_positions(impl.system->num_constraints(), 3);
     for (int r = 0; r < num_rings; ++r) {
       const Eigen::Vector3d& c = centers[r];
       const Eigen::Vector3d& n = normals[r];
@@ -937,20 +1009,13 @@ absl::StatusOr<AdaptedBody> BodyAdapter::Adapt(const MeasurementMap& targets,
     for (int r = 0; r < num_rings; ++r) scales(r) = ring_scale[r];
     scales(num_rings) = 1.0;
     const Eigen::VectorXd vertex_scale = impl.scale_weights * scales;
-    Eigen::MatrixXd delta = impl.laplacian * lengthened;
+    Eigen::MatrixXd delta = impl.system->Delta(lengthened);
     for (int v = 0; v < impl.num_vertices; ++v) {
       const Eigen::Vector3d d = delta.row(v).transpose();
       delta.row(v) = (d + (vertex_scale(v) - 1.0) * (impl.girth_directions[v] * d)).transpose();
     }
-    const Eigen::MatrixXd rhs = impl.laplacian_t * delta +
-                                w2 * (impl.constraints_t * ring_positions) +
-                                impl.anchor.asDiagonal() * lengthened;
     RETURN_IF_ERROR(cancel.Check());
-    const Eigen::MatrixXd solved = impl.solver.solve(rhs);
-    if (impl.solver.info() != Eigen::Success || !solved.allFinite()) {
-      return absl::InternalError("body adaptation: the Laplacian solve failed");
-    }
-    x = solved;
+    ASSIGN_OR_RETURN(x, impl.system->Solve(delta, ring_positions, lengthened));
 
     // Measure and correct.
     ASSIGN_OR_RETURN(const MeasurementInstances values, MeasureInstances(x, ms));

@@ -64,8 +64,14 @@
 // joints with some helper vertices). The adapted skeleton keeps the template's structure (fixed
 // joints stay fixed, at their new places).
 //
-// Not done: the contour refinement of §3.4 (front and side silhouette widths); requests carry no
-// silhouettes here.
+// Contour refinement (§3.4, contour_refinement.h): RefineContours takes an adapted body on to
+// front and side silhouette widths at given heights or named levels, with the same prefactored
+// Laplacian system (the girth rings as constraints). The silhouette shows every part but the arms;
+// levels lie between the knee girth and the cervicale; named levels sit at the centre height of
+// their girth's ring on the body being refined:
+//   chest      chestcircumference (the bust point)     waist  waistcircumference (the navel)
+//   underbust  underbustcircumference                  hip    buttockcircumference
+//   thigh      thighcircumference (the legs as a pair, just below the crotch)
 
 #include <array>
 #include <memory>
@@ -74,6 +80,7 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "core/body/contour_refinement.h"
 #include "core/body/makehuman_template.h"
 #include "core/body/measurement_predictor.h"
 #include "core/body/measurements.h"
@@ -137,6 +144,12 @@ struct AdaptedBody {
   std::array<double, 2> abduction = {0.0, 0.0};
 };
 
+// An adapted body refined to silhouette widths.
+struct RefinedBody {
+  AdaptedBody body;  // positions, skeleton and `measured` of the refined body; the rest as given
+  ContourRefinement contour;
+};
+
 class BodyAdapter {
  public:
   // The one-off per-template work: measurements and landmarks (DefineMeasurements), skeleton
@@ -154,6 +167,20 @@ class BodyAdapter {
   // heights that are not increasing. An empty map gives the template. Thread-safe.
   absl::StatusOr<AdaptedBody> Adapt(const MeasurementMap& targets,
                                     const jobs::CancelToken& cancel = jobs::NeverCancelled()) const;
+
+  // Refines an adapted body (Adapt's result, or any body of the template's topology in its
+  // `positions`) to silhouette widths (see the file comment and contour_refinement.h).
+  // INVALID_ARGUMENT naming the level for an unknown name, a height outside the knee girth to
+  // cervicale range, or what ContourRefiner::Refine refuses. No levels: the body as given.
+  absl::StatusOr<RefinedBody> RefineContours(
+      const AdaptedBody& adapted, const std::vector<SilhouetteLevel>& silhouette,
+      const jobs::CancelToken& cancel = jobs::NeverCancelled()) const;
+  // The silhouette of a body of the template's topology at the levels (names resolved on that
+  // body; the levels' widths are ignored), in the levels' order.
+  absl::StatusOr<std::vector<SilhouetteWidth>> MeasureSilhouette(
+      const mesh::Positions& positions, const std::vector<SilhouetteLevel>& levels) const;
+  // chest, underbust, waist, hip, thigh.
+  static const std::vector<std::string>& SilhouetteLevelNames();
 
   const MeasurementSet& measurements() const { return *set_; }
   const BodyTemplate& body_template() const { return body_; }
