@@ -668,13 +668,8 @@ absl::StatusOr<std::shared_ptr<const BodyAdapter>> BodyAdapter::Prepare(
       region.shown[v] = ms.parts[v] != BodyPart::kLeftArm && ms.parts[v] != BodyPart::kRightArm;
     }
     region.crotch_vertex = ms.Landmark("crotch");
-    std::vector<std::pair<int, int>> ring_rows;
-    for (const Ring& ring : impl.rings) {
-      ring_rows.emplace_back(ring.first_row, static_cast<int>(ring.girth->ring.size()));
-    }
     ASSIGN_OR_RETURN(ContourRefiner refiner,
-                     ContourRefiner::Create(impl.system, body.mesh.faces, std::move(region),
-                                            std::move(ring_rows)));
+                     ContourRefiner::Create(impl.system, body.mesh.faces, std::move(region)));
     impl.contour = std::make_unique<ContourRefiner>(std::move(refiner));
   }
   return std::shared_ptr<const BodyAdapter>(std::move(adapter));

@@ -65,25 +65,6 @@ std::string LevelLabel(const SilhouetteLevel& level) {
              : absl::StrCat("silhouette level '", level.name, "' (at ", level.height, " mm)");
 }
 
-// Piecewise linear in height through the levels' values, fading to 1 over `fade` beyond the
-// outer ones.
-double ScaleAt(const std::vector<double>& heights, const std::vector<double>& values, double fade,
-               double y) {
-  const size_t n = heights.size();
-  if (y <= heights[0]) {
-    const double t = fade > 0.0 ? std::clamp((heights[0] - y) / fade, 0.0, 1.0) : 1.0;
-    return values[0] + t * (1.0 - values[0]);
-  }
-  if (y >= heights[n - 1]) {
-    const double t = fade > 0.0 ? std::clamp((y - heights[n - 1]) / fade, 0.0, 1.0) : 1.0;
-    return values[n - 1] + t * (1.0 - values[n - 1]);
-  }
-  size_t i = 0;
-  while (i + 2 < n && heights[i + 1] < y) ++i;
-  const double t = (y - heights[i]) / (heights[i + 1] - heights[i]);
-  return (1.0 - t) * values[i] + t * values[i + 1];
-}
-
 struct Frame {
   double floor = 0.0;
   double height = 0.0;
@@ -147,18 +128,10 @@ absl::StatusOr<std::vector<SilhouetteWidth>> MeasureSilhouette(const mesh::Posit
 
 absl::StatusOr<ContourRefiner> ContourRefiner::Create(
     std::shared_ptr<const RingConstrainedLaplacian> system, const mesh::Triangles& faces,
-    SilhouetteRegion region, std::vector<std::pair<int, int>> rings,
-    const ContourRefinementOptions& options) {
+    SilhouetteRegion region, const ContourRefinementOptions& options) {
   if (system == nullptr) return absl::InvalidArgumentError("contour refiner: no system");
   const int n = system->num_vertices();
   RETURN_IF_ERROR(CheckRegion(region, n, faces));
-  for (const auto& [first, count] : rings) {
-    if (first < 0 || count <= 0 || first + count > system->num_constraints()) {
-      return absl::InvalidArgumentError(absl::StrCat("contour refiner: ring rows [", first, ", ",
-                                                     first + count, ") outside the system's ",
-                                                     system->num_constraints(), " constraints"));
-    }
-  }
   if (options.max_iterations < 1 || !(options.tolerance > 0.0) || !(options.fade >= 0.0) ||
       !(options.min_ratio > 0.0) || !(options.max_ratio > options.min_ratio) ||
       !(options.min_separation > 0.0) || options.smoothing_passes < 0) {
@@ -168,7 +141,6 @@ absl::StatusOr<ContourRefiner> ContourRefiner::Create(
   refiner.system_ = std::move(system);
   refiner.faces_ = faces;
   refiner.region_ = std::move(region);
-  refiner.rings_ = std::move(rings);
   refiner.options_ = options;
   // The region's weight, smoothed like the adapter's girth maps so the scale blends into the
   // armpits instead of stopping at the part border.
@@ -237,6 +209,10 @@ absl::StatusOr<ContourRefinement> ContourRefiner::Refine(const mesh::Positions& 
 
   // --- The input body's sections, the first scales and the widths' derivatives in them.
   std::vector<double> sx(num_levels), sz(num_levels), dx(num_levels), dz(num_levels);
+  // Centres the levels scale about: the section's (x, z) box centre, or at leg levels each
+  // leg's (columns: x, z of the left leg; x, z of the right leg).
+  Eigen::MatrixXd centers(num_levels, 4);
+  std::vector<bool> levels_legs(num_levels, false);
   for (int i = 0; i < num_levels; ++i) {
     const SilhouetteLevel& level = levels[i];
     const Section s = cut(body, i);
@@ -246,6 +222,7 @@ absl::StatusOr<ContourRefinement> ContourRefiner::Refine(const mesh::Positions& 
     }
     const SilhouetteWidth now = WidthOf(s, level.height);
     result.target.push_back({level.height, level.front_width, level.side_width, s.legs});
+    levels_legs[i] = s.legs;
     result.before.push_back(now);
     for (const auto& [asked, have, what] : {std::tuple{level.front_width, now.front_width, "front"},
                                             std::tuple{level.side_width, now.side_width, "side"}}) {
@@ -266,6 +243,10 @@ absl::StatusOr<ContourRefinement> ContourRefiner::Refine(const mesh::Positions& 
       dx[i] = 0.5 * (s.left.width() + s.right.width());
     }
     dz[i] = s.all.depth();
+    const Extent& left = s.legs && !s.left.empty() ? s.left : s.all;
+    const Extent& right = s.legs && !s.right.empty() ? s.right : s.all;
+    centers.row(i) << left.center_x(), 0.5 * (left.z0 + left.z1), right.center_x(),
+        0.5 * (right.z0 + right.z1);
     sx[i] = 1.0 + (level.front_width - now.front_width) / dx[i];
     sz[i] = 1.0 + (level.side_width - now.side_width) / dz[i];
   }
@@ -282,33 +263,57 @@ absl::StatusOr<ContourRefinement> ContourRefiner::Refine(const mesh::Positions& 
   };
   error_of(result.before, &result.max_error_before, &result.rms_error_before);
 
-  // --- Newton rounds, each one solve from the input body.
-  const Eigen::MatrixXd delta = system_->Delta(body);
-  const Eigen::MatrixXd ring_points = system_->ConstraintPoints(body);
-  const std::vector<EdgePoint>& constraints = system_->constraints();
+  // --- Newton rounds, each one solve from the input body. Per vertex: its bracket of levels
+  // (a, b, t) by height, the fade beyond the outer levels times the region's weight, and its
+  // side (1 = left leg, 0 = right leg, blended over `kSideBlend` x height across the crotch's x).
+  constexpr double kSideBlend = 0.01;
   const double fade = options_.fade * frame.height;
-  auto scale = [&](const std::vector<double>& s, double y, double weight) {
-    return 1.0 + weight * (ScaleAt(heights, s, fade, y - frame.floor) - 1.0);
-  };
+  const double blend = kSideBlend * frame.height;
+  std::vector<int> below(n), above(n);
+  std::vector<double> along(n), reach(n), side(n);
+  for (int v = 0; v < n; ++v) {
+    const double y = body(v, 1) - frame.floor;
+    double f = 1.0;
+    if (y <= heights[0]) {
+      below[v] = above[v] = 0;
+      along[v] = 0.0;
+      f = fade > 0.0 ? std::clamp(1.0 - (heights[0] - y) / fade, 0.0, 1.0) : 0.0;
+    } else if (y >= heights[num_levels - 1]) {
+      below[v] = above[v] = num_levels - 1;
+      along[v] = 0.0;
+      f = fade > 0.0 ? std::clamp(1.0 - (y - heights[num_levels - 1]) / fade, 0.0, 1.0) : 0.0;
+    } else {
+      int i = 0;
+      while (i + 2 < num_levels && heights[i + 1] < y) ++i;
+      below[v] = i;
+      above[v] = i + 1;
+      along[v] = (y - heights[i]) / (heights[i + 1] - heights[i]);
+    }
+    reach[v] = f * weight_[v];
+    side[v] = std::clamp(0.5 + (body(v, 0) - frame.split_x) / (2.0 * blend), 0.0, 1.0);
+  }
+  mesh::Positions scaled = body;  // the section-scaled body
   for (int round = 1; round <= options_.max_iterations; ++round) {
     RETURN_IF_ERROR(cancel.Check());
-    Eigen::MatrixXd scaled_delta = delta;
     for (int v = 0; v < n; ++v) {
-      const double y = body(v, 1);
-      scaled_delta(v, 0) *= scale(sx, y, weight_[v]);
-      scaled_delta(v, 2) *= scale(sz, y, weight_[v]);
+      if (reach[v] <= 0.0) continue;
+      const int a = below[v], b = above[v];
+      const double t = along[v];
+      auto center = [&](int i, int axis) {
+        return levels_legs[i] ? side[v] * centers(i, axis) + (1.0 - side[v]) * centers(i, axis + 2)
+                              : centers(i, axis);
+      };
+      const double cx = (1.0 - t) * center(a, 0) + t * center(b, 0);
+      const double cz = (1.0 - t) * center(a, 1) + t * center(b, 1);
+      const double fx = 1.0 + reach[v] * ((1.0 - t) * sx[a] + t * sx[b] - 1.0);
+      const double fz = 1.0 + reach[v] * ((1.0 - t) * sz[a] + t * sz[b] - 1.0);
+      scaled(v, 0) = cx + fx * (body(v, 0) - cx);
+      scaled(v, 2) = cz + fz * (body(v, 2) - cz);
     }
-    Eigen::MatrixXd targets = ring_points;
-    for (const auto& [first, count] : rings_) {
-      const Eigen::RowVector3d center = ring_points.middleRows(first, count).colwise().mean();
-      for (int r = first; r < first + count; ++r) {
-        const EdgePoint& e = constraints[r];
-        const double w = (1.0 - e.lambda) * weight_[e.v0] + e.lambda * weight_[e.v1];
-        const double y = ring_points(r, 1);
-        targets(r, 0) = center.x() + scale(sx, y, w) * (ring_points(r, 0) - center.x());
-        targets(r, 2) = center.z() + scale(sz, y, w) * (ring_points(r, 2) - center.z());
-      }
-    }
+    // The section-scaled body's own differential coordinates and ring points: the solve keeps
+    // it where it is smooth and the rings where the adaptation put their constraints.
+    const Eigen::MatrixXd scaled_delta = system_->Delta(scaled);
+    const Eigen::MatrixXd targets = system_->ConstraintPoints(scaled);
     ASSIGN_OR_RETURN(result.positions, system_->Solve(scaled_delta, targets, body));
     result.iterations = round;
     result.after.clear();

@@ -13,28 +13,34 @@
 // edge of the other (gap included) and the side width is the depth of the pair (the legs overlap
 // in the side view).
 //
-// Refinement: each level asks for an anisotropic scale (s_x, s_z) of the section (front / side
-// ratio); at torso levels about the section's centre, at leg levels each leg about its own centre
-// (s_x then solves W = gap + s_x (w_left + w_right) / 2, the legs stay where they stand). The
-// scales are interpolated linearly in height between levels and fade to 1 over `fade` beyond the
-// outer levels; the region's weight (smoothed over the mesh, so the torso's scale blends into the
-// armpits) turns them off on the arms. Then the body is rebuilt with the ring-constrained
-// Laplacian of the adaptation (laplacian_system.h, prefactored, never refactored here):
-//   delta'  the body's differential coordinates L x, each scaled by diag(s_x, 1, s_z) of its
-//           vertex (the local shape is stretched, its height kept),
-//   p'      each girth ring scaled by the same map about its own centroid (rings outside the
-//           levels' reach keep their place: neck, arms, calves),
-//   anchors the body itself.
-// With every ratio 1 this gives the body back exactly. A level between two rings is reached
-// through delta' only, less than proportionally, so the scales are corrected by Newton steps
-// (the derivative of each width in its scale taken on the input body) until every width is
-// within the tolerance or the rounds run out; each round is one solve (three back-substitutions).
+// Refinement: each level asks for an anisotropic scale (s_x, s_z) of its section (front / side
+// ratio): at torso levels about the section's centre (of its x and z extents), at leg levels each
+// leg about its own centre (s_x then solves W = gap + s_x (w_left + w_right) / 2: thicker thighs
+// do not move the legs apart; the two centres blend over 1% of the height across the crotch's x
+// so the body does not tear there). Scales and centres are interpolated linearly in height
+// between levels; beyond the outer levels the scales fade to 1 over `fade`, and the region's
+// weight (smoothed over the mesh, so the torso's scale blends into the armpits) turns them off
+// on the arms. Every vertex is moved by its height's map: the section-scaled body x~. Then the
+// body is rebuilt with the adaptation's ring-constrained Laplacian (laplacian_system.h,
+// prefactored, never refactored here): delta' = L x~, the girth rings' points at their place on
+// x~, the input body as the (weak) anchors. The widths of the result are measured and the scales
+// corrected by Newton steps (each width's derivative in its scale taken on the input body) until
+// every width is within the tolerance or the rounds run out; each round is one solve (three
+// back-substitutions). With every ratio 1 this gives the body back exactly.
+//
+// Why not the girth step's recipe (delta' = the body's L x scaled per vertex by diag(s_x, 1, s_z),
+// the rings scaled about their centres): the rings, all but hard constraints, then decide the
+// shape between them, and a level between two rings hardly moves. On an adapted MakeHuman body a
+// level 60 mm from the waist ring moved 3 mm of the 21 mm asked in 8 rounds; with delta' = L x~
+// the same seven levels are met within 0.2 mm in 3 rounds.
 //
 // Differences from the paper: it constrains the points of four contour lines (left/right at the
 // waist's widest z, front/back in the mid-sagittal plane) between the under-breast and the hip
 // planes by offsets of half the width difference, and re-solves on the trunk and thighs only.
-// Here any number of levels from the knee to the neck's base, the girth rings as the constraints
-// (so the same factorization serves), and a per-level Newton correction so the widths are met.
+// Here any number of levels from the knee to the neck's base, widths only (the paper's side
+// contour measures the front and the back apart, from the skeleton), the sections scaled
+// directly with the girth rings as the constraints (so the adaptation's factorization serves),
+// and a per-level Newton correction so the widths are met.
 
 #include <cstdint>
 #include <memory>
@@ -103,13 +109,10 @@ struct ContourRefinement {
 
 class ContourRefiner {
  public:
-  // `rings`: the constraint rows of `system` grouped by ring as (first row, count); each ring is
-  // scaled about its own centroid. INVALID_ARGUMENT when the region, faces or rings do not fit
-  // the system, or for bad options.
+  // INVALID_ARGUMENT when the region or the faces do not fit the system, or for bad options.
   static absl::StatusOr<ContourRefiner> Create(
       std::shared_ptr<const RingConstrainedLaplacian> system, const mesh::Triangles& faces,
-      SilhouetteRegion region, std::vector<std::pair<int, int>> rings,
-      const ContourRefinementOptions& options = {});
+      SilhouetteRegion region, const ContourRefinementOptions& options = {});
 
   // Refines `body` (the system's topology) to the levels' widths (their `height`; names are only
   // quoted in messages). INVALID_ARGUMENT naming the level for a width that is not finite and
@@ -129,7 +132,6 @@ class ContourRefiner {
   std::shared_ptr<const RingConstrainedLaplacian> system_;
   mesh::Triangles faces_;
   SilhouetteRegion region_;
-  std::vector<std::pair<int, int>> rings_;
   ContourRefinementOptions options_;
   std::vector<double> weight_;  // per vertex: the region smoothed over the mesh
 };
