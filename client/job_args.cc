@@ -3,6 +3,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
 #include "client/mesh_files.h"
 #include "core/mesh/draco_codec.h"
 #include "core/util/flag_parser.h"
@@ -20,11 +21,21 @@ constexpr char kTransferUsage[] =
     "out.obj\n";
 
 constexpr char kAdaptUsage[] =
-    "adapt-body: a template body adapted to measurements (ANSUR II names, mm). Declared in the\n"
-    "API; this server version answers UNIMPLEMENTED.\n"
+    "adapt-body: a template body adapted to measurements (ANSUR II names, mm); the measurements\n"
+    "not given are predicted from the ANSUR II survey.\n"
     "\n"
     "  tryon run adapt-body --gender female --measure stature=1650 --measure "
-    "waistcircumference=780\n";
+    "waistcircumference=780\n"
+    "\n"
+    "Optionally the body is then refined to the customer's silhouette (front and side widths, mm,\n"
+    "arms left out; below the crotch both legs together). --silhouette FILE takes one level a\n"
+    "line, `#` starting a comment:\n"
+    "    # height_mm (above the floor) or a named level, front_mm, side_mm\n"
+    "    waist 272 160\n"
+    "    900   330 205\n"
+    "Named levels: chest, underbust, waist, hip, thigh (found on the adapted body). Levels by\n"
+    "height must increase; all lie between the knee and the neck's base. --silhouette-level\n"
+    "LEVEL=FRONT:SIDE adds one level (e.g. --silhouette-level hip=370:240).\n";
 
 constexpr char kFitUsage[] =
     "fit: a garment draped on a reference body moved onto a target body. Declared in the API;\n"
@@ -105,10 +116,60 @@ absl::StatusOr<JobArgs> ParseTransfer(const std::vector<std::string>& rest) {
   return args;
 }
 
+// One silhouette level from "LEVEL FRONT SIDE" fields: LEVEL is a height in mm or a name.
+absl::Status AddSilhouetteLevel(const std::string& level, const std::string& front,
+                                const std::string& side, const std::string& where,
+                                v1::AdaptBodyJob* job) {
+  v1::SilhouetteLevel* out = job->add_silhouette();
+  double height = 0, front_mm = 0, side_mm = 0;
+  if (absl::SimpleAtod(level, &height)) {
+    out->set_height_mm(height);
+  } else {
+    out->set_name(level);
+  }
+  if (!absl::SimpleAtod(front, &front_mm) || !absl::SimpleAtod(side, &side_mm)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(where, ": the front and side widths must be numbers (mm), got '", front,
+                     "' and '", side, "'"));
+  }
+  out->set_front_mm(front_mm);
+  out->set_side_mm(side_mm);
+  return absl::OkStatus();
+}
+
+// A silhouette file: one "LEVEL FRONT SIDE" a line (blanks, tabs or commas between), `#` comments.
+absl::Status ParseSilhouetteFile(const std::string& path, v1::AdaptBodyJob* job) {
+  auto text = ReadFileBytes(path);
+  if (!text.ok()) return text.status();
+  int line_number = 0;
+  for (absl::string_view line : absl::StrSplit(*text, '\n')) {
+    ++line_number;
+    if (const size_t hash = line.find('#'); hash != absl::string_view::npos) {
+      line = line.substr(0, hash);
+    }
+    const std::vector<std::string> fields =
+        absl::StrSplit(line, absl::ByAnyChar(" \t,\r"), absl::SkipEmpty());
+    if (fields.empty()) continue;
+    const std::string where = absl::StrCat("--silhouette ", path, " line ", line_number);
+    if (fields.size() != 3) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          where, ": expected 'LEVEL FRONT_MM SIDE_MM' (LEVEL a height in mm or a name), got ",
+          fields.size(), " fields"));
+    }
+    if (absl::Status s = AddSilhouetteLevel(fields[0], fields[1], fields[2], where, job); !s.ok())
+      return s;
+  }
+  if (job->silhouette_size() == 0) {
+    return absl::InvalidArgumentError(absl::StrCat("--silhouette ", path, " holds no level"));
+  }
+  return absl::OkStatus();
+}
+
 absl::StatusOr<JobArgs> ParseAdaptBody(const std::vector<std::string>& rest) {
   JobArgs args;
   std::string gender, template_name, pose_file;
-  std::vector<std::string> measures;
+  std::vector<std::string> measures, silhouette_levels;
+  std::string silhouette_file;
   int bits = 0, frame = 0;
   int64_t timeout_ms = 0;
   std::string tag;
@@ -118,6 +179,10 @@ absl::StatusOr<JobArgs> ParseAdaptBody(const std::vector<std::string>& rest) {
   p.AddRepeated("measure", &measures, "NAME=MILLIMETRES, an ANSUR II column name");
   p.AddString("pose", &pose_file, "BVH file to pose the body with");
   p.AddInt("frame", &frame, "frame of the BVH file (0-based)");
+  p.AddString("silhouette", &silhouette_file,
+              "silhouette widths to refine the body to: one 'LEVEL FRONT_MM SIDE_MM' a line");
+  p.AddRepeated("silhouette-level", &silhouette_levels,
+                "LEVEL=FRONT_MM:SIDE_MM, LEVEL a height in mm or chest/underbust/waist/hip/thigh");
   AddCommon(p, args, &bits, &timeout_ms, &tag);
   if (absl::Status s = p.Parse(rest); !s.ok()) return s;
   if (p.help_requested()) return absl::NotFoundError(p.Help());
@@ -125,6 +190,21 @@ absl::StatusOr<JobArgs> ParseAdaptBody(const std::vector<std::string>& rest) {
   job->set_gender(gender);
   job->set_template_name(template_name);
   if (absl::Status s = ParseMeasures(measures, job->mutable_measurements()); !s.ok()) return s;
+  if (!silhouette_file.empty()) {
+    if (absl::Status s = ParseSilhouetteFile(silhouette_file, job); !s.ok()) return s;
+  }
+  for (const std::string& flag : silhouette_levels) {
+    const size_t eq = flag.find('='), colon = flag.find(':', eq == std::string::npos ? 0 : eq);
+    if (eq == 0 || eq == std::string::npos || colon == std::string::npos) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "--silhouette-level '", flag, "' is not LEVEL=FRONT_MM:SIDE_MM (e.g. waist=272:160)"));
+    }
+    if (absl::Status s = AddSilhouetteLevel(flag.substr(0, eq), flag.substr(eq + 1, colon - eq - 1),
+                                            flag.substr(colon + 1),
+                                            absl::StrCat("--silhouette-level '", flag, "'"), job);
+        !s.ok())
+      return s;
+  }
   if (!pose_file.empty()) {
     auto bvh = ReadFileBytes(pose_file);
     if (!bvh.ok()) return bvh.status();

@@ -196,6 +196,10 @@ grpc::Status JobExecutor::RunAdaptBody(Job& job, jobs::StageRunner& runner, v1::
       input.pose.rotations[bone] = Eigen::Quaterniond(q.w(), q.x(), q.y(), q.z());
     }
   }
+  for (const v1::SilhouetteLevel& level : request.silhouette()) {
+    input.silhouette.push_back(
+        {level.name(), level.height_mm(), level.front_mm(), level.side_mm()});
+  }
   auto predictor = body_models_.Predictor("");
   if (!predictor.ok()) return ToGrpcStatus(predictor.status());
   auto output = jobs::RunAdaptBodyJob(input, *adapter, *predictor, runner);
@@ -221,6 +225,18 @@ grpc::Status JobExecutor::RunAdaptBody(Job& job, jobs::StageRunner& runner, v1::
     m->set_source(row.given ? "given" : "predicted");
     m->set_stddev(row.stddev);
     if (row.measured) m->set_measured(*row.measured);
+  }
+  for (size_t i = 0; i < output->silhouette_target.size(); ++i) {
+    const body::SilhouetteWidth& asked = output->silhouette_target[i];
+    v1::SilhouetteResult* level = result->add_silhouette();
+    level->set_height_mm(asked.height);
+    level->set_front_mm(asked.front_width);
+    level->set_side_mm(asked.side_width);
+    level->set_front_before_mm(output->silhouette_before[i].front_width);
+    level->set_side_before_mm(output->silhouette_before[i].side_width);
+    level->set_front_measured_mm(output->silhouette_after[i].front_width);
+    level->set_side_measured_mm(output->silhouette_after[i].side_width);
+    level->set_legs(asked.legs);
   }
   for (const auto& [key, value] : output->quality) (*result->mutable_quality())[key] = value;
   return grpc::Status::OK;

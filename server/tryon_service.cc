@@ -1,5 +1,6 @@
 #include "server/tryon_service.h"
 
+#include <algorithm>
 #include <cmath>
 #include <deque>
 #include <random>
@@ -8,6 +9,8 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
+#include "core/body/body_adaptation.h"
 #include "server/sha256.h"
 #include "server/status_convert.h"
 
@@ -92,6 +95,51 @@ grpc::Status CheckTransfer(const v1::TransferJob& job, AssetStore& assets, Job::
   return grpc::Status::OK;
 }
 
+// Silhouette levels: widths of a person in mm (30..1200: centimetres or metres are refused),
+// heights on a person (0..3000 mm), levels by height increasing, names known and unique. The
+// body-specific range (knee to cervicale) and ratios are the core's to check.
+grpc::Status CheckSilhouette(const v1::AdaptBodyJob& job) {
+  constexpr double kMinWidth = 30.0, kMaxWidth = 1200.0, kMaxHeight = 3000.0;
+  const std::vector<std::string>& names = body::BodyAdapter::SilhouetteLevelNames();
+  double last_height = 0.0;
+  std::vector<std::string> seen;
+  for (int i = 0; i < job.silhouette_size(); ++i) {
+    const v1::SilhouetteLevel& level = job.silhouette(i);
+    const std::string field = absl::StrCat("adapt_body.silhouette[", i, "]");
+    if (!level.name().empty()) {
+      if (std::find(names.begin(), names.end(), level.name()) == names.end()) {
+        return Invalid(absl::StrCat(field, ".name '", level.name(), "' is not a named level (",
+                                    absl::StrJoin(names, ", "), "); or give height_mm"));
+      }
+      if (std::find(seen.begin(), seen.end(), level.name()) != seen.end()) {
+        return Invalid(absl::StrCat(field, ".name '", level.name(), "' is given twice"));
+      }
+      seen.push_back(level.name());
+    } else {
+      if (!std::isfinite(level.height_mm()) || level.height_mm() <= 0.0 ||
+          level.height_mm() > kMaxHeight) {
+        return Invalid(absl::StrCat(field, ".height_mm must be in (0, ", kMaxHeight,
+                                    "] mm above the floor, got ", level.height_mm()));
+      }
+      if (level.height_mm() <= last_height) {
+        return Invalid(absl::StrCat(field, ".height_mm = ", level.height_mm(),
+                                    " mm: levels must be given by increasing height (the one "
+                                    "before is at ",
+                                    last_height, " mm)"));
+      }
+      last_height = level.height_mm();
+    }
+    for (const auto& [value, what] :
+         {std::pair{level.front_mm(), "front_mm"}, std::pair{level.side_mm(), "side_mm"}}) {
+      if (!std::isfinite(value) || value < kMinWidth || value > kMaxWidth) {
+        return Invalid(absl::StrCat(field, ".", what, " must be a width in mm within [", kMinWidth,
+                                    ", ", kMaxWidth, "], got ", value));
+      }
+    }
+  }
+  return grpc::Status::OK;
+}
+
 grpc::Status CheckAdaptBody(const v1::AdaptBodyJob& job) {
   if (job.gender().empty()) return Invalid("adapt_body.gender is missing: female or male");
   for (const auto& [name, value] : job.measurements()) {
@@ -103,6 +151,7 @@ grpc::Status CheckAdaptBody(const v1::AdaptBodyJob& job) {
     if (job.pose().bvh().bvh().empty()) return Invalid("adapt_body.pose.bvh.bvh is empty");
     if (job.pose().bvh().frame() < 0) return Invalid("adapt_body.pose.bvh.frame must be >= 0");
   }
+  if (auto s = CheckSilhouette(job); !s.ok()) return s;
   for (const auto& [bone, q] : job.pose().rotations().rotations()) {
     const double norm2 = q.w() * q.w() + q.x() * q.x() + q.y() * q.y() + q.z() * q.z();
     if (!std::isfinite(norm2) || norm2 < 1e-12) {

@@ -30,9 +30,10 @@
 //
 // Why not the girth step's recipe (delta' = the body's L x scaled per vertex by diag(s_x, 1, s_z),
 // the rings scaled about their centres): the rings, all but hard constraints, then decide the
-// shape between them, and a level between two rings hardly moves. On an adapted MakeHuman body a
-// level 60 mm from the waist ring moved 3 mm of the 21 mm asked in 8 rounds; with delta' = L x~
-// the same seven levels are met within 0.2 mm in 3 rounds.
+// shape between them, and a level between two rings hardly moves: on the real-data test's seven
+// levels (tests/core/body/contour_refinement_test.cc) the worst width error went from 31 mm only
+// to 21 mm in 8 rounds, a level 60 mm below the waist ring not moving towards its target at all;
+// with delta' = L x~ all seven are met within 0.2 mm in 3 rounds.
 //
 // Differences from the paper: it constrains the points of four contour lines (left/right at the
 // waist's widest z, front/back in the mid-sagittal plane) between the under-breast and the hip

@@ -102,6 +102,40 @@ absl::StatusOr<AdaptBodyJobOutput> RunAdaptBodyJob(const AdaptBodyJobInput& inpu
     return absl::OkStatus();
   }));
 
+  if (!input.silhouette.empty()) {
+    RETURN_IF_ERROR(runner.Run("contour_refinement", [&](StageStats& stats) -> absl::Status {
+      ASSIGN_OR_RETURN(body::RefinedBody refined,
+                       adapter.RefineContours(adapted, input.silhouette, runner.cancel()));
+      // The table reports the refined body: the girths follow the silhouette's sections.
+      double worst = 0, drift = 0;
+      for (MeasurementRow& row : output.table) {
+        auto it = refined.body.measured.find(row.name);
+        if (it == refined.body.measured.end()) continue;
+        if (row.measured) drift = std::max(drift, std::abs(it->second - *row.measured));
+        row.measured = it->second;
+        if (targets.count(row.name) != 0) worst = std::max(worst, std::abs(it->second - row.value));
+      }
+      const body::ContourRefinement& c = refined.contour;
+      stats.Set("levels", static_cast<double>(c.target.size()));
+      stats.Set("iterations", c.iterations);
+      stats.Set("max_width_error_before_mm", c.max_error_before);
+      stats.Set("max_width_error_mm", c.max_error_after);
+      stats.Set("max_measurement_change_mm", drift);
+      output.quality.emplace_back("silhouette_max_error_before_mm", c.max_error_before);
+      output.quality.emplace_back("silhouette_max_error_mm", c.max_error_after);
+      output.quality.emplace_back("silhouette_rms_error_before_mm", c.rms_error_before);
+      output.quality.emplace_back("silhouette_rms_error_mm", c.rms_error_after);
+      output.quality.emplace_back("contour_iterations", c.iterations);
+      output.quality.emplace_back("contour_max_measurement_change_mm", drift);
+      output.quality.emplace_back("contour_max_measurement_error_mm", worst);
+      output.silhouette_target = c.target;
+      output.silhouette_before = c.before;
+      output.silhouette_after = c.after;
+      adapted = std::move(refined.body);
+      return absl::OkStatus();
+    }));
+  }
+
   RETURN_IF_ERROR(runner.Run("pose", [&](StageStats& stats) -> absl::Status {
     // The adapter already carried the skeleton (its binding is prepared once per template).
     body::BodyTemplate body = adapter.body_template();

@@ -29,6 +29,9 @@ struct AdaptBodyJobInput {
   std::string gender;
   body::MeasurementMap measurements;  // given: ANSUR II name -> mm (weightkg: kg)
   BodyPoseRequest pose;
+  // Optional silhouette widths (§3.4): when given, the adapted body is refined to them in the
+  // stage "contour_refinement" (before posing).
+  std::vector<body::SilhouetteLevel> silhouette;
 };
 
 struct MeasurementRow {
@@ -43,6 +46,8 @@ struct AdaptBodyJobOutput {
   body::BodyTemplate body;  // adapted (and posed): mesh, skeleton, weights
   std::vector<MeasurementRow> table;
   std::vector<std::pair<std::string, double>> quality;
+  // With a silhouette: its levels (heights resolved) and the widths before and after refinement.
+  std::vector<body::SilhouetteWidth> silhouette_target, silhouette_before, silhouette_after;
 };
 
 // `predictor` may be null only when every measurement the adapter accepts is given.

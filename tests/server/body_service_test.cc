@@ -165,6 +165,80 @@ TEST_F(BodyServiceTest, AdaptBodyRejectsBadRequestsClearly) {
   EXPECT_THAT(status.error_message(), HasSubstr("tail.L"));
 }
 
+TEST_F(BodyServiceTest, AdaptBodyRefinesToASilhouette) {
+  auto client = server_->Client();
+  v1::JobRequest request = Adapt({{"stature", 1650}, {"waistcircumference", 780}});
+  auto level = [&](const std::string& name, double height, double front, double side) {
+    v1::SilhouetteLevel* l = request.mutable_adapt_body()->add_silhouette();
+    l->set_name(name);
+    l->set_height_mm(height);
+    l->set_front_mm(front);
+    l->set_side_mm(side);
+  };
+  // A waist flatter and wider than the template's sections give, and a level by height.
+  level("waist", 0, 300, 180);
+  level("", 900, 340, 230);
+  std::vector<v1::JobEvent> events;
+  grpc::Status status = client.Run(request, [&](const v1::JobEvent& e) { events.push_back(e); });
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  bool staged = false;
+  for (const v1::JobEvent& e : events) {
+    if (e.has_stage_finished() && e.stage_finished().name() == "contour_refinement") {
+      staged = true;
+      EXPECT_GT(e.stage_finished().wall_ms(), 0);
+      EXPECT_EQ(e.stage_finished().stats().at("levels"), 2);
+    }
+  }
+  EXPECT_TRUE(staged);
+  const v1::JobResult& result = events.back().result();
+  ASSERT_EQ(result.silhouette_size(), 2);
+  for (const v1::SilhouetteResult& l : result.silhouette()) {
+    // The refinement stops once every width is within 0.5 mm.
+    EXPECT_NEAR(l.front_measured_mm(), l.front_mm(), 1.0) << l.height_mm();
+    EXPECT_NEAR(l.side_measured_mm(), l.side_mm(), 1.0) << l.height_mm();
+    EXPECT_FALSE(l.legs());
+  }
+  EXPECT_GT(result.quality().at("silhouette_max_error_before_mm"), 5.0);
+  EXPECT_LE(result.quality().at("silhouette_max_error_mm"), 1.0);
+  // The stature is a height: the refinement moves the body across, not up.
+  for (const v1::MeasurementValue& m : result.measurements()) {
+    if (m.name() == "stature") {
+      EXPECT_NEAR(m.measured(), 1650, 1.0);
+    }
+  }
+}
+
+TEST_F(BodyServiceTest, AdaptBodyRejectsBadSilhouettesNamingTheField) {
+  auto client = server_->Client();
+  auto run = [&](const v1::JobRequest& request) {
+    return client.Run(request, [](const v1::JobEvent&) {});
+  };
+  auto with_level = [&](const std::string& name, double height, double front, double side) {
+    v1::JobRequest request = Adapt({{"stature", 1650}});
+    v1::SilhouetteLevel* l = request.mutable_adapt_body()->add_silhouette();
+    l->set_name(name);
+    l->set_height_mm(height);
+    l->set_front_mm(front);
+    l->set_side_mm(side);
+    return request;
+  };
+  grpc::Status status = run(with_level("waist", 0, 300, 0));
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr("adapt_body.silhouette[0].side_mm"));
+  status = run(with_level("belly", 0, 300, 200));
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr("adapt_body.silhouette[0].name"));
+  v1::JobRequest unsorted = with_level("", 1000, 300, 200);
+  *unsorted.mutable_adapt_body()->add_silhouette() = unsorted.adapt_body().silhouette(0);
+  status = run(unsorted);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr("adapt_body.silhouette[1].height_mm"));
+  // Plausible for a person but not on this body: the calves (the core's check, in the job).
+  status = run(with_level("", 250, 300, 200));
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr("outside the refinable range"));
+}
+
 TEST_F(BodyServiceTest, AdaptBodyPosesWithABvhFrame) {
   auto client = server_->Client();
   auto bvh = [] {
