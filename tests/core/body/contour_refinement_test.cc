@@ -1,6 +1,7 @@
 #include "core/body/contour_refinement.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <iostream>
 #include <limits>
@@ -11,6 +12,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "core/body/anthropometric_survey.h"
 #include "core/body/body_adaptation.h"
 #include "core/body/morph_target.h"
 #include "core/geometry/triangle_index.h"
@@ -417,9 +419,88 @@ TEST_F(ContourRefinementBodyTest, RefinesAnAdaptedBodyToAnotherBodysSilhouette) 
             << "); outside the levels' reach " << outside << " mm\n";
   EXPECT_LE(drift, 30.0);
   EXPECT_LE(outside, 1.0);
+  // A clean surface: no triangle turned over against the adapted body's (the crotch, where the
+  // legs' centres blend into the torso's, and the armpits, where the scale fades, included).
+  int flipped = 0;
+  const mesh::Triangles& faces = ms.faces;
+  for (int f = 0; f < faces.rows(); ++f) {
+    auto normal = [&](const mesh::Positions& q) {
+      const Eigen::Vector3d a = q.row(faces(f, 0)), b = q.row(faces(f, 1)), c = q.row(faces(f, 2));
+      return Eigen::Vector3d((b - a).cross(c - a));
+    };
+    if (normal(adapted->positions).dot(normal(refined->body.positions)) <= 0.0) ++flipped;
+  }
+  EXPECT_EQ(flipped, 0);
+  // The thigh level (below the crotch) is measured and scaled as the pair of legs.
+  EXPECT_TRUE(c.target.front().legs);
+  EXPECT_FALSE(c.target.back().legs);
   // Heights do not move: the refinement scales across, never along, the body's height.
   EXPECT_NEAR(refined->body.measured.at("stature"), adapted->measured.at("stature"), 0.5);
   EXPECT_NEAR(refined->body.measured.at("crotchheight"), adapted->measured.at("crotchheight"), 1.0);
+}
+
+TEST_F(ContourRefinementBodyTest, RefinesSurveySubjectsToTheirBreadthsAndDepths) {
+  // ANSUR II measures the silhouette's widths with calipers, arms hanging: chest breadth and
+  // depth at the bust point, waist breadth and depth at the omphalion, hip breadth (the widest,
+  // standing) and buttock depth (at the largest protrusion). They go to the named levels chest,
+  // waist and hip (the hip breadth's own level is a little lower, at the trochanters: a
+  // definition difference the refinement cannot see). Calipers press soft tissue and the
+  // chest breadth is taken across the nipples, so these are narrower than a camera's silhouette
+  // (subject 0: chest 274 mm against 313 mm on her adapted body): a robustness test, every level
+  // of every subject met without a fold, not a claim that the result is her shape.
+  TRYON_REQUIRE_DATA("ansur2/ANSUR_II_FEMALE_train.csv");
+  auto table = ReadAnsurCsv(testing::DataPath("ansur2/ANSUR_II_FEMALE_train.csv"), Gender::kFemale);
+  ASSERT_TRUE(table.ok()) << table.status();
+  const std::vector<std::array<const char*, 3>> levels = {{"chest", "chestbreadth", "chestdepth"},
+                                                          {"waist", "waistbreadth", "waistdepth"},
+                                                          {"hip", "hipbreadth", "buttockdepth"}};
+  double sum_before = 0.0, worst_after = 0.0;
+  int count = 0, max_solves = 0;
+  for (int row = 0; row < 10; ++row) {
+    MeasurementMap targets;
+    for (const std::string& name : adapter().AcceptedNames()) {
+      const int column = table->ColumnIndex(name);
+      if (column >= 0) targets[name] = table->values(row, column);
+    }
+    auto adapted = adapter().Adapt(targets);
+    ASSERT_TRUE(adapted.ok()) << "subject " << row << ": " << adapted.status();
+    std::vector<SilhouetteLevel> silhouette;
+    for (const auto& [name, breadth, depth] : levels) {
+      silhouette.push_back({name, 0.0, table->values(row, table->ColumnIndex(breadth)),
+                            table->values(row, table->ColumnIndex(depth))});
+    }
+    auto refined = adapter().RefineContours(*adapted, silhouette);
+    ASSERT_TRUE(refined.ok()) << "subject " << row << ": " << refined.status();
+    sum_before += refined->contour.max_error_before;
+    if (row == 0) {
+      for (size_t i = 0; i < refined->contour.target.size(); ++i) {
+        const ContourRefinement& c = refined->contour;
+        std::cout << "    subject " << row << " at " << c.target[i].height << " mm: front "
+                  << c.before[i].front_width << " -> " << c.after[i].front_width << " (ANSUR "
+                  << c.target[i].front_width << "), side " << c.before[i].side_width << " -> "
+                  << c.after[i].side_width << " (ANSUR " << c.target[i].side_width << ")\n";
+      }
+    }
+    worst_after = std::max(worst_after, refined->contour.max_error_after);
+    max_solves = std::max(max_solves, refined->contour.iterations);
+    ++count;
+    int flipped = 0;
+    const mesh::Triangles& faces = adapter().measurements().faces;
+    for (int f = 0; f < faces.rows(); ++f) {
+      auto normal = [&](const mesh::Positions& q) {
+        const Eigen::Vector3d a = q.row(faces(f, 0)), b = q.row(faces(f, 1)),
+                              c = q.row(faces(f, 2));
+        return Eigen::Vector3d((b - a).cross(c - a));
+      };
+      if (normal(adapted->positions).dot(normal(refined->body.positions)) <= 0.0) ++flipped;
+    }
+    EXPECT_EQ(flipped, 0) << "subject " << row;
+  }
+  std::cout << "  10 ANSUR II women: worst width error " << sum_before / count
+            << " mm on average before, at most " << worst_after << " mm after (at most "
+            << max_solves << " solves)\n";
+  // Three levels, each at a girth ring: the loop's 0.5 mm tolerance is reached.
+  EXPECT_LE(worst_after, 0.5);
 }
 
 TEST_F(ContourRefinementBodyTest, RejectsLevelsOutsideTheTorsoAndUnknownNames) {
