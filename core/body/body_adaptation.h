@@ -12,7 +12,8 @@
 //       the paper's eq. 4) with the ring points as soft constraints (weight w),
 //           min |L x - delta'|^2 + w^2 |C x - p'|^2 + sum_v a_v |x_v - l_v|^2,
 //       whose normal matrix L^T L + w^2 C^T C + diag(a) depends on the template only: it is
-//       factored once (SimplicialLDLT, AMD) when the adapter is prepared, and each request is
+//       factored once (SimplicialLDLT, AMD; laplacian_system.h, shared with the contour
+//       refinement) when the adapter is prepared, and each request is
 //       three back-substitutions. l are the length-deformed positions, delta' their
 //       differential coordinates L l, each turned by its vertex's girth map I + (s - 1) Q (Q
 //       projects across the local axis, s is interpolated between the rings), so a uniformly

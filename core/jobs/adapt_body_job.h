@@ -1,6 +1,7 @@
 #pragma once
 // The `adapt_body` job without RPC: predict the measurements the customer did not give (ANSUR II),
-// deform the template to the full set, and pose the result by linear blend skinning.
+// deform the template to the full set, refine it to the customer's silhouette when one is given
+// (contour_refinement.h), and pose the result by linear blend skinning.
 
 #include <map>
 #include <memory>
