@@ -1,6 +1,7 @@
 #pragma once
 // The `adapt_body` job without RPC: predict the measurements the customer did not give (ANSUR II),
-// deform the template to the full set, and pose the result by linear blend skinning.
+// deform the template to the full set, refine it to the customer's silhouette when one is given
+// (contour_refinement.h), and pose the result by linear blend skinning.
 
 #include <map>
 #include <memory>
@@ -29,6 +30,9 @@ struct AdaptBodyJobInput {
   std::string gender;
   body::MeasurementMap measurements;  // given: ANSUR II name -> mm (weightkg: kg)
   BodyPoseRequest pose;
+  // Optional silhouette widths (§3.4): when given, the adapted body is refined to them in the
+  // stage "contour_refinement" (before posing).
+  std::vector<body::SilhouetteLevel> silhouette;
 };
 
 struct MeasurementRow {
@@ -43,6 +47,8 @@ struct AdaptBodyJobOutput {
   body::BodyTemplate body;  // adapted (and posed): mesh, skeleton, weights
   std::vector<MeasurementRow> table;
   std::vector<std::pair<std::string, double>> quality;
+  // With a silhouette: its levels (heights resolved) and the widths before and after refinement.
+  std::vector<body::SilhouetteWidth> silhouette_target, silhouette_before, silhouette_after;
 };
 
 // `predictor` may be null only when every measurement the adapter accepts is given.
