@@ -291,22 +291,23 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
     }
   }
   const int num_free = static_cast<int>(sys.free_vertices.size());
-  sys.num_unknowns = num_free + num_faces;
-  // Initial fourth vertices (only the markers-only solve's right-hand side uses fixed values; the
-  // fourth vertices are always unknowns).
+  const bool lagged = options.fourth_vertices == FourthVertices::kFromPositions;
+  sys.num_unknowns = num_free + (lagged ? 0 : num_faces);
   sys.rhs = Rows3::Zero(sys.num_unknowns, 3);
 
-  // Assembly. An element is a list of (unknown-or-fixed-vertex, coefficient row) and a weight;
-  // its normal block w D D^T goes into the matrix, fixed columns into the right-hand side.
-  std::vector<Triplet> triplets;
+  // Assembly. An element is a list of slots (an unknown, a fixed vertex, or with lagged fourth
+  // vertices a fourth vertex known at solve time) with coefficient rows D and a weight; its normal
+  // block w D D^T goes into the matrix, fixed vertices' columns into the constant right-hand
+  // side, lagged fourth vertices' columns into `coupling` (applied to them at every solve).
+  std::vector<Triplet> triplets, coupling_triplets;
   const std::vector<std::pair<int, int>> pairs = AdjacentFacePairs(faces);
   triplets.reserve(static_cast<size_t>(num_faces) * 10 + pairs.size() * 21 + num_free);
   struct Slot {
-    int unknown;  // >= 0 unknown, -1 fixed
-    int vertex;   // the vertex for fixed slots
+    int unknown;  // >= 0 unknown, -1 fixed vertex, -2 lagged fourth vertex
+    int index;    // the vertex (fixed) or face (lagged)
   };
   auto slot_of = [&](int f, int k) -> Slot {
-    if (k == 3) return {num_free + f, -1};
+    if (k == 3) return lagged ? Slot{-2, f} : Slot{num_free + f, f};
     const int v = faces(f, k);
     return {sys.unknown_of_vertex[v], v};
   };
@@ -318,8 +319,10 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
       if (ua < 0) continue;
       for (int b = 0; b < n; ++b) {
         const int ub = slots[b].unknown;
-        if (ub < 0) {
-          sys.rhs.row(ua) -= block(a, b) * current.row(slots[b].vertex);
+        if (ub == -1) {
+          sys.rhs.row(ua) -= block(a, b) * current.row(slots[b].index);
+        } else if (ub == -2) {
+          coupling_triplets.emplace_back(ua, slots[b].index, block(a, b));
         } else if (ub <= ua) {
           triplets.emplace_back(ua, ub, block(a, b));
         }
@@ -372,6 +375,23 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
   sys.matrix.resize(sys.num_unknowns, sys.num_unknowns);
   sys.matrix.setFromTriplets(triplets.begin(), triplets.end());
   triplets = {};
+  SparseMatrix coupling(sys.num_unknowns, lagged ? num_faces : 0);
+  coupling.setFromTriplets(coupling_triplets.begin(), coupling_triplets.end());
+  coupling_triplets = {};
+  // Lagged fourth vertices: v4 = v1 + n / sqrt(|n|) of the current positions, so T_f is the
+  // deformation gradient of the current triangle (as ComputeDeformationGradients defines it).
+  Rows3 fourth(lagged ? num_faces : 0, 3);
+  auto base_rhs = [&]() -> Rows3 {
+    if (!lagged) return sys.rhs;
+    for (int f = 0; f < num_faces; ++f) {
+      const Eigen::RowVector3d p1 = current.row(faces(f, 0));
+      const Eigen::RowVector3d n = (Eigen::RowVector3d(current.row(faces(f, 1))) - p1)
+                                       .cross(Eigen::RowVector3d(current.row(faces(f, 2))) - p1);
+      const double length = n.norm();
+      fourth.row(f) = length > 0.0 ? Eigen::RowVector3d(p1 + n / std::sqrt(length)) : p1;
+    }
+    return sys.rhs - coupling * fourth;
+  };
   sys.vertex_diag.resize(num_free);
   sys.base_diag.resize(num_free);
   for (int u = 0; u < num_free; ++u) {
@@ -409,9 +429,11 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
     return cancel.Check();
   };
 
-  // Markers-only solve.
+  // Markers-only solve (with lagged fourth vertices, repeated so that they follow).
   if (absl::Status s = factor(0.0); !s.ok()) return s;
-  if (absl::Status s = solve(sys.rhs); !s.ok()) return s;
+  for (int iteration = 0; iteration < (lagged ? options.iterations_per_step : 1); ++iteration) {
+    if (absl::Status s = solve(base_rhs()); !s.ok()) return s;
+  }
 
   // Closest valid points.
   const geometry::TriangleIndex target_index(target.positions, target.faces);
@@ -456,7 +478,7 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
     for (int iteration = 0; iteration < options.iterations_per_step; ++iteration) {
       result.mean_distance.push_back(find_closest());
       if (absl::Status s = cancel.Check(); !s.ok()) return s;
-      Rows3 rhs = sys.rhs;
+      Rows3 rhs = base_rhs();
       for (int u = 0; u < num_free; ++u) {
         const int v = sys.free_vertices[u];
         // Without a valid point the vertex is held where it is (see the header).

@@ -13,9 +13,10 @@
 //
 // Unknowns: every source vertex that is not a marker plus one fourth vertex per triangle (Es
 // couples the fourth vertices of neighbouring triangles, so they cannot be eliminated locally as
-// the transfer phase does). Markers are hard constraints: their vertices sit at their target
-// vertex and leave the system. T_i is linear in the unknowns with the same coefficients for x, y
-// and z, so each solve is one sparse SPD matrix with three right-hand sides.
+// the transfer phase does; FourthVertices::kFromPositions trades that for speed). Markers are hard
+// constraints: their vertices sit at their target vertex and leave the system. T_i is linear in the
+// unknowns with the same coefficients for x, y and z, so each solve is one sparse SPD matrix with
+// three right-hand sides.
 //
 // Schedule: one markers-only solve (wc = 0), then wc rising geometrically from
 // `closest_weight_start` to `closest_weight_end` in `closest_weight_steps` steps, each step
@@ -47,7 +48,22 @@
 
 namespace tryon::correspondence {
 
+// How the fourth vertices (the frames' normal column) enter the solve.
+enum class FourthVertices {
+  // Sumner & Popovic: one unknown fourth vertex per triangle (V + F unknowns). Exact, but the
+  // factor is large: its cost dominates from ~20k triangles up.
+  kUnknowns,
+  // Each solve takes the fourth vertices from the previous iterate (v1 + n / sqrt|n| of the
+  // current triangle, the frame the transfer phase uses) and moves them to the right-hand side:
+  // V unknowns, a factor several times cheaper, and each closest-point iteration refreshes them
+  // (the markers-only solve is repeated `iterations_per_step` times for the same reason). The
+  // fixed point differs from Sumner's minimiser in that the fourth vertices are the deformed
+  // triangles' own normals rather than free; see bench_nicp and the tests for the difference.
+  kFromPositions,
+};
+
 struct NonRigidIcpOptions {
+  FourthVertices fourth_vertices = FourthVertices::kUnknowns;
   double smoothness_weight = 1.0;  // ws
   double identity_weight = 0.001;  // wi
   // wc schedule after the markers-only solve: geometric from start to end in `steps` steps.

@@ -63,19 +63,31 @@ std::vector<std::vector<int>> Match(const FaceFrames& from, const FaceFrames& to
                                     double cos_limit, bool all) {
   const int n = static_cast<int>(from.centroids.rows());
   std::vector<std::vector<int>> matches(n);
-  const double max_sq = distance * distance;
   util::ParallelFor(n, kMaxThreads, [&](int f) {
     const Eigen::Vector3d c = from.centroids.row(f).transpose();
     const Eigen::Vector3d normal = from.normals.row(f).transpose();
     auto compatible = [&](int g) { return to.normals.row(g).dot(normal) > cos_limit; };
-    if (all) {
-      for (int g : to_index.WithinRadius(c, distance)) {
-        if (compatible(g)) matches[f].push_back(g);
+    // Candidates within reach only: a radius search bounds the work even where no compatible
+    // triangle is near (a folded region), which an unbounded nearest-if search would not.
+    const std::vector<int> candidates = to_index.WithinRadius(c, distance);
+    int nearest = -1;
+    double nearest_sq = HUGE_VAL;
+    for (int g : candidates) {
+      if (!compatible(g)) continue;
+      if (all) {
+        matches[f].push_back(g);
+        continue;
       }
-    } else {
-      double sq = 0.0;
-      const int g = to_index.NearestIf(c, compatible, &sq);
-      if (g >= 0 && sq <= max_sq) matches[f].push_back(g);
+      const double sq = (to.centroids.row(g).transpose() - c).squaredNorm();
+      if (sq < nearest_sq || (sq == nearest_sq && g < nearest)) {
+        nearest_sq = sq;
+        nearest = g;
+      }
+    }
+    if (all) {
+      std::sort(matches[f].begin(), matches[f].end());
+    } else if (nearest >= 0) {
+      matches[f].push_back(nearest);
     }
   });
   return matches;
