@@ -24,6 +24,8 @@ namespace {
 constexpr double kDegenerateRatio = 1e-12;
 constexpr int kCancelStride = 4096;
 constexpr int kMaxThreads = 2;
+constexpr double kCgTolerance = 1e-10;
+constexpr int kCgMaxIterations = 1000;
 
 using SparseMatrix = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
 using Solver = Eigen::SimplicialLDLT<SparseMatrix, Eigen::Lower, Eigen::AMDOrdering<int>>;
@@ -200,6 +202,47 @@ struct System {
   std::vector<double> base_diag;  // its value without the closest-point term
   Rows3 rhs;                      // constant part: identity term minus the fixed columns
 };
+
+// Conjugate gradients on `matrix` (symmetric, full storage) for the three columns of `rhs` at
+// once, from `x`, preconditioned by Jacobi on the first vertex_jacobi.size() unknowns and by
+// `fourth_block` (an exact factor) on the rest. True when every column reaches kCgTolerance.
+bool Pcg(const SparseMatrix& matrix, const Eigen::VectorXd& vertex_jacobi,
+         const Solver* fourth_block, const Rows3& rhs, Rows3& x, int* iterations) {
+  const Eigen::Index nv = vertex_jacobi.size();
+  const Eigen::Index n = rhs.rows();
+  auto precondition = [&](const Eigen::MatrixX3d& r) {
+    Eigen::MatrixX3d z(n, 3);
+    z.topRows(nv) = vertex_jacobi.asDiagonal() * r.topRows(nv);
+    if (n > nv) z.bottomRows(n - nv) = fourth_block->solve(r.bottomRows(n - nv));
+    return z;
+  };
+  Eigen::MatrixX3d xs = x;
+  Eigen::MatrixX3d r = rhs - matrix * xs;
+  const Eigen::Array3d limit =
+      kCgTolerance * Eigen::MatrixX3d(rhs).colwise().norm().transpose().array();
+  Eigen::MatrixX3d z = precondition(r);
+  Eigen::MatrixX3d p = z;
+  Eigen::Array3d rz = (r.array() * z.array()).colwise().sum().transpose();
+  for (int k = 0; k < kCgMaxIterations; ++k) {
+    if ((r.colwise().norm().transpose().array() <= limit).all()) {
+      x = xs;
+      return xs.allFinite();
+    }
+    ++*iterations;
+    const Eigen::MatrixX3d ap = matrix * p;
+    const Eigen::Array3d pap = (p.array() * ap.array()).colwise().sum().transpose();
+    if (!((pap > 0.0).all())) break;
+    const Eigen::Array3d alpha = rz / pap;
+    xs += p * alpha.matrix().asDiagonal();
+    r -= ap * alpha.matrix().asDiagonal();
+    z = precondition(r);
+    const Eigen::Array3d rz_next = (r.array() * z.array()).colwise().sum().transpose();
+    const Eigen::Array3d beta = rz_next / rz;
+    rz = rz_next;
+    p = z + p * beta.matrix().asDiagonal();
+  }
+  return false;
+}
 
 }  // namespace
 
@@ -419,8 +462,10 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
     }
     return cancel.Check();
   };
+  Rows3 last_solution;  // all unknowns of the latest solve: the warm start of the next
   auto solve = [&](const Rows3& rhs) -> absl::Status {
     const Rows3 x = solver.solve(rhs);
+    last_solution = x;
     if (!x.allFinite()) {
       return absl::InternalError(absl::StrCat(Describe(source_reference, "source"),
                                               ": the correspondence solve is not finite"));
@@ -470,11 +515,39 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
   };
 
   const int steps = options.closest_weight_steps;
+  SparseMatrix full;
+  Eigen::VectorXd vertex_jacobi;
+  Solver fourth_block;
+  bool fourth_block_ready = false;
   for (int step = 0; step < steps; ++step) {
     const double t = steps > 1 ? static_cast<double>(step) / (steps - 1) : 1.0;
     const double wc = options.closest_weight_start *
                       std::pow(options.closest_weight_end / options.closest_weight_start, t);
-    if (absl::Status s = factor(wc); !s.ok()) return s;
+    // Steps with wc > 0 are solved by preconditioned conjugate gradients, warm-started from the
+    // previous solution, instead of a new factorisation (seconds at 100k triangles): the
+    // closest-point diagonal wc / L^2 makes the vertex block well conditioned, so Jacobi suits it,
+    // and the fourth-vertex block, which wc does not touch, is preconditioned by its own exact
+    // factor (computed once). CG runs to a 1e-10 relative residual, i.e. the same solution as the
+    // direct solve up to round-off; should it not converge, the step refactors.
+    bool iterative = options.iterative_solves;
+    if (iterative) {
+      double* values = sys.matrix.valuePtr();
+      for (int u = 0; u < num_free; ++u) {
+        values[sys.vertex_diag[u]] = sys.base_diag[u] + wc * inv_l2;
+      }
+      full = sys.matrix.selfadjointView<Eigen::Lower>();
+      vertex_jacobi.resize(num_free);
+      for (int u = 0; u < num_free; ++u) vertex_jacobi[u] = 1.0 / values[sys.vertex_diag[u]];
+      if (!lagged && !fourth_block_ready) {
+        const SparseMatrix block = sys.matrix.bottomRightCorner(num_faces, num_faces);
+        fourth_block.compute(block);
+        if (fourth_block.info() != Eigen::Success) iterative = false;
+        fourth_block_ready = true;
+      }
+    }
+    if (!iterative) {
+      if (absl::Status s = factor(wc); !s.ok()) return s;
+    }
     for (int iteration = 0; iteration < options.iterations_per_step; ++iteration) {
       result.mean_distance.push_back(find_closest());
       if (absl::Status s = cancel.Check(); !s.ok()) return s;
@@ -484,7 +557,21 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
         // Without a valid point the vertex is held where it is (see the header).
         rhs.row(u) += (wc * inv_l2) * (valid[v] ? closest.row(v) : current.row(v));
       }
-      if (absl::Status s = solve(rhs); !s.ok()) return s;
+      if (iterative) {
+        if (Pcg(full, vertex_jacobi, lagged ? nullptr : &fourth_block, rhs, last_solution,
+                &result.cg_iterations)) {
+          for (int u = 0; u < num_free; ++u) {
+            current.row(sys.free_vertices[u]) = last_solution.row(u);
+          }
+          if (absl::Status s = cancel.Check(); !s.ok()) return s;
+        } else {
+          iterative = false;
+          if (absl::Status s = factor(wc); !s.ok()) return s;
+          if (absl::Status s = solve(rhs); !s.ok()) return s;
+        }
+      } else if (absl::Status s = solve(rhs); !s.ok()) {
+        return s;
+      }
       ++result.iterations;
     }
   }

@@ -64,6 +64,10 @@ enum class FourthVertices {
 
 struct NonRigidIcpOptions {
   FourthVertices fourth_vertices = FourthVertices::kUnknowns;
+  // Solve the wc > 0 steps by preconditioned conjugate gradients (warm-started, to a 1e-10
+  // relative residual: the same solution to round-off) instead of refactoring; only the
+  // markers-only system is factored (see the header comment). false: one factorisation per step.
+  bool iterative_solves = true;
   double smoothness_weight = 1.0;  // ws
   double identity_weight = 0.001;  // wi
   // wc schedule after the markers-only solve: geometric from start to end in `steps` steps.
@@ -88,6 +92,7 @@ struct NonRigidIcpResult {
   std::vector<double> mean_distance;
   int iterations = 0;  // solves after the markers-only one
   int factorizations = 0;
+  int cg_iterations = 0;  // summed over the solves and the x, y, z columns
   // Vertices without a valid closest point at the final measurement (markers excluded).
   std::vector<int> unmatched_vertices;
 };

@@ -48,27 +48,63 @@ TEST(NonRigidIcpTest, CubeLandsOnStretchedBox) {
     target.positions.row(v) = target.positions.row(v).cwiseProduct(scale);
   }
   const std::vector<Marker> markers = CornerMarkers(source, target, scale);
-  absl::StatusOr<NonRigidIcpResult> result = NonRigidIcp(source, target, markers);
-  ASSERT_TRUE(result.ok()) << result.status();
-  EXPECT_EQ(result->iterations, 12);
-  EXPECT_EQ(result->factorizations, 5);
-  ASSERT_EQ(result->mean_distance.size(), 13u);
-  // Markers are exact.
-  for (const Marker& m : markers) {
-    EXPECT_EQ(result->deformed.row(m.source), target.positions.row(m.target));
+  for (FourthVertices mode : {FourthVertices::kUnknowns, FourthVertices::kFromPositions}) {
+    SCOPED_TRACE(static_cast<int>(mode));
+    NonRigidIcpOptions options;
+    options.fourth_vertices = mode;
+    absl::StatusOr<NonRigidIcpResult> result = NonRigidIcp(source, target, markers, options);
+    ASSERT_TRUE(result.ok()) << result.status();
+    EXPECT_EQ(result->iterations, 12);
+    // Only the markers-only system is factored; the steps are solved by CG.
+    EXPECT_EQ(result->factorizations, 1);
+    EXPECT_GT(result->cg_iterations, 0);
+    ASSERT_EQ(result->mean_distance.size(), 13u);
+    // Markers are exact.
+    for (const Marker& m : markers) {
+      EXPECT_EQ(result->deformed.row(m.source), target.positions.row(m.target));
+    }
+    // The markers-only solve already finds most of the stretch (a constant gradient has no
+    // smoothness energy, and the identity term is weak), leaving ~1e-3 between the cube's faces and
+    // the box's (measured 6.9e-4); the closest-point steps remove the rest: at wc = 5000 (per
+    // squared mean edge length, 0.43) the solve is exact to ~1e-6 (measured max 1.4e-6), so 1e-4
+    // (1e-4 of the box's smallest side) is a comfortable bound.
+    const double final_max = MaxDistanceToSurface(result->deformed, target);
+    std::cout << "mode " << static_cast<int>(mode) << " cube -> box: mean distance "
+              << result->mean_distance.front() << " -> " << result->mean_distance.back() << ", max "
+              << final_max << "\n";
+    if (mode == FourthVertices::kUnknowns) {
+      EXPECT_GT(result->mean_distance.front(), 1e-4);
+      EXPECT_LT(result->mean_distance.back(), 1e-5);
+      EXPECT_LT(final_max, 1e-4);
+    } else {
+      // Lagged fourth vertices are the triangles' own scaled normals, which the stretch makes
+      // differ across the box's 90-degree edges; that fixed point stays off the box there
+      // (measured 3.1e-4 mean, 3.1e-3 max, at the edges): bounded at 1e-3 and 1e-2.
+      EXPECT_LT(result->mean_distance.back(), 1e-3);
+      EXPECT_LT(final_max, 1e-2);
+    }
+    EXPECT_TRUE(result->unmatched_vertices.empty());
   }
-  // The markers-only solve already finds most of the stretch (a constant gradient has no
-  // smoothness energy, and the identity term is weak), leaving ~1e-3 between the cube's faces and
-  // the box's (measured 6.9e-4); the closest-point steps remove the rest: at wc = 5000 (per
-  // squared mean edge length, 0.43) the solve is exact to ~1e-6 (measured max 1.4e-6), so 1e-4
-  // (1e-4 of the box's smallest side) is a comfortable bound.
-  const double final_max = MaxDistanceToSurface(result->deformed, target);
-  std::cout << "cube -> box: mean distance " << result->mean_distance.front() << " -> "
-            << result->mean_distance.back() << ", max " << final_max << "\n";
-  EXPECT_GT(result->mean_distance.front(), 1e-4);
-  EXPECT_LT(result->mean_distance.back(), 1e-5);
-  EXPECT_LT(final_max, 1e-4);
-  EXPECT_TRUE(result->unmatched_vertices.empty());
+}
+
+// The conjugate-gradient steps reach the same result as one factorisation per step.
+TEST(NonRigidIcpTest, IterativeStepsMatchDirectSolves) {
+  mesh::TriMesh source = geometry::MakeTube(16, 24, 1.0, 10.0);
+  source.positions = Bend(source.positions, 8.0);
+  mesh::TriMesh target = geometry::MakeTube(24, 30, 1.4, 10.0);
+  target.positions = Bend(target.positions, 8.0);
+  const std::vector<Marker> markers = {{0, 0}, {8, 12}, {24 * 16 + 4, 30 * 24 + 6}};
+  for (FourthVertices mode : {FourthVertices::kUnknowns, FourthVertices::kFromPositions}) {
+    NonRigidIcpOptions options;
+    options.fourth_vertices = mode;
+    absl::StatusOr<NonRigidIcpResult> iterative = NonRigidIcp(source, target, markers, options);
+    options.iterative_solves = false;
+    absl::StatusOr<NonRigidIcpResult> direct = NonRigidIcp(source, target, markers, options);
+    ASSERT_TRUE(iterative.ok() && direct.ok());
+    EXPECT_EQ(direct->factorizations, 5);
+    EXPECT_EQ(iterative->factorizations, 1);
+    EXPECT_LT((iterative->deformed - direct->deformed).rowwise().norm().maxCoeff(), 1e-7);
+  }
 }
 
 // A bent thin tube onto a bent thicker tube of another resolution, markers at both end rings.
@@ -84,17 +120,23 @@ TEST(NonRigidIcpTest, BentTubeLandsOnThickerTube) {
     markers.push_back({quarter * 4, quarter * 6});                      // ring y = 0
     markers.push_back({24 * 16 + quarter * 4, 30 * 24 + quarter * 6});  // ring y = 10
   }
-  absl::StatusOr<NonRigidIcpResult> result = NonRigidIcp(source, target, markers);
-  ASSERT_TRUE(result.ok()) << result.status();
-  const double final_max = MaxDistanceToSurface(result->deformed, target);
-  std::cout << "tube -> thicker tube: mean distance " << result->mean_distance.front() << " -> "
-            << result->mean_distance.back() << ", max " << final_max << "\n";
-  // The radii differ by 0.4; after the markers-only solve (the identity term keeps the
-  // tube's width) the mean distance is 0.16; the closest-point steps end within 1e-5 on average
-  // and 3e-5 at worst (measured 8.9e-6, 3.0e-5): bounded at 1e-4 / 1e-3 of the radius 1.4.
-  EXPECT_GT(result->mean_distance.front(), 0.1);
-  EXPECT_LT(result->mean_distance.back(), 1.4e-4);
-  EXPECT_LT(final_max, 1.4e-3);
+  for (FourthVertices mode : {FourthVertices::kUnknowns, FourthVertices::kFromPositions}) {
+    SCOPED_TRACE(static_cast<int>(mode));
+    NonRigidIcpOptions options;
+    options.fourth_vertices = mode;
+    absl::StatusOr<NonRigidIcpResult> result = NonRigidIcp(source, target, markers, options);
+    ASSERT_TRUE(result.ok()) << result.status();
+    const double final_max = MaxDistanceToSurface(result->deformed, target);
+    std::cout << "mode " << static_cast<int>(mode) << " tube -> thicker tube: mean distance "
+              << result->mean_distance.front() << " -> " << result->mean_distance.back() << ", max "
+              << final_max << "\n";
+    // The radii differ by 0.4; after the markers-only solve (the identity term keeps the
+    // tube's width) the mean distance is 0.16; the closest-point steps end within 1e-5 on average
+    // and 3e-5 at worst (measured 8.9e-6, 3.0e-5): bounded at 1e-4 / 1e-3 of the radius 1.4.
+    EXPECT_GT(result->mean_distance.front(), 0.1);
+    EXPECT_LT(result->mean_distance.back(), 1.4e-4);
+    EXPECT_LT(final_max, 1.4e-3);
+  }
 }
 
 // Several components (each with a marker), a hole, a non-manifold fin: runs and lands.
