@@ -165,6 +165,7 @@ void BM_Correspondence(benchmark::State& state) {
   state.counters["prepare_cpu"] = last.prepare_cpu;
   state.counters["free"] = f.source.num_vertices() - static_cast<double>(f.markers.size());
   state.counters["factorizations"] = last.icp.factorizations;
+  state.counters["cg_iters"] = last.icp.cg_iterations;
   state.counters["dist0_mm"] = last.icp.mean_distance.front();
   state.counters["dist_mm"] = last.icp.mean_distance.back();
   state.counters["unmatched_tgt"] = last.pairs.unmatched_target_faces;
@@ -178,7 +179,7 @@ void BM_Apply(benchmark::State& state) {
   static std::map<const Fixture*, std::shared_ptr<const CorrespondenceTransfer>> cache;
   auto& transfer = cache[&f];
   if (!transfer) {
-    auto prepared = Correspond(f, true);
+    auto prepared = Correspond(f, false);
     if (!prepared.ok()) {
       state.SkipWithError(std::string(prepared.status().message()).c_str());
       return;
@@ -198,9 +199,10 @@ void BM_Apply(benchmark::State& state) {
 BENCHMARK(BM_Correspondence)
     ->Args({20000, 45000, 100, 0})
     ->Args({20000, 45000, 100, 1})
-    ->Args({100000, 100000, 5000, 1})
-    ->Args({100000, 100000, 45000, 1})
     ->Args({100000, 100000, 45000, 0})
+    ->Args({100000, 100000, 45000, 1})
+    ->Args({100000, 100000, 5000, 0})
+    ->Args({100000, 100000, 5000, 1})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(1);
 BENCHMARK(BM_Apply)

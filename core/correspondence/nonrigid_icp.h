@@ -23,9 +23,16 @@
 // `iterations_per_step` closest-point iterations. The matrix depends on wc only: a vertex
 // without a valid closest point keeps its term with c_i = its current position (a proximal
 // term; at a fixed point of the iteration it exerts no force, so the fixed point is the
-// paper's minimiser with that vertex's term removed). So the sparsity pattern is analysed once
-// and the matrix refactored numerically once per step; every other iteration is a
-// back-substitution.
+// paper's minimiser with that vertex's term removed). So the sparsity pattern is analysed once.
+//
+// Solves. The markers-only system is factored (sparse LDLT, AMD). Every later solve (wc > 0) is
+// a conjugate-gradient solve warm-started from the previous one and preconditioned blockwise:
+// Jacobi on the vertex block, which the closest-point diagonal wc / L^2 makes well conditioned,
+// and an exact factor (computed once) of the fourth-vertex block, which wc does not touch. It
+// runs to a 1e-10 relative residual, so the result is the direct solve's up to round-off (tested)
+// at a fraction of the cost: a V + F factorisation costs ~0.7 s at 20k triangles on this
+// project's machines, a CG solve tens of milliseconds. `iterative_solves = false` refactors once
+// per step instead (the reference). Measured in bench/bench_nicp.cc.
 //
 // Constraint rule (validated up front): every connected component of the source that has faces
 // must hold at least one marker. The first solve has wc = 0, and there only markers fix a
@@ -50,20 +57,23 @@ namespace tryon::correspondence {
 
 // How the fourth vertices (the frames' normal column) enter the solve.
 enum class FourthVertices {
-  // Sumner & Popovic: one unknown fourth vertex per triangle (V + F unknowns). Exact, but the
-  // factor is large: its cost dominates from ~20k triangles up.
+  // Sumner & Popovic: one unknown fourth vertex per triangle (V + F unknowns), the paper's
+  // minimiser. Its one factorisation (markers-only) and the fourth-vertex preconditioner dominate
+  // the run time: ~3 s CPU at 20k triangles, too slow for the service's budget.
   kUnknowns,
   // Each solve takes the fourth vertices from the previous iterate (v1 + n / sqrt|n| of the
   // current triangle, the frame the transfer phase uses) and moves them to the right-hand side:
   // V unknowns, a factor several times cheaper, and each closest-point iteration refreshes them
   // (the markers-only solve is repeated `iterations_per_step` times for the same reason). The
   // fixed point differs from Sumner's minimiser in that the fourth vertices are the deformed
-  // triangles' own normals rather than free; see bench_nicp and the tests for the difference.
+  // triangles' own normals rather than free: on smooth surfaces the results agree (the MakeHuman
+  // test), at sharp 90-degree edges under anisotropic stretch it stays off the target by ~1e-3 of
+  // an edge (the cube test). The default: 4-5x faster (bench_nicp).
   kFromPositions,
 };
 
 struct NonRigidIcpOptions {
-  FourthVertices fourth_vertices = FourthVertices::kUnknowns;
+  FourthVertices fourth_vertices = FourthVertices::kFromPositions;
   // Solve the wc > 0 steps by preconditioned conjugate gradients (warm-started, to a 1e-10
   // relative residual: the same solution to round-off) instead of refactoring; only the
   // markers-only system is factored (see the header comment). false: one factorisation per step.

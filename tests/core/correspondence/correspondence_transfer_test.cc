@@ -91,7 +91,11 @@ TEST(CorrespondenceTransferTest, CubeDeformationReachesStretchedBox) {
     const Eigen::RowVector3d p(corner & 1 ? 1 : -1, corner & 2 ? 1 : -1, corner & 4 ? 1 : -1);
     markers.push_back({NearestVertex(source, p), NearestVertex(target, p.cwiseProduct(scale))});
   }
-  absl::StatusOr<NonRigidIcpResult> icp = NonRigidIcp(source, target, markers);
+  // Sumner's free fourth vertices: that ICP lands exactly on the box's faces (the lagged mode stays
+  // ~1e-3 off at the box's edges, where a tilted source triangle then matches both sides).
+  NonRigidIcpOptions options;
+  options.fourth_vertices = FourthVertices::kUnknowns;
+  absl::StatusOr<NonRigidIcpResult> icp = NonRigidIcp(source, target, markers, options);
   ASSERT_TRUE(icp.ok()) << icp.status();
   mesh::TriMesh deformed = source;
   deformed.positions = icp->deformed;
