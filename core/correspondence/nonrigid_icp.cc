@@ -26,6 +26,7 @@ constexpr int kCancelStride = 4096;
 constexpr int kMaxThreads = 2;
 constexpr double kCgTolerance = 1e-10;
 constexpr int kCgMaxIterations = 1000;
+constexpr int kMarkersOnlyCgIterations = 300;
 
 using SparseMatrix = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
 using Solver = Eigen::SimplicialLDLT<SparseMatrix, Eigen::Lower, Eigen::AMDOrdering<int>>;
@@ -207,7 +208,8 @@ struct System {
 // once, from `x`, preconditioned by Jacobi on the first vertex_jacobi.size() unknowns and by
 // `fourth_block` (an exact factor) on the rest. True when every column reaches kCgTolerance.
 bool Pcg(const SparseMatrix& matrix, const Eigen::VectorXd& vertex_jacobi,
-         const Solver* fourth_block, const Rows3& rhs, Rows3& x, int* iterations) {
+         const Solver* fourth_block, const Rows3& rhs, int max_iterations, Rows3& x,
+         int* iterations) {
   const Eigen::Index nv = vertex_jacobi.size();
   const Eigen::Index n = rhs.rows();
   auto precondition = [&](const Eigen::MatrixX3d& r) {
@@ -223,7 +225,7 @@ bool Pcg(const SparseMatrix& matrix, const Eigen::VectorXd& vertex_jacobi,
   Eigen::MatrixX3d z = precondition(r);
   Eigen::MatrixX3d p = z;
   Eigen::Array3d rz = (r.array() * z.array()).colwise().sum().transpose();
-  for (int k = 0; k < kCgMaxIterations; ++k) {
+  for (int k = 0; k < max_iterations; ++k) {
     if ((r.colwise().norm().transpose().array() <= limit).all()) {
       x = xs;
       return xs.allFinite();
@@ -446,12 +448,16 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
   if (absl::Status s = cancel.Check(); !s.ok()) return s;
 
   Solver solver;
-  solver.analyzePattern(sys.matrix);
+  bool analysed = false;  // the ordering is computed on first use (CG may make it unnecessary)
   NonRigidIcpResult result;
   const double inv_l2 = 1.0 / (length_scale * length_scale);
   auto factor = [&](double wc) -> absl::Status {
     double* values = sys.matrix.valuePtr();
     for (int u = 0; u < num_free; ++u) values[sys.vertex_diag[u]] = sys.base_diag[u] + wc * inv_l2;
+    if (!analysed) {
+      solver.analyzePattern(sys.matrix);
+      analysed = true;
+    }
     solver.factorize(sys.matrix);
     ++result.factorizations;
     if (solver.info() != Eigen::Success) {
@@ -474,10 +480,56 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
     return cancel.Check();
   };
 
-  // Markers-only solve (with lagged fourth vertices, repeated so that they follow).
-  if (absl::Status s = factor(0.0); !s.ok()) return s;
+  // The iterative solver's matrix (full storage) and preconditioner for a given wc.
+  SparseMatrix full;
+  Eigen::VectorXd vertex_jacobi;
+  Solver fourth_block;
+  bool fourth_block_ready = false, fourth_block_ok = false;
+  auto setup_iterative = [&](double wc) -> bool {
+    double* values = sys.matrix.valuePtr();
+    for (int u = 0; u < num_free; ++u) values[sys.vertex_diag[u]] = sys.base_diag[u] + wc * inv_l2;
+    full = sys.matrix.selfadjointView<Eigen::Lower>();
+    vertex_jacobi.resize(num_free);
+    for (int u = 0; u < num_free; ++u) vertex_jacobi[u] = 1.0 / values[sys.vertex_diag[u]];
+    if (lagged) return true;
+    if (!fourth_block_ready) {
+      const SparseMatrix block = sys.matrix.bottomRightCorner(num_faces, num_faces);
+      fourth_block.compute(block);
+      fourth_block_ok = fourth_block.info() == Eigen::Success;
+      fourth_block_ready = true;
+    }
+    return fourth_block_ok;
+  };
+
+  // Markers-only solve (with lagged fourth vertices, repeated so that they follow). Tried first
+  // by CG with a small iteration budget: with dense markers (a garment's pattern correspondence)
+  // the system is well conditioned and CG costs a fraction of the factorisation; with sparse
+  // markers it does not converge in the budget and the system is factored.
+  bool iterative = options.iterative_solves && setup_iterative(0.0);
+  if (iterative) {
+    last_solution.resize(sys.num_unknowns, 3);
+    for (int u = 0; u < num_free; ++u) last_solution.row(u) = current.row(sys.free_vertices[u]);
+    for (int f = 0; f < sys.num_unknowns - num_free; ++f) {
+      const Eigen::Vector3d p1 = ref.row(faces(f, 0)), p2 = ref.row(faces(f, 1)),
+                            p3 = ref.row(faces(f, 2));
+      last_solution.row(num_free + f) = (p1 + Frame(p1, p2, p3).col(2)).transpose();
+    }
+  }
+  bool factored = false;
   for (int iteration = 0; iteration < (lagged ? options.iterations_per_step : 1); ++iteration) {
-    if (absl::Status s = solve(base_rhs()); !s.ok()) return s;
+    const Rows3 rhs = base_rhs();
+    if (iterative && Pcg(full, vertex_jacobi, lagged ? nullptr : &fourth_block, rhs,
+                         kMarkersOnlyCgIterations, last_solution, &result.cg_iterations)) {
+      for (int u = 0; u < num_free; ++u) current.row(sys.free_vertices[u]) = last_solution.row(u);
+      if (absl::Status s = cancel.Check(); !s.ok()) return s;
+      continue;
+    }
+    iterative = false;
+    if (!factored) {
+      if (absl::Status s = factor(0.0); !s.ok()) return s;
+      factored = true;
+    }
+    if (absl::Status s = solve(rhs); !s.ok()) return s;
   }
 
   // Closest valid points.
@@ -515,10 +567,6 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
   };
 
   const int steps = options.closest_weight_steps;
-  SparseMatrix full;
-  Eigen::VectorXd vertex_jacobi;
-  Solver fourth_block;
-  bool fourth_block_ready = false;
   for (int step = 0; step < steps; ++step) {
     const double t = steps > 1 ? static_cast<double>(step) / (steps - 1) : 1.0;
     const double wc = options.closest_weight_start *
@@ -529,22 +577,7 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
     // and the fourth-vertex block, which wc does not touch, is preconditioned by its own exact
     // factor (computed once). CG runs to a 1e-10 relative residual, i.e. the same solution as the
     // direct solve up to round-off; should it not converge, the step refactors.
-    bool iterative = options.iterative_solves;
-    if (iterative) {
-      double* values = sys.matrix.valuePtr();
-      for (int u = 0; u < num_free; ++u) {
-        values[sys.vertex_diag[u]] = sys.base_diag[u] + wc * inv_l2;
-      }
-      full = sys.matrix.selfadjointView<Eigen::Lower>();
-      vertex_jacobi.resize(num_free);
-      for (int u = 0; u < num_free; ++u) vertex_jacobi[u] = 1.0 / values[sys.vertex_diag[u]];
-      if (!lagged && !fourth_block_ready) {
-        const SparseMatrix block = sys.matrix.bottomRightCorner(num_faces, num_faces);
-        fourth_block.compute(block);
-        if (fourth_block.info() != Eigen::Success) iterative = false;
-        fourth_block_ready = true;
-      }
-    }
+    iterative = options.iterative_solves && setup_iterative(wc);
     if (!iterative) {
       if (absl::Status s = factor(wc); !s.ok()) return s;
     }
@@ -558,8 +591,8 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
         rhs.row(u) += (wc * inv_l2) * (valid[v] ? closest.row(v) : current.row(v));
       }
       if (iterative) {
-        if (Pcg(full, vertex_jacobi, lagged ? nullptr : &fourth_block, rhs, last_solution,
-                &result.cg_iterations)) {
+        if (Pcg(full, vertex_jacobi, lagged ? nullptr : &fourth_block, rhs, kCgMaxIterations,
+                last_solution, &result.cg_iterations)) {
           for (int u = 0; u < num_free; ++u) {
             current.row(sys.free_vertices[u]) = last_solution.row(u);
           }

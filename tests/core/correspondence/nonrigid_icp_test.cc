@@ -55,8 +55,8 @@ TEST(NonRigidIcpTest, CubeLandsOnStretchedBox) {
     absl::StatusOr<NonRigidIcpResult> result = NonRigidIcp(source, target, markers, options);
     ASSERT_TRUE(result.ok()) << result.status();
     EXPECT_EQ(result->iterations, 12);
-    // Only the markers-only system is factored; the steps are solved by CG.
-    EXPECT_EQ(result->factorizations, 1);
+    // At most the markers-only system is factored; the steps are solved by CG.
+    EXPECT_LE(result->factorizations, 1);
     EXPECT_GT(result->cg_iterations, 0);
     ASSERT_EQ(result->mean_distance.size(), 13u);
     // Markers are exact.
@@ -102,7 +102,7 @@ TEST(NonRigidIcpTest, IterativeStepsMatchDirectSolves) {
     absl::StatusOr<NonRigidIcpResult> direct = NonRigidIcp(source, target, markers, options);
     ASSERT_TRUE(iterative.ok() && direct.ok());
     EXPECT_EQ(direct->factorizations, 5);
-    EXPECT_EQ(iterative->factorizations, 1);
+    EXPECT_LE(iterative->factorizations, 1);
     EXPECT_LT((iterative->deformed - direct->deformed).rowwise().norm().maxCoeff(), 1e-7);
   }
 }
