@@ -116,7 +116,8 @@ absl::StatusOr<Prepared> Correspond(const Fixture& f, bool lagged) {
   auto t0 = std::chrono::steady_clock::now();
   double c0 = CpuNow();
   tryon::correspondence::NonRigidIcpOptions options;
-  if (lagged) options.fourth_vertices = tryon::correspondence::FourthVertices::kFromPositions;
+  options.fourth_vertices = lagged ? tryon::correspondence::FourthVertices::kFromPositions
+                                   : tryon::correspondence::FourthVertices::kUnknowns;
   auto icp = tryon::correspondence::NonRigidIcp(f.source, f.target, f.markers, options);
   if (!icp.ok()) return icp.status();
   out.icp = *std::move(icp);
@@ -179,7 +180,7 @@ void BM_Apply(benchmark::State& state) {
   static std::map<const Fixture*, std::shared_ptr<const CorrespondenceTransfer>> cache;
   auto& transfer = cache[&f];
   if (!transfer) {
-    auto prepared = Correspond(f, false);
+    auto prepared = Correspond(f, true);  // the default mode
     if (!prepared.ok()) {
       state.SkipWithError(std::string(prepared.status().message()).c_str());
       return;
