@@ -233,13 +233,15 @@ bool Pcg(const SparseMatrix& matrix, const Eigen::VectorXd& vertex_jacobi,
     ++*iterations;
     const Eigen::MatrixX3d ap = matrix * p;
     const Eigen::Array3d pap = (p.array() * ap.array()).colwise().sum().transpose();
-    if (!((pap > 0.0).all())) break;
-    const Eigen::Array3d alpha = rz / pap;
+    // A column whose residual is exactly zero has p = 0: leave it (alpha = 0). A negative
+    // curvature means the matrix is not positive definite: give up (the caller factors).
+    if ((pap < 0.0).any() || !pap.allFinite()) break;
+    const Eigen::Array3d alpha = (pap > 0.0).select(rz / pap, 0.0);
     xs += p * alpha.matrix().asDiagonal();
     r -= ap * alpha.matrix().asDiagonal();
     z = precondition(r);
     const Eigen::Array3d rz_next = (r.array() * z.array()).colwise().sum().transpose();
-    const Eigen::Array3d beta = rz_next / rz;
+    const Eigen::Array3d beta = (rz > 0.0).select(rz_next / rz, 0.0);
     rz = rz_next;
     p = z + p * beta.matrix().asDiagonal();
   }

@@ -25,14 +25,18 @@
 // term; at a fixed point of the iteration it exerts no force, so the fixed point is the
 // paper's minimiser with that vertex's term removed). So the sparsity pattern is analysed once.
 //
-// Solves. The markers-only system is factored (sparse LDLT, AMD). Every later solve (wc > 0) is
-// a conjugate-gradient solve warm-started from the previous one and preconditioned blockwise:
-// Jacobi on the vertex block, which the closest-point diagonal wc / L^2 makes well conditioned,
-// and an exact factor (computed once) of the fourth-vertex block, which wc does not touch. It
-// runs to a 1e-10 relative residual, so the result is the direct solve's up to round-off (tested)
-// at a fraction of the cost: a V + F factorisation costs ~0.7 s at 20k triangles on this
-// project's machines, a CG solve tens of milliseconds. `iterative_solves = false` refactors once
-// per step instead (the reference). Measured in bench/bench_nicp.cc.
+// Solves. Every solve is a conjugate-gradient solve on the three coordinates together,
+// warm-started from the previous one and preconditioned blockwise: Jacobi on the vertex block and,
+// with Sumner's fourth-vertex unknowns, an exact factor (computed once) of the fourth-vertex
+// block, which wc does not touch. For wc > 0 the closest-point diagonal wc / L^2 makes the vertex
+// block well conditioned: tens of iterations where a new factorisation costs seconds at 100k
+// triangles. The markers-only solve (wc = 0) is tried by CG with a budget of 300 iterations
+// (enough with dense markers, and on the 20k benchmark) and otherwise factored (sparse LDLT,
+// AMD, analysed once). CG runs to a 1e-10 relative residual: the final positions agree with the
+// direct solves' to 1e-7 (relative to a radius-1 tube, tested); a solve that does not converge
+// falls back to the factorisation.
+// `iterative_solves = false` factors once per step instead (the reference). Figures in
+// bench/bench_nicp.cc.
 //
 // Constraint rule (validated up front): every connected component of the source that has faces
 // must hold at least one marker. The first solve has wc = 0, and there only markers fix a
@@ -74,9 +78,9 @@ enum class FourthVertices {
 
 struct NonRigidIcpOptions {
   FourthVertices fourth_vertices = FourthVertices::kFromPositions;
-  // Solve the wc > 0 steps by preconditioned conjugate gradients (warm-started, to a 1e-10
-  // relative residual: the same solution to round-off) instead of refactoring; only the
-  // markers-only system is factored (see the header comment). false: one factorisation per step.
+  // Solve by preconditioned conjugate gradients (warm-started, to a 1e-10 relative residual: the
+  // same solution to round-off), factoring only when CG does not converge (see above).
+  // false: one factorisation per step.
   bool iterative_solves = true;
   double smoothness_weight = 1.0;  // ws
   double identity_weight = 0.001;  // wi
