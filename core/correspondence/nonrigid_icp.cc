@@ -24,6 +24,9 @@ namespace {
 constexpr double kDegenerateRatio = 1e-12;
 constexpr int kCancelStride = 4096;
 constexpr int kMaxThreads = 2;
+constexpr double kCgTolerance = 1e-10;
+constexpr int kCgMaxIterations = 1000;
+constexpr int kMarkersOnlyCgIterations = 300;
 
 using SparseMatrix = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
 using Solver = Eigen::SimplicialLDLT<SparseMatrix, Eigen::Lower, Eigen::AMDOrdering<int>>;
@@ -201,6 +204,50 @@ struct System {
   Rows3 rhs;                      // constant part: identity term minus the fixed columns
 };
 
+// Conjugate gradients on `matrix` (symmetric, full storage) for the three columns of `rhs` at
+// once, from `x`, preconditioned by Jacobi on the first vertex_jacobi.size() unknowns and by
+// `fourth_block` (an exact factor) on the rest. True when every column reaches kCgTolerance.
+bool Pcg(const SparseMatrix& matrix, const Eigen::VectorXd& vertex_jacobi,
+         const Solver* fourth_block, const Rows3& rhs, int max_iterations, Rows3& x,
+         int* iterations) {
+  const Eigen::Index nv = vertex_jacobi.size();
+  const Eigen::Index n = rhs.rows();
+  auto precondition = [&](const Eigen::MatrixX3d& r) {
+    Eigen::MatrixX3d z(n, 3);
+    z.topRows(nv) = vertex_jacobi.asDiagonal() * r.topRows(nv);
+    if (n > nv) z.bottomRows(n - nv) = fourth_block->solve(r.bottomRows(n - nv));
+    return z;
+  };
+  Eigen::MatrixX3d xs = x;
+  Eigen::MatrixX3d r = rhs - matrix * xs;
+  const Eigen::Array3d limit =
+      kCgTolerance * Eigen::MatrixX3d(rhs).colwise().norm().transpose().array();
+  Eigen::MatrixX3d z = precondition(r);
+  Eigen::MatrixX3d p = z;
+  Eigen::Array3d rz = (r.array() * z.array()).colwise().sum().transpose();
+  for (int k = 0; k < max_iterations; ++k) {
+    if ((r.colwise().norm().transpose().array() <= limit).all()) {
+      x = xs;
+      return xs.allFinite();
+    }
+    ++*iterations;
+    const Eigen::MatrixX3d ap = matrix * p;
+    const Eigen::Array3d pap = (p.array() * ap.array()).colwise().sum().transpose();
+    // A column whose residual is exactly zero has p = 0: leave it (alpha = 0). A negative
+    // curvature means the matrix is not positive definite: give up (the caller factors).
+    if ((pap < 0.0).any() || !pap.allFinite()) break;
+    const Eigen::Array3d alpha = (pap > 0.0).select(rz / pap, 0.0);
+    xs += p * alpha.matrix().asDiagonal();
+    r -= ap * alpha.matrix().asDiagonal();
+    z = precondition(r);
+    const Eigen::Array3d rz_next = (r.array() * z.array()).colwise().sum().transpose();
+    const Eigen::Array3d beta = (rz > 0.0).select(rz_next / rz, 0.0);
+    rz = rz_next;
+    p = z + p * beta.matrix().asDiagonal();
+  }
+  return false;
+}
+
 }  // namespace
 
 absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_reference,
@@ -291,22 +338,23 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
     }
   }
   const int num_free = static_cast<int>(sys.free_vertices.size());
-  sys.num_unknowns = num_free + num_faces;
-  // Initial fourth vertices (only the markers-only solve's right-hand side uses fixed values; the
-  // fourth vertices are always unknowns).
+  const bool lagged = options.fourth_vertices == FourthVertices::kFromPositions;
+  sys.num_unknowns = num_free + (lagged ? 0 : num_faces);
   sys.rhs = Rows3::Zero(sys.num_unknowns, 3);
 
-  // Assembly. An element is a list of (unknown-or-fixed-vertex, coefficient row) and a weight;
-  // its normal block w D D^T goes into the matrix, fixed columns into the right-hand side.
-  std::vector<Triplet> triplets;
+  // Assembly. An element is a list of slots (an unknown, a fixed vertex, or with lagged fourth
+  // vertices a fourth vertex known at solve time) with coefficient rows D and a weight; its normal
+  // block w D D^T goes into the matrix, fixed vertices' columns into the constant right-hand
+  // side, lagged fourth vertices' columns into `coupling` (applied to them at every solve).
+  std::vector<Triplet> triplets, coupling_triplets;
   const std::vector<std::pair<int, int>> pairs = AdjacentFacePairs(faces);
   triplets.reserve(static_cast<size_t>(num_faces) * 10 + pairs.size() * 21 + num_free);
   struct Slot {
-    int unknown;  // >= 0 unknown, -1 fixed
-    int vertex;   // the vertex for fixed slots
+    int unknown;  // >= 0 unknown, -1 fixed vertex, -2 lagged fourth vertex
+    int index;    // the vertex (fixed) or face (lagged)
   };
   auto slot_of = [&](int f, int k) -> Slot {
-    if (k == 3) return {num_free + f, -1};
+    if (k == 3) return lagged ? Slot{-2, f} : Slot{num_free + f, f};
     const int v = faces(f, k);
     return {sys.unknown_of_vertex[v], v};
   };
@@ -318,8 +366,10 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
       if (ua < 0) continue;
       for (int b = 0; b < n; ++b) {
         const int ub = slots[b].unknown;
-        if (ub < 0) {
-          sys.rhs.row(ua) -= block(a, b) * current.row(slots[b].vertex);
+        if (ub == -1) {
+          sys.rhs.row(ua) -= block(a, b) * current.row(slots[b].index);
+        } else if (ub == -2) {
+          coupling_triplets.emplace_back(ua, slots[b].index, block(a, b));
         } else if (ub <= ua) {
           triplets.emplace_back(ua, ub, block(a, b));
         }
@@ -372,6 +422,23 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
   sys.matrix.resize(sys.num_unknowns, sys.num_unknowns);
   sys.matrix.setFromTriplets(triplets.begin(), triplets.end());
   triplets = {};
+  SparseMatrix coupling(sys.num_unknowns, lagged ? num_faces : 0);
+  coupling.setFromTriplets(coupling_triplets.begin(), coupling_triplets.end());
+  coupling_triplets = {};
+  // Lagged fourth vertices: v4 = v1 + n / sqrt(|n|) of the current positions, so T_f is the
+  // deformation gradient of the current triangle (as ComputeDeformationGradients defines it).
+  Rows3 fourth(lagged ? num_faces : 0, 3);
+  auto base_rhs = [&]() -> Rows3 {
+    if (!lagged) return sys.rhs;
+    for (int f = 0; f < num_faces; ++f) {
+      const Eigen::RowVector3d p1 = current.row(faces(f, 0));
+      const Eigen::RowVector3d n = (Eigen::RowVector3d(current.row(faces(f, 1))) - p1)
+                                       .cross(Eigen::RowVector3d(current.row(faces(f, 2))) - p1);
+      const double length = n.norm();
+      fourth.row(f) = length > 0.0 ? Eigen::RowVector3d(p1 + n / std::sqrt(length)) : p1;
+    }
+    return sys.rhs - coupling * fourth;
+  };
   sys.vertex_diag.resize(num_free);
   sys.base_diag.resize(num_free);
   for (int u = 0; u < num_free; ++u) {
@@ -383,12 +450,16 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
   if (absl::Status s = cancel.Check(); !s.ok()) return s;
 
   Solver solver;
-  solver.analyzePattern(sys.matrix);
+  bool analysed = false;  // the ordering is computed on first use (CG may make it unnecessary)
   NonRigidIcpResult result;
   const double inv_l2 = 1.0 / (length_scale * length_scale);
   auto factor = [&](double wc) -> absl::Status {
     double* values = sys.matrix.valuePtr();
     for (int u = 0; u < num_free; ++u) values[sys.vertex_diag[u]] = sys.base_diag[u] + wc * inv_l2;
+    if (!analysed) {
+      solver.analyzePattern(sys.matrix);
+      analysed = true;
+    }
     solver.factorize(sys.matrix);
     ++result.factorizations;
     if (solver.info() != Eigen::Success) {
@@ -399,8 +470,10 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
     }
     return cancel.Check();
   };
+  Rows3 last_solution;  // all unknowns of the latest solve: the warm start of the next
   auto solve = [&](const Rows3& rhs) -> absl::Status {
     const Rows3 x = solver.solve(rhs);
+    last_solution = x;
     if (!x.allFinite()) {
       return absl::InternalError(absl::StrCat(Describe(source_reference, "source"),
                                               ": the correspondence solve is not finite"));
@@ -409,9 +482,57 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
     return cancel.Check();
   };
 
-  // Markers-only solve.
-  if (absl::Status s = factor(0.0); !s.ok()) return s;
-  if (absl::Status s = solve(sys.rhs); !s.ok()) return s;
+  // The iterative solver's matrix (full storage) and preconditioner for a given wc.
+  SparseMatrix full;
+  Eigen::VectorXd vertex_jacobi;
+  Solver fourth_block;
+  bool fourth_block_ready = false, fourth_block_ok = false;
+  auto setup_iterative = [&](double wc) -> bool {
+    double* values = sys.matrix.valuePtr();
+    for (int u = 0; u < num_free; ++u) values[sys.vertex_diag[u]] = sys.base_diag[u] + wc * inv_l2;
+    full = sys.matrix.selfadjointView<Eigen::Lower>();
+    vertex_jacobi.resize(num_free);
+    for (int u = 0; u < num_free; ++u) vertex_jacobi[u] = 1.0 / values[sys.vertex_diag[u]];
+    if (lagged) return true;
+    if (!fourth_block_ready) {
+      const SparseMatrix block = sys.matrix.bottomRightCorner(num_faces, num_faces);
+      fourth_block.compute(block);
+      fourth_block_ok = fourth_block.info() == Eigen::Success;
+      fourth_block_ready = true;
+    }
+    return fourth_block_ok;
+  };
+
+  // Markers-only solve (with lagged fourth vertices, repeated so that they follow). Tried first
+  // by CG with a small iteration budget: with dense markers (a garment's pattern correspondence)
+  // the system is well conditioned and CG costs a fraction of the factorisation; with sparse
+  // markers it does not converge in the budget and the system is factored.
+  bool iterative = options.iterative_solves && setup_iterative(0.0);
+  if (iterative) {
+    last_solution.resize(sys.num_unknowns, 3);
+    for (int u = 0; u < num_free; ++u) last_solution.row(u) = current.row(sys.free_vertices[u]);
+    for (int f = 0; f < sys.num_unknowns - num_free; ++f) {
+      const Eigen::Vector3d p1 = ref.row(faces(f, 0)), p2 = ref.row(faces(f, 1)),
+                            p3 = ref.row(faces(f, 2));
+      last_solution.row(num_free + f) = (p1 + Frame(p1, p2, p3).col(2)).transpose();
+    }
+  }
+  bool factored = false;
+  for (int iteration = 0; iteration < (lagged ? options.iterations_per_step : 1); ++iteration) {
+    const Rows3 rhs = base_rhs();
+    if (iterative && Pcg(full, vertex_jacobi, lagged ? nullptr : &fourth_block, rhs,
+                         kMarkersOnlyCgIterations, last_solution, &result.cg_iterations)) {
+      for (int u = 0; u < num_free; ++u) current.row(sys.free_vertices[u]) = last_solution.row(u);
+      if (absl::Status s = cancel.Check(); !s.ok()) return s;
+      continue;
+    }
+    iterative = false;
+    if (!factored) {
+      if (absl::Status s = factor(0.0); !s.ok()) return s;
+      factored = true;
+    }
+    if (absl::Status s = solve(rhs); !s.ok()) return s;
+  }
 
   // Closest valid points.
   const geometry::TriangleIndex target_index(target.positions, target.faces);
@@ -452,17 +573,40 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
     const double t = steps > 1 ? static_cast<double>(step) / (steps - 1) : 1.0;
     const double wc = options.closest_weight_start *
                       std::pow(options.closest_weight_end / options.closest_weight_start, t);
-    if (absl::Status s = factor(wc); !s.ok()) return s;
+    // Steps with wc > 0 are solved by preconditioned conjugate gradients, warm-started from the
+    // previous solution, instead of a new factorisation (seconds at 100k triangles): the
+    // closest-point diagonal wc / L^2 makes the vertex block well conditioned, so Jacobi suits it,
+    // and the fourth-vertex block, which wc does not touch, is preconditioned by its own exact
+    // factor (computed once). CG runs to a 1e-10 relative residual, i.e. the same solution as the
+    // direct solve up to round-off; should it not converge, the step refactors.
+    iterative = options.iterative_solves && setup_iterative(wc);
+    if (!iterative) {
+      if (absl::Status s = factor(wc); !s.ok()) return s;
+    }
     for (int iteration = 0; iteration < options.iterations_per_step; ++iteration) {
       result.mean_distance.push_back(find_closest());
       if (absl::Status s = cancel.Check(); !s.ok()) return s;
-      Rows3 rhs = sys.rhs;
+      Rows3 rhs = base_rhs();
       for (int u = 0; u < num_free; ++u) {
         const int v = sys.free_vertices[u];
         // Without a valid point the vertex is held where it is (see the header).
         rhs.row(u) += (wc * inv_l2) * (valid[v] ? closest.row(v) : current.row(v));
       }
-      if (absl::Status s = solve(rhs); !s.ok()) return s;
+      if (iterative) {
+        if (Pcg(full, vertex_jacobi, lagged ? nullptr : &fourth_block, rhs, kCgMaxIterations,
+                last_solution, &result.cg_iterations)) {
+          for (int u = 0; u < num_free; ++u) {
+            current.row(sys.free_vertices[u]) = last_solution.row(u);
+          }
+          if (absl::Status s = cancel.Check(); !s.ok()) return s;
+        } else {
+          iterative = false;
+          if (absl::Status s = factor(wc); !s.ok()) return s;
+          if (absl::Status s = solve(rhs); !s.ok()) return s;
+        }
+      } else if (absl::Status s = solve(rhs); !s.ok()) {
+        return s;
+      }
       ++result.iterations;
     }
   }

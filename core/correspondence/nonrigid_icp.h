@@ -13,18 +13,30 @@
 //
 // Unknowns: every source vertex that is not a marker plus one fourth vertex per triangle (Es
 // couples the fourth vertices of neighbouring triangles, so they cannot be eliminated locally as
-// the transfer phase does). Markers are hard constraints: their vertices sit at their target
-// vertex and leave the system. T_i is linear in the unknowns with the same coefficients for x, y
-// and z, so each solve is one sparse SPD matrix with three right-hand sides.
+// the transfer phase does; FourthVertices::kFromPositions trades that for speed). Markers are hard
+// constraints: their vertices sit at their target vertex and leave the system. T_i is linear in the
+// unknowns with the same coefficients for x, y and z, so each solve is one sparse SPD matrix with
+// three right-hand sides.
 //
 // Schedule: one markers-only solve (wc = 0), then wc rising geometrically from
 // `closest_weight_start` to `closest_weight_end` in `closest_weight_steps` steps, each step
 // `iterations_per_step` closest-point iterations. The matrix depends on wc only: a vertex
 // without a valid closest point keeps its term with c_i = its current position (a proximal
 // term; at a fixed point of the iteration it exerts no force, so the fixed point is the
-// paper's minimiser with that vertex's term removed). So the sparsity pattern is analysed once
-// and the matrix refactored numerically once per step; every other iteration is a
-// back-substitution.
+// paper's minimiser with that vertex's term removed). So the sparsity pattern is analysed once.
+//
+// Solves. Every solve is a conjugate-gradient solve on the three coordinates together,
+// warm-started from the previous one and preconditioned blockwise: Jacobi on the vertex block and,
+// with Sumner's fourth-vertex unknowns, an exact factor (computed once) of the fourth-vertex
+// block, which wc does not touch. For wc > 0 the closest-point diagonal wc / L^2 makes the vertex
+// block well conditioned: tens of iterations where a new factorisation costs seconds at 100k
+// triangles. The markers-only solve (wc = 0) is tried by CG with a budget of 300 iterations
+// (enough with dense markers, and on the 20k benchmark) and otherwise factored (sparse LDLT,
+// AMD, analysed once). CG runs to a 1e-10 relative residual: the final positions agree with the
+// direct solves' to 1e-7 (relative to a radius-1 tube, tested); a solve that does not converge
+// falls back to the factorisation.
+// `iterative_solves = false` factors once per step instead (the reference). Figures in
+// bench/bench_nicp.cc.
 //
 // Constraint rule (validated up front): every connected component of the source that has faces
 // must hold at least one marker. The first solve has wc = 0, and there only markers fix a
@@ -47,7 +59,29 @@
 
 namespace tryon::correspondence {
 
+// How the fourth vertices (the frames' normal column) enter the solve.
+enum class FourthVertices {
+  // Sumner & Popovic: one unknown fourth vertex per triangle (V + F unknowns), the paper's
+  // minimiser. Its one factorisation (markers-only) and the fourth-vertex preconditioner dominate
+  // the run time: ~3 s CPU at 20k triangles, too slow for the service's budget.
+  kUnknowns,
+  // Each solve takes the fourth vertices from the previous iterate (v1 + n / sqrt|n| of the
+  // current triangle, the frame the transfer phase uses) and moves them to the right-hand side:
+  // V unknowns, a factor several times cheaper, and each closest-point iteration refreshes them
+  // (the markers-only solve is repeated `iterations_per_step` times for the same reason). The
+  // fixed point differs from Sumner's minimiser in that the fourth vertices are the deformed
+  // triangles' own normals rather than free: on smooth surfaces the results agree (the MakeHuman
+  // test), at sharp 90-degree edges under anisotropic stretch it stays off the target by ~1e-3 of
+  // an edge (the cube test). The default: 4-5x faster (bench_nicp).
+  kFromPositions,
+};
+
 struct NonRigidIcpOptions {
+  FourthVertices fourth_vertices = FourthVertices::kFromPositions;
+  // Solve by preconditioned conjugate gradients (warm-started, to a 1e-10 relative residual: the
+  // same solution to round-off), factoring only when CG does not converge (see above).
+  // false: one factorisation per step.
+  bool iterative_solves = true;
   double smoothness_weight = 1.0;  // ws
   double identity_weight = 0.001;  // wi
   // wc schedule after the markers-only solve: geometric from start to end in `steps` steps.
@@ -72,6 +106,7 @@ struct NonRigidIcpResult {
   std::vector<double> mean_distance;
   int iterations = 0;  // solves after the markers-only one
   int factorizations = 0;
+  int cg_iterations = 0;  // summed over the solves and the x, y, z columns
   // Vertices without a valid closest point at the final measurement (markers excluded).
   std::vector<int> unmatched_vertices;
 };
