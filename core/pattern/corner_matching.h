@@ -17,9 +17,14 @@ struct CornerSet {
 
 struct CornerMatchOptions {
   // Distances are divided by `length_scale` (the caller passes the target panel's bounding-box
-  // diagonal) so both terms are dimensionless, the Laplacian term in [-0.5, 0.5] at right
-  // angles and the distance term in [0, 1]: weight 1 is the paper's plain sum.
-  double distance_weight = 1.0;
+  // diagonal) so both terms are dimensionless: the Laplacian term lies in [-0.5, 0.5] for right
+  // angles, the distance term is weight * (d / diagonal)^2. In the paper's raw units (mesh
+  // Laplacians of edge-length size, distances in cm) the distance term dominates and the
+  // Laplacians break near-ties. Weight 4 keeps that order at garment scale: a corner a quarter
+  // of the diagonal away costs 0.25, as much as the largest disagreement in kind. On the tees
+  // (tee A -> tee B) weights 2 to 16 give the same 24 matched pairs, all on the right
+  // specification vertex; 1 matches only 20 and 100 puts 2 of 20 on the wrong one.
+  double distance_weight = 4.0;
   // Mutual best pairs farther apart than this (fraction of length_scale) are dropped: a source
   // corner with no true counterpart would otherwise take a far one that happens to be free.
   double max_distance = 0.2;

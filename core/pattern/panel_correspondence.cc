@@ -6,6 +6,7 @@
 #include <unordered_set>
 
 #include "absl/strings/str_cat.h"
+#include "core/geometry/point_index.h"
 #include "core/pattern/contour.h"
 #include "core/pattern/mutual_closest.h"
 #include "core/status_macros.h"
@@ -114,13 +115,72 @@ Points2 AlignPanel(const Panel& source, const Panel& target, PanelAlignment alig
   return source.positions;
 }
 
+Points2 AlignPanelWithRotation(const Panel& source, const Panel& target,
+                               const PanelMatchOptions& options, double* rotation_degrees) {
+  if (rotation_degrees != nullptr) *rotation_degrees = 0.0;
+  Points2 best = AlignPanel(source, target, options.alignment);
+  const double step = options.rotation_step_degrees;
+  if (!(options.max_rotation_degrees > 0) || !(step > 0)) return best;
+  const std::vector<int> source_contour =
+      UniqueVertices(BoundaryLoops(source.positions, source.faces));
+  const std::vector<int> target_contour =
+      UniqueVertices(BoundaryLoops(target.positions, target.faces));
+  if (source_contour.empty() || target_contour.empty()) return best;
+  Points2 target_points(static_cast<Eigen::Index>(target_contour.size()), 2);
+  for (size_t i = 0; i < target_contour.size(); ++i) {
+    target_points.row(static_cast<Eigen::Index>(i)) = target.positions.row(target_contour[i]);
+  }
+  const geometry::PointIndex<2> target_index(target_points);
+  // Symmetric mean closest-point distance between the aligned source contour and the target's.
+  auto score = [&](const Points2& aligned) {
+    Points2 points(static_cast<Eigen::Index>(source_contour.size()), 2);
+    for (size_t i = 0; i < source_contour.size(); ++i) {
+      points.row(static_cast<Eigen::Index>(i)) = aligned.row(source_contour[i]);
+    }
+    const geometry::PointIndex<2> source_index(points);
+    double sum = 0.0, sq = 0.0;
+    for (Eigen::Index i = 0; i < points.rows(); ++i) {
+      target_index.Nearest(Eigen::Vector2d(points.row(i)), &sq);
+      sum += std::sqrt(sq) / static_cast<double>(points.rows());
+    }
+    for (Eigen::Index i = 0; i < target_points.rows(); ++i) {
+      source_index.Nearest(Eigen::Vector2d(target_points.row(i)), &sq);
+      sum += std::sqrt(sq) / static_cast<double>(target_points.rows());
+    }
+    return sum;
+  };
+  double best_score = score(best);
+  const Eigen::RowVector2d centre =
+      0.5 * (source.positions.colwise().minCoeff() + source.positions.colwise().maxCoeff());
+  Panel rotated = source;
+  const int steps = static_cast<int>(std::floor(options.max_rotation_degrees / step + 1e-9));
+  for (int k = 1; k <= steps; ++k) {
+    for (int sign : {1, -1}) {
+      const double degrees = sign * k * step;
+      const double a = degrees * std::acos(-1.0) / 180.0;
+      Eigen::Matrix2d r;
+      r << std::cos(a), std::sin(a), -std::sin(a), std::cos(a);  // row-vector form of R(a)
+      rotated.positions = ((source.positions.rowwise() - centre) * r).rowwise() + centre;
+      Points2 aligned = AlignPanel(rotated, target, options.alignment);
+      const double candidate = score(aligned);
+      if (candidate < best_score - 1e-12) {
+        best_score = candidate;
+        best = std::move(aligned);
+        if (rotation_degrees != nullptr) *rotation_degrees = degrees;
+      }
+    }
+  }
+  return best;
+}
+
 absl::StatusOr<PanelMatch> MatchPanels(const Panel& source, const Panel& target,
                                        const PanelMatchOptions& options,
                                        const jobs::CancelToken& cancel) {
   RETURN_IF_ERROR(ValidatePanel(source, "source"));
   RETURN_IF_ERROR(ValidatePanel(target, "target"));
   PanelMatch match;
-  match.aligned_source = AlignPanel(source, target, options.alignment);
+  match.aligned_source =
+      AlignPanelWithRotation(source, target, options, &match.rotation_degrees);
   const Points2& s = match.aligned_source;
   const Points2& t = target.positions;
 

@@ -2,7 +2,12 @@
 // Dense vertex correspondence between one source panel and one target panel of the same
 // meaning (paper §5.3-5.5):
 //  1. align the source to the target by scale and translation (the artists draw paired panels in
-//     the same orientation): its bounding box onto the target's, per axis by default;
+//     the same orientation): its bounding box onto the target's, per axis by default. UV
+//     layouts do not always keep that orientation (the Korosteleva tees turn each panel so its
+//     first edge lies along u, which turns the same sleeve differently in two designs), so a
+//     small rotation is searched too: the angle whose aligned contour lies closest to the
+//     target contour (symmetric mean closest-point distance); max_rotation_degrees = 0 is the
+//     paper's plain scale and translation;
 //  2. contour loops of both, corners where cos(angle) > -0.8 (corners.h);
 //  3. corners matched by Eq. 3, mutual best (corner_matching.h);
 //  4. Laplacian deformation of the source contour onto the matched corners, then mutually
@@ -34,6 +39,8 @@ enum class PanelAlignment {
 
 struct PanelMatchOptions {
   PanelAlignment alignment = PanelAlignment::kBoundingBox;
+  double max_rotation_degrees = 30.0;  // search [-30, 30] degrees...
+  double rotation_step_degrees = 1.0;  // ...in 1 degree steps (0 is always tried first)
   CornerOptions corners;
   CornerMatchOptions corner_matching;
   LaplacianDeformOptions contour_deformation;
@@ -49,12 +56,19 @@ struct PanelMatch {
   IndexPairs corner_pairs;
   IndexPairs contour_pairs;  // including the corner pairs
   IndexPairs vertex_pairs;   // the dense result, one-to-one
-  Points2 aligned_source;    // source positions after step 1 (target frame)
+  double rotation_degrees = 0;  // the rotation step 1 chose (counter-clockwise)
+  Points2 aligned_source;       // source positions after step 1 (target frame)
   Points2 deformed_source;   // after step 5
 };
 
-// The scale-and-translation image of `source` in the frame of `target` (step 1).
+// The scale-and-translation image of `source` in the frame of `target` (step 1 without the
+// rotation search).
 Points2 AlignPanel(const Panel& source, const Panel& target, PanelAlignment alignment);
+
+// Step 1 with the rotation search; *rotation_degrees (if given) receives the chosen angle.
+Points2 AlignPanelWithRotation(const Panel& source, const Panel& target,
+                               const PanelMatchOptions& options,
+                               double* rotation_degrees = nullptr);
 
 // INVALID_ARGUMENT (naming both panels) when a panel is degenerate: fewer than 3 vertices, no
 // faces, a zero-width or zero-height bounding box or zero area, no boundary; CANCELLED /

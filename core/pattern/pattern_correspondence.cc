@@ -46,6 +46,7 @@ absl::StatusOr<PatternCorrespondence> ComputePatternCorrespondence(
     stats.target_label = t.label;
     stats.source_vertices = s.num_vertices();
     stats.target_vertices = t.num_vertices();
+    stats.rotation_degrees = match.rotation_degrees;
     stats.source_corners = static_cast<int>(match.source_corners.size());
     stats.target_corners = static_cast<int>(match.target_corners.size());
     stats.matched_corners = static_cast<int>(match.corner_pairs.size());

@@ -28,6 +28,7 @@ struct PanelCorrespondenceStats {
   std::string target_label;
   int source_vertices = 0;
   int target_vertices = 0;
+  double rotation_degrees = 0;  // the alignment's rotation
   int source_corners = 0;  // found
   int target_corners = 0;
   int matched_corners = 0;
