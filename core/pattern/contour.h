@@ -14,8 +14,7 @@ namespace tryon::pattern {
 // where the border pinches (several border edges leave it) is visited once per pass through it.
 // Open chains (only on inconsistent orientation) are returned as they are. Loops are sorted by
 // decreasing enclosed |area| (given `positions`), so the outer contour comes first.
-std::vector<std::vector<int>> BoundaryLoops(const Points2& positions,
-                                            const mesh::Triangles& faces);
+std::vector<std::vector<int>> BoundaryLoops(const Points2& positions, const mesh::Triangles& faces);
 
 // Cumulative arc length along a closed loop: s[i] is the length from loop[0] to loop[i];
 // s[loop.size()] is the perimeter.

@@ -21,11 +21,10 @@ std::vector<std::pair<int, int>> MatchCorners(const CornerSet& source, const Cor
   Eigen::MatrixXd energy(ns, nt);
   for (int i = 0; i < ns; ++i) {
     for (int j = 0; j < nt; ++j) {
-      energy(i, j) = CornerEnergy(source.positions.row(i).transpose(),
-                                  source.laplacians.row(i).transpose(),
-                                  target.positions.row(j).transpose(),
-                                  target.laplacians.row(j).transpose(), length_scale,
-                                  options.distance_weight);
+      energy(i, j) =
+          CornerEnergy(source.positions.row(i).transpose(), source.laplacians.row(i).transpose(),
+                       target.positions.row(j).transpose(), target.laplacians.row(j).transpose(),
+                       length_scale, options.distance_weight);
     }
   }
   for (int i = 0; i < ns; ++i) {
@@ -33,8 +32,7 @@ std::vector<std::pair<int, int>> MatchCorners(const CornerSet& source, const Cor
     energy.row(i).minCoeff(&best_t);
     energy.col(best_t).minCoeff(&best_s);
     if (best_s != i) continue;
-    const double d =
-        (source.positions.row(i) - target.positions.row(best_t)).norm() / length_scale;
+    const double d = (source.positions.row(i) - target.positions.row(best_t)).norm() / length_scale;
     if (d > options.max_distance) continue;
     pairs.emplace_back(i, static_cast<int>(best_t));
   }

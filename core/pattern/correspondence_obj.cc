@@ -47,10 +47,10 @@ std::string FormatPatternCorrespondenceObj(const PatternCorrespondence& correspo
     const Eigen::RowVector2d source_offset(-smin.x(), y - smax.y());
     const Eigen::RowVector2d target_offset(smax.x() - smin.x() + options.gap - tmin.x(),
                                            y - tmax.y());
-    const int s0 = AppendPanel(s, source_offset, "source_" + s.label, &next_vertex, &vertices,
-                               &elements);
-    const int t0 = AppendPanel(t, target_offset, "target_" + t.label, &next_vertex, &vertices,
-                               &elements);
+    const int s0 =
+        AppendPanel(s, source_offset, "source_" + s.label, &next_vertex, &vertices, &elements);
+    const int t0 =
+        AppendPanel(t, target_offset, "target_" + t.label, &next_vertex, &vertices, &elements);
     const PanelMatch& match = correspondence.matches[i];
     for (size_t k = 0; k < match.vertex_pairs.size(); k += stride) {
       absl::StrAppend(&pair_lines, "l ", s0 + match.vertex_pairs[k].first, " ",
@@ -63,9 +63,10 @@ std::string FormatPatternCorrespondenceObj(const PatternCorrespondence& correspo
     }
     y -= std::max(smax.y() - smin.y(), tmax.y() - tmin.y()) + options.gap;
   }
-  return absl::StrCat("# tryon pattern correspondence: one row per panel pair, source left, target right\n",
-                      vertices, elements, "g pairs\n", pair_lines, "g corner_pairs\n",
-                      corner_lines, "g corners\n", corner_points);
+  return absl::StrCat(
+      "# tryon pattern correspondence: one row per panel pair, source left, target right\n",
+      vertices, elements, "g pairs\n", pair_lines, "g corner_pairs\n", corner_lines, "g corners\n",
+      corner_points);
 }
 
 absl::Status WritePatternCorrespondenceObj(const PatternCorrespondence& correspondence,

@@ -44,9 +44,8 @@ absl::StatusOr<Points2> DeformLaplacian2d(const Points2& rest, const PointGraph&
                                           const LaplacianDeformOptions& options) {
   const int n = static_cast<int>(rest.rows());
   if (static_cast<int>(graph.offsets.size()) != n + 1) {
-    return absl::InvalidArgumentError(absl::StrCat("Laplacian deformation: graph has ",
-                                                   graph.offsets.size() - 1, " rows for ", n,
-                                                   " points"));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "Laplacian deformation: graph has ", graph.offsets.size() - 1, " rows for ", n, " points"));
   }
   if (static_cast<Eigen::Index>(constrained.size()) != targets.rows()) {
     return absl::InvalidArgumentError(absl::StrCat("Laplacian deformation: ", constrained.size(),
@@ -54,6 +53,63 @@ absl::StatusOr<Points2> DeformLaplacian2d(const Points2& rest, const PointGraph&
                                                    " targets"));
   }
   using Sparse = Eigen::SparseMatrix<double>;
+  for (int c : constrained) {
+    if (c < 0 || c >= n) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("Laplacian deformation: constrained point ", c, " out of range"));
+    }
+  }
+  for (int j : graph.neighbors) {
+    if (j < 0 || j >= n) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("Laplacian deformation: neighbour ", j, " out of range"));
+    }
+  }
+  if (options.hard_constraints) {
+    Points2 out = rest;
+    std::vector<int> free_index(n, 0);
+    for (size_t k = 0; k < constrained.size(); ++k) {
+      free_index[constrained[k]] = -1;
+      out.row(constrained[k]) = targets.row(static_cast<Eigen::Index>(k));
+    }
+    int num_free = 0;
+    for (int i = 0; i < n; ++i) {
+      if (free_index[i] == 0) free_index[i] = num_free++;
+    }
+    if (num_free == 0) return out;
+    // K v at rest gives the right-hand side; constrained neighbours move to the right.
+    std::vector<Eigen::Triplet<double>> triplets;
+    triplets.reserve(graph.neighbors.size() + num_free);
+    Eigen::MatrixX2d rhs = Eigen::MatrixX2d::Zero(num_free, 2);
+    for (int i = 0; i < n; ++i) {
+      const int fi = free_index[i];
+      if (fi < 0) continue;
+      const int begin = graph.offsets[i], end = graph.offsets[i + 1];
+      const double degree = end - begin;
+      triplets.emplace_back(fi, fi, degree + options.rest_weight);
+      rhs.row(fi) = (degree + options.rest_weight) * rest.row(i);
+      for (int k = begin; k < end; ++k) {
+        const int j = graph.neighbors[k];
+        rhs.row(fi) -= rest.row(j);
+        if (free_index[j] >= 0) {
+          triplets.emplace_back(fi, free_index[j], -1.0);
+        } else {
+          rhs.row(fi) += out.row(j);
+        }
+      }
+    }
+    Sparse system(num_free, num_free);
+    system.setFromTriplets(triplets.begin(), triplets.end());
+    Eigen::SimplicialLDLT<Sparse> solver(system);
+    if (solver.info() != Eigen::Success) {
+      return absl::InternalError("Laplacian deformation: factorisation failed");
+    }
+    const Eigen::MatrixX2d solution = solver.solve(rhs);
+    for (int i = 0; i < n; ++i) {
+      if (free_index[i] >= 0) out.row(i) = solution.row(free_index[i]);
+    }
+    return out;
+  }
   std::vector<Eigen::Triplet<double>> triplets;
   triplets.reserve(graph.neighbors.size() + n);
   for (int i = 0; i < n; ++i) {

@@ -34,6 +34,12 @@ struct LaplacianDeformOptions {
   // well-conditioned least-squares problem.
   double constraint_weight = 100.0;
   double rest_weight = 1e-8;  // the pull to rest positions (see above)
+  // Hard constraints: constrained points sit exactly on their targets and L(v') = delta holds
+  // exactly at every other point. With uniform weights that is the symmetric graph-Laplacian
+  // system K_ff v_f = (K v)_f - K_fc t (K = degree - adjacency) on the free points only: about a
+  // third of the normal equations' nonzeros, so several times faster to factor on a 30k-vertex
+  // panel, and the natural reading of Eq. 5 once nearly every border vertex is constrained.
+  bool hard_constraints = false;
 };
 
 // Deformed positions: constrained[k] is pulled to targets.row(k). INVALID_ARGUMENT when sizes

@@ -1,6 +1,7 @@
 #include "core/pattern/panel_correspondence.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <unordered_map>
 #include <unordered_set>
@@ -89,59 +90,91 @@ absl::Status ValidatePanel(const Panel& panel, const std::string& pattern_name) 
   return absl::OkStatus();
 }
 
-Points2 AlignPanel(const Panel& source, const Panel& target, PanelAlignment alignment) {
-  const Eigen::RowVector2d smin = source.positions.colwise().minCoeff();
-  const Eigen::RowVector2d smax = source.positions.colwise().maxCoeff();
-  const Eigen::RowVector2d tmin = target.positions.colwise().minCoeff();
-  const Eigen::RowVector2d tmax = target.positions.colwise().maxCoeff();
-  const Eigen::RowVector2d ratio = (tmax - tmin).cwiseQuotient(smax - smin);
-  switch (alignment) {
-    case PanelAlignment::kBoundingBox:
-      return ((source.positions.rowwise() - smin).array().rowwise() * ratio.array()).matrix()
-                 .rowwise() +
-             tmin;
-    case PanelAlignment::kUniformBoundingBox: {
-      const double s = std::sqrt(ratio.x() * ratio.y());
-      const Eigen::RowVector2d sc = 0.5 * (smin + smax), tc = 0.5 * (tmin + tmax);
-      return ((source.positions.rowwise() - sc) * s).rowwise() + tc;
-    }
-    case PanelAlignment::kAreaCentroid: {
-      Eigen::Vector2d sc, tc;
-      const double sa = PanelArea(source, &sc), ta = PanelArea(target, &tc);
-      const double s = sa > 0 ? std::sqrt(ta / sa) : 1.0;
-      return ((source.positions.rowwise() - sc.transpose()) * s).rowwise() + tc.transpose();
-    }
-  }
-  return source.positions;
+namespace {
+
+// What the scale-and-translation alignment looks at in a panel.
+struct Frame {
+  Eigen::RowVector2d lo, hi, centroid;
+  double area = 0;
+};
+
+Frame PanelFrame(const Panel& panel) {
+  Frame f;
+  f.lo = panel.positions.colwise().minCoeff();
+  f.hi = panel.positions.colwise().maxCoeff();
+  Eigen::Vector2d c;
+  f.area = PanelArea(panel, &c);
+  f.centroid = c.transpose();
+  return f;
 }
 
-Points2 AlignPanelWithRotation(const Panel& source, const Panel& target,
-                               const PanelMatchOptions& options, double* rotation_degrees) {
-  if (rotation_degrees != nullptr) *rotation_degrees = 0.0;
-  Points2 best = AlignPanel(source, target, options.alignment);
-  const double step = options.rotation_step_degrees;
-  if (!(options.max_rotation_degrees > 0) || !(step > 0)) return best;
-  const std::vector<int> source_contour =
-      UniqueVertices(BoundaryLoops(source.positions, source.faces));
-  const std::vector<int> target_contour =
-      UniqueVertices(BoundaryLoops(target.positions, target.faces));
-  if (source_contour.empty() || target_contour.empty()) return best;
-  Points2 target_points(static_cast<Eigen::Index>(target_contour.size()), 2);
-  for (size_t i = 0; i < target_contour.size(); ++i) {
-    target_points.row(static_cast<Eigen::Index>(i)) = target.positions.row(target_contour[i]);
-  }
-  const geometry::PointIndex<2> target_index(target_points);
-  // Symmetric mean closest-point distance between the aligned source contour and the target's.
-  auto score = [&](const Points2& aligned) {
-    Points2 points(static_cast<Eigen::Index>(source_contour.size()), 2);
-    for (size_t i = 0; i < source_contour.size(); ++i) {
-      points.row(static_cast<Eigen::Index>(i)) = aligned.row(source_contour[i]);
+// Maps points of a panel with frame `from` into the frame `to`.
+Points2 MapFrame(const Points2& p, const Frame& from, const Frame& to, PanelAlignment alignment) {
+  const Eigen::RowVector2d ratio = (to.hi - to.lo).cwiseQuotient(from.hi - from.lo);
+  switch (alignment) {
+    case PanelAlignment::kBoundingBox:
+      return ((p.rowwise() - from.lo).array().rowwise() * ratio.array()).matrix().rowwise() + to.lo;
+    case PanelAlignment::kUniformBoundingBox: {
+      const double s = std::sqrt(ratio.x() * ratio.y());
+      return ((p.rowwise() - 0.5 * (from.lo + from.hi)) * s).rowwise() + 0.5 * (to.lo + to.hi);
     }
-    const geometry::PointIndex<2> source_index(points);
+    case PanelAlignment::kAreaCentroid: {
+      const double s = from.area > 0 ? std::sqrt(to.area / from.area) : 1.0;
+      return ((p.rowwise() - from.centroid) * s).rowwise() + to.centroid;
+    }
+  }
+  return p;
+}
+
+Points2 Gather(const Points2& p, const std::vector<int>& ids) {
+  Points2 out(static_cast<Eigen::Index>(ids.size()), 2);
+  for (size_t i = 0; i < ids.size(); ++i) out.row(static_cast<Eigen::Index>(i)) = p.row(ids[i]);
+  return out;
+}
+
+// Step 1 given both contours (vertex ids). The search rotates and scores only the source
+// contour: a flat panel's bounding box is its contour's, and the centroid turns with it.
+Points2 AlignWithRotation(const Panel& source, const Panel& target,
+                          const std::vector<int>& source_contour,
+                          const std::vector<int>& target_contour, const PanelMatchOptions& options,
+                          double* rotation_degrees) {
+  *rotation_degrees = 0.0;
+  const Frame from = PanelFrame(source), to = PanelFrame(target);
+  const double step = options.rotation_step_degrees;
+  if (!(options.max_rotation_degrees > 0) || !(step > 0) || source_contour.empty() ||
+      target_contour.empty()) {
+    return MapFrame(source.positions, from, to, options.alignment);
+  }
+  // At most ~500 contour points each score the angles: plenty to rank them.
+  auto subsample = [](const std::vector<int>& ids) {
+    const size_t stride = std::max<size_t>(1, ids.size() / 500);
+    std::vector<int> out;
+    for (size_t i = 0; i < ids.size(); i += stride) out.push_back(ids[i]);
+    return out;
+  };
+  const Points2 target_points = Gather(target.positions, subsample(target_contour));
+  const Points2 source_points = Gather(source.positions, subsample(source_contour));
+  const geometry::PointIndex<2> target_index(target_points);
+  const Eigen::RowVector2d centre = 0.5 * (from.lo + from.hi);
+  auto rotate = [&](const Points2& p, double degrees) {
+    const double a = degrees * std::acos(-1.0) / 180.0;
+    Eigen::Matrix2d r;
+    r << std::cos(a), std::sin(a), -std::sin(a), std::cos(a);  // row-vector form of R(a)
+    return Points2(((p.rowwise() - centre) * r).rowwise() + centre);
+  };
+  // Symmetric mean closest-point distance between the aligned source contour and the target's.
+  auto score = [&](double degrees) {
+    const Points2 turned = rotate(source_points, degrees);
+    Frame f = from;
+    f.lo = turned.colwise().minCoeff();
+    f.hi = turned.colwise().maxCoeff();
+    f.centroid = rotate(from.centroid, degrees);
+    const Points2 aligned = MapFrame(turned, f, to, options.alignment);
+    const geometry::PointIndex<2> source_index(aligned);
     double sum = 0.0, sq = 0.0;
-    for (Eigen::Index i = 0; i < points.rows(); ++i) {
-      target_index.Nearest(Eigen::Vector2d(points.row(i)), &sq);
-      sum += std::sqrt(sq) / static_cast<double>(points.rows());
+    for (Eigen::Index i = 0; i < aligned.rows(); ++i) {
+      target_index.Nearest(Eigen::Vector2d(aligned.row(i)), &sq);
+      sum += std::sqrt(sq) / static_cast<double>(aligned.rows());
     }
     for (Eigen::Index i = 0; i < target_points.rows(); ++i) {
       source_index.Nearest(Eigen::Vector2d(target_points.row(i)), &sq);
@@ -149,28 +182,37 @@ Points2 AlignPanelWithRotation(const Panel& source, const Panel& target,
     }
     return sum;
   };
-  double best_score = score(best);
-  const Eigen::RowVector2d centre =
-      0.5 * (source.positions.colwise().minCoeff() + source.positions.colwise().maxCoeff());
-  Panel rotated = source;
+  // Coarse to fine: every 5 steps over the whole range, then single steps around the best.
+  double best_score = score(0.0);
   const int steps = static_cast<int>(std::floor(options.max_rotation_degrees / step + 1e-9));
-  for (int k = 1; k <= steps; ++k) {
-    for (int sign : {1, -1}) {
-      const double degrees = sign * k * step;
-      const double a = degrees * std::acos(-1.0) / 180.0;
-      Eigen::Matrix2d r;
-      r << std::cos(a), std::sin(a), -std::sin(a), std::cos(a);  // row-vector form of R(a)
-      rotated.positions = ((source.positions.rowwise() - centre) * r).rowwise() + centre;
-      Points2 aligned = AlignPanel(rotated, target, options.alignment);
-      const double candidate = score(aligned);
-      if (candidate < best_score - 1e-12) {
-        best_score = candidate;
-        best = std::move(aligned);
-        if (rotation_degrees != nullptr) *rotation_degrees = degrees;
-      }
-    }
-  }
-  return best;
+  const int coarse = std::max(1, std::min(5, steps));
+  auto try_step = [&](int k) {
+    if (k == 0 || std::abs(k) > steps) return;
+    const double candidate = score(k * step);
+    if (candidate < best_score - 1e-12) best_score = candidate, *rotation_degrees = k * step;
+  };
+  for (int k = coarse; k <= steps; k += coarse) try_step(k), try_step(-k);
+  const int centre_step = static_cast<int>(std::lround(*rotation_degrees / step));
+  for (int k = 1; k < coarse; ++k) try_step(centre_step + k), try_step(centre_step - k);
+  Panel turned = source;
+  turned.positions = rotate(source.positions, *rotation_degrees);
+  return MapFrame(turned.positions, PanelFrame(turned), to, options.alignment);
+}
+
+}  // namespace
+
+Points2 AlignPanel(const Panel& source, const Panel& target, PanelAlignment alignment) {
+  return MapFrame(source.positions, PanelFrame(source), PanelFrame(target), alignment);
+}
+
+Points2 AlignPanelWithRotation(const Panel& source, const Panel& target,
+                               const PanelMatchOptions& options, double* rotation_degrees) {
+  double degrees = 0.0;
+  Points2 out = AlignWithRotation(
+      source, target, UniqueVertices(BoundaryLoops(source.positions, source.faces)),
+      UniqueVertices(BoundaryLoops(target.positions, target.faces)), options, &degrees);
+  if (rotation_degrees != nullptr) *rotation_degrees = degrees;
+  return out;
 }
 
 absl::StatusOr<PanelMatch> MatchPanels(const Panel& source, const Panel& target,
@@ -179,18 +221,29 @@ absl::StatusOr<PanelMatch> MatchPanels(const Panel& source, const Panel& target,
   RETURN_IF_ERROR(ValidatePanel(source, "source"));
   RETURN_IF_ERROR(ValidatePanel(target, "target"));
   PanelMatch match;
-  match.aligned_source =
-      AlignPanelWithRotation(source, target, options, &match.rotation_degrees);
+  using Clock = std::chrono::steady_clock;
+  Clock::time_point mark = Clock::now();
+  auto lap = [&mark](double* seconds) {
+    const Clock::time_point now = Clock::now();
+    *seconds += std::chrono::duration<double>(now - mark).count();
+    mark = now;
+  };
+  // Contours (loop order does not depend on the alignment: it scales all areas alike).
+  const std::vector<std::vector<int>> source_loops = BoundaryLoops(source.positions, source.faces);
+  const std::vector<std::vector<int>> target_loops = BoundaryLoops(target.positions, target.faces);
+  if (source_loops.empty() || target_loops.empty()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("panel '", source.label, "' / '", target.label, "': a panel has no boundary"));
+  }
+  const std::vector<int> source_contour = UniqueVertices(source_loops);
+  const std::vector<int> target_contour = UniqueVertices(target_loops);
+  match.aligned_source = AlignWithRotation(source, target, source_contour, target_contour, options,
+                                           &match.rotation_degrees);
   const Points2& s = match.aligned_source;
   const Points2& t = target.positions;
+  lap(&match.seconds.align);
 
-  // Contours and corners.
-  const std::vector<std::vector<int>> source_loops = BoundaryLoops(s, source.faces);
-  const std::vector<std::vector<int>> target_loops = BoundaryLoops(t, target.faces);
-  if (source_loops.empty() || target_loops.empty()) {
-    return absl::InvalidArgumentError(absl::StrCat("panel '", source.label, "' / '",
-                                                   target.label, "': a panel has no boundary"));
-  }
+  // Corners.
   auto corners_of = [&](const Points2& p, const std::vector<std::vector<int>>& loops) {
     std::vector<std::vector<int>> out;
     for (const auto& loop : loops) out.push_back(DetectCorners(p, loop, options.corners));
@@ -198,20 +251,20 @@ absl::StatusOr<PanelMatch> MatchPanels(const Panel& source, const Panel& target,
   };
   // Corners in each panel's own frame (angles as cut; the alignment's per-axis scale would
   // change them), their Laplacians in the common frame where they are compared.
-  const CornerSet source_set = MakeCornerSet(s, source_loops, corners_of(source.positions, source_loops),
-                                             options.corners.neighbourhood, &match.source_corners);
+  const CornerSet source_set =
+      MakeCornerSet(s, source_loops, corners_of(source.positions, source_loops),
+                    options.corners.neighbourhood, &match.source_corners);
   const CornerSet target_set = MakeCornerSet(t, target_loops, corners_of(t, target_loops),
                                              options.corners.neighbourhood, &match.target_corners);
   const double diagonal = (t.colwise().maxCoeff() - t.colwise().minCoeff()).norm();
-  for (const auto& [i, j] : MatchCorners(source_set, target_set, diagonal,
-                                         options.corner_matching)) {
+  for (const auto& [i, j] :
+       MatchCorners(source_set, target_set, diagonal, options.corner_matching)) {
     match.corner_pairs.emplace_back(match.source_corners[i], match.target_corners[j]);
   }
+  lap(&match.seconds.corners);
   RETURN_IF_ERROR(cancel.Check());
 
   // Contour deformation onto the matched corners, then contour pairs.
-  const std::vector<int> source_contour = UniqueVertices(source_loops);
-  const std::vector<int> target_contour = UniqueVertices(target_loops);
   std::unordered_map<int, int> local;
   for (size_t i = 0; i < source_contour.size(); ++i) local.emplace(source_contour[i], i);
   Points2 contour_rest(static_cast<Eigen::Index>(source_contour.size()), 2);
@@ -230,11 +283,11 @@ absl::StatusOr<PanelMatch> MatchPanels(const Panel& source, const Panel& target,
       constrained.push_back(local[match.corner_pairs[k].first]);
       targets.row(static_cast<Eigen::Index>(k)) = t.row(match.corner_pairs[k].second);
     }
-    ASSIGN_OR_RETURN(contour_deformed,
-                     DeformLaplacian2d(contour_rest,
-                                       LoopGraph(static_cast<int>(source_contour.size()),
-                                                 local_loops),
-                                       constrained, targets, options.contour_deformation));
+    ASSIGN_OR_RETURN(
+        contour_deformed,
+        DeformLaplacian2d(contour_rest,
+                          LoopGraph(static_cast<int>(source_contour.size()), local_loops),
+                          constrained, targets, options.contour_deformation));
   }
   Points2 target_contour_points(static_cast<Eigen::Index>(target_contour.size()), 2);
   for (size_t i = 0; i < target_contour.size(); ++i) {
@@ -250,6 +303,7 @@ absl::StatusOr<PanelMatch> MatchPanels(const Panel& source, const Panel& target,
     used_target.insert(b);
     match.contour_pairs.emplace_back(a, b);
   }
+  lap(&match.seconds.contour);
   RETURN_IF_ERROR(cancel.Check());
 
   // Whole-panel deformation with the contour pairs as constraints, then the dense pairs.
@@ -260,11 +314,13 @@ absl::StatusOr<PanelMatch> MatchPanels(const Panel& source, const Panel& target,
     targets.row(static_cast<Eigen::Index>(k)) = t.row(match.contour_pairs[k].second);
   }
   ASSIGN_OR_RETURN(match.deformed_source,
-                   DeformLaplacian2d(s, MeshGraph(source.num_vertices(), source.faces),
-                                     constrained, targets, options.panel_deformation));
+                   DeformLaplacian2d(s, MeshGraph(source.num_vertices(), source.faces), constrained,
+                                     targets, options.panel_deformation));
+  lap(&match.seconds.panel_deform);
   RETURN_IF_ERROR(cancel.Check());
   if (!options.border_to_border) {
     match.vertex_pairs = MutualClosestPairs(match.deformed_source, t);
+    lap(&match.seconds.dense);
     return match;
   }
   // Border vertices pair among border vertices, interior among interior.
@@ -283,8 +339,8 @@ absl::StatusOr<PanelMatch> MatchPanels(const Panel& source, const Panel& target,
   std::vector<int> source_interior, target_interior;
   split(match.deformed_source, source_contour, &source_interior);
   split(t, target_contour, &target_interior);
-  for (const auto& [i, j] : MutualClosestPairs(gather(match.deformed_source, source_contour),
-                                               target_contour_points)) {
+  for (const auto& [i, j] :
+       MutualClosestPairs(gather(match.deformed_source, source_contour), target_contour_points)) {
     match.vertex_pairs.emplace_back(source_contour[i], target_contour[j]);
   }
   for (const auto& [i, j] : MutualClosestPairs(gather(match.deformed_source, source_interior),
@@ -292,6 +348,7 @@ absl::StatusOr<PanelMatch> MatchPanels(const Panel& source, const Panel& target,
     match.vertex_pairs.emplace_back(source_interior[i], target_interior[j]);
   }
   std::sort(match.vertex_pairs.begin(), match.vertex_pairs.end());
+  lap(&match.seconds.dense);
   return match;
 }
 

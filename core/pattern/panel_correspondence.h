@@ -39,26 +39,39 @@ enum class PanelAlignment {
 
 struct PanelMatchOptions {
   PanelAlignment alignment = PanelAlignment::kBoundingBox;
-  double max_rotation_degrees = 30.0;  // search [-30, 30] degrees...
-  double rotation_step_degrees = 1.0;  // ...in 1 degree steps (0 is always tried first)
+  double max_rotation_degrees = 30.0;  // search [-30, 30] degrees in 1 degree steps: first
+  double rotation_step_degrees = 1.0;  // every 5th step, then the steps next to the best
+
   CornerOptions corners;
   CornerMatchOptions corner_matching;
   LaplacianDeformOptions contour_deformation;
-  LaplacianDeformOptions panel_deformation;
+  // The panel's contour pairs are hard constraints (see laplacian_2d.h): same result in spirit,
+  // several times faster at 100k triangles.
+  LaplacianDeformOptions panel_deformation{.hard_constraints = true};
   bool border_to_border = true;  // step 6 as described above; false: all against all
 };
 
 using IndexPairs = std::vector<std::pair<int, int>>;  // (source panel vertex, target panel vertex)
 
+// Wall time of MatchPanels' steps, seconds (for benchmarks and job reports).
+struct PanelMatchSeconds {
+  double align = 0;         // step 1, with the rotation search
+  double corners = 0;       // steps 2-3
+  double contour = 0;       // step 4
+  double panel_deform = 0;  // step 5 (assembly, factorisation, solve)
+  double dense = 0;         // step 6
+};
+
 struct PanelMatch {
   std::vector<int> source_corners;  // panel vertex indices
   std::vector<int> target_corners;
   IndexPairs corner_pairs;
-  IndexPairs contour_pairs;  // including the corner pairs
-  IndexPairs vertex_pairs;   // the dense result, one-to-one
+  IndexPairs contour_pairs;     // including the corner pairs
+  IndexPairs vertex_pairs;      // the dense result, one-to-one
   double rotation_degrees = 0;  // the rotation step 1 chose (counter-clockwise)
   Points2 aligned_source;       // source positions after step 1 (target frame)
-  Points2 deformed_source;   // after step 5
+  Points2 deformed_source;      // after step 5
+  PanelMatchSeconds seconds;
 };
 
 // The scale-and-translation image of `source` in the frame of `target` (step 1 without the

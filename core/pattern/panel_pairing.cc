@@ -101,7 +101,8 @@ absl::Status MergePanels(const PanelMerge& merge, Pattern* pattern) {
     const Panel& member = pattern->panels[members[m]];
     std::unordered_map<int, int> merged_vertex_of_garment;
     for (int v = 0; v < merged.num_vertices(); ++v) {
-      if (merged.garment_vertex[v] >= 0) merged_vertex_of_garment.emplace(merged.garment_vertex[v], v);
+      if (merged.garment_vertex[v] >= 0)
+        merged_vertex_of_garment.emplace(merged.garment_vertex[v], v);
     }
     std::vector<bool> shared(member.num_vertices(), false);
     for (int v = 0; v < member.num_vertices(); ++v) {
@@ -171,8 +172,8 @@ absl::Status MergePanels(const PanelMerge& merge, Pattern* pattern) {
 
 absl::Status SplitPanel(const PanelSplit& split, Pattern* pattern) {
   auto fault = [&](const std::string& what) {
-    return absl::InvalidArgumentError(absl::StrCat("pattern '", pattern->name, "': split of '",
-                                                   split.label, "': ", what));
+    return absl::InvalidArgumentError(
+        absl::StrCat("pattern '", pattern->name, "': split of '", split.label, "': ", what));
   };
   const int index = pattern->FindPanel(split.label);
   if (index < 0) return fault("no such panel");
@@ -188,8 +189,7 @@ absl::Status SplitPanel(const PanelSplit& split, Pattern* pattern) {
   for (int f = 0; f < panel.num_faces(); ++f) {
     Eigen::RowVector2d centroid = Eigen::RowVector2d::Zero();
     for (int k = 0; k < 3; ++k) centroid += panel.positions.row(panel.faces(f, k)) / 3.0;
-    const Eigen::Vector2d unit =
-        (centroid - lo).cwiseQuotient(size.cwiseMax(1e-300)).transpose();
+    const Eigen::Vector2d unit = (centroid - lo).cwiseQuotient(size.cwiseMax(1e-300)).transpose();
     ((unit - split.point).dot(split.normal) >= 0 ? positive : negative).push_back(f);
   }
   if (positive.empty() || negative.empty()) return fault("the line leaves one side empty");
@@ -237,9 +237,9 @@ absl::StatusOr<Pairing> PairPanels(const Pattern& source, const Pattern& target,
     for (const Panel& p : pairing.source.panels) absl::StrAppend(&source_labels, " ", p.label);
     for (const Panel& p : pairing.target.panels) absl::StrAppend(&target_labels, " ", p.label);
     return absl::InvalidArgumentError(absl::StrCat(
-        "patterns '", source.name, "' and '", target.name, "' share no panel label (source:",
-        source_labels.empty() ? " none" : source_labels, "; target:",
-        target_labels.empty() ? " none" : target_labels, ")"));
+        "patterns '", source.name, "' and '", target.name,
+        "' share no panel label (source:", source_labels.empty() ? " none" : source_labels,
+        "; target:", target_labels.empty() ? " none" : target_labels, ")"));
   }
   return pairing;
 }

@@ -35,8 +35,7 @@ Panel MakePanel(const std::string& label, const std::vector<int>& face_ids,
   }
   std::sort(used.begin(), used.end());
   used.erase(std::unique(used.begin(), used.end()), used.end());
-  std::unordered_map<int, int> local;
-  local.reserve(used.size() * 2);
+  std::vector<int> local(coords.rows(), -1);
   Panel panel;
   panel.label = label;
   panel.positions.resize(static_cast<Eigen::Index>(used.size()), 2);
@@ -59,9 +58,8 @@ Panel MakePanel(const std::string& label, const std::vector<int>& face_ids,
 
 // Gives repeated labels "#2", "#3", ... in order of decreasing face count.
 void RenameRepeatedLabels(std::vector<Panel>* panels) {
-  std::stable_sort(panels->begin(), panels->end(), [](const Panel& a, const Panel& b) {
-    return a.num_faces() > b.num_faces();
-  });
+  std::stable_sort(panels->begin(), panels->end(),
+                   [](const Panel& a, const Panel& b) { return a.num_faces() > b.num_faces(); });
   std::map<std::string, int> seen;
   for (Panel& p : *panels) {
     const int n = ++seen[p.label];
@@ -86,8 +84,8 @@ absl::StatusOr<Pattern> PatternFromUvCharts(const mesh::TriMesh& garment) {
   }
   if (static_cast<int>(garment.face_labels.size()) != garment.num_faces()) {
     return absl::InvalidArgumentError(absl::StrCat(
-        "mesh '", name, "': needs one panel label per face (", garment.face_labels.size(),
-        " for ", garment.num_faces(), " faces); see FaceLabelsFromVertexLabels"));
+        "mesh '", name, "': needs one panel label per face (", garment.face_labels.size(), " for ",
+        garment.num_faces(), " faces); see FaceLabelsFromVertexLabels"));
   }
   const int num_uvs = static_cast<int>(garment.uvs.rows());
   const int num_labels = static_cast<int>(garment.label_names.size());
@@ -96,9 +94,8 @@ absl::StatusOr<Pattern> PatternFromUvCharts(const mesh::TriMesh& garment) {
   for (int f = 0; f < garment.num_faces(); ++f) {
     const int label = garment.face_labels[f];
     if (label < 0 || label >= num_labels) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("mesh '", name, "': face ", f, " has label ", label, " outside [0, ",
-                       num_labels, ")"));
+      return absl::InvalidArgumentError(absl::StrCat("mesh '", name, "': face ", f, " has label ",
+                                                     label, " outside [0, ", num_labels, ")"));
     }
     for (int k = 0; k < 3; ++k) {
       const int uv = garment.uv_faces(f, k), v = garment.faces(f, k);
@@ -123,8 +120,8 @@ absl::StatusOr<Pattern> PatternFromUvCharts(const mesh::TriMesh& garment) {
   for (const auto& [root, faces] : chart_faces) {
     std::vector<int> counts(num_labels, 0);
     for (int f : faces) ++counts[garment.face_labels[f]];
-    const int label = static_cast<int>(std::max_element(counts.begin(), counts.end()) -
-                                       counts.begin());
+    const int label =
+        static_cast<int>(std::max_element(counts.begin(), counts.end()) - counts.begin());
     pattern.panels.push_back(MakePanel(garment.label_names[label], faces, garment.uv_faces,
                                        garment.uvs, vertex_of_uv, uv_ids));
   }
@@ -187,12 +184,10 @@ absl::StatusOr<Pattern> PatternFromMeshes(const std::vector<mesh::TriMesh>& mesh
   return pattern;
 }
 
-absl::Status MapPatternToGarment(const mesh::TriMesh& garment, double tolerance,
-                                 Pattern* pattern) {
+absl::Status MapPatternToGarment(const mesh::TriMesh& garment, double tolerance, Pattern* pattern) {
   if (!garment.has_uvs()) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("mesh '", garment.name, "': no UVs to map pattern '", pattern->name,
-                     "' onto"));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "mesh '", garment.name, "': no UVs to map pattern '", pattern->name, "' onto"));
   }
   const int num_uvs = static_cast<int>(garment.uvs.rows());
   const bool labelled = static_cast<int>(garment.face_labels.size()) == garment.num_faces();

@@ -64,7 +64,6 @@ absl::StatusOr<Pattern> PatternFromMeshes(const std::vector<mesh::TriMesh>& mesh
 // unrestricted search would cross panels; a garment without face labels searches all UVs).
 // A vertex farther than `tolerance` (pattern units) counts as a miss and keeps -1. Sets
 // exact_uvs = false, uv_tolerance and uv_misses. INVALID_ARGUMENT when the garment has no UVs.
-absl::Status MapPatternToGarment(const mesh::TriMesh& garment, double tolerance,
-                                 Pattern* pattern);
+absl::Status MapPatternToGarment(const mesh::TriMesh& garment, double tolerance, Pattern* pattern);
 
 }  // namespace tryon::pattern

@@ -29,7 +29,7 @@ struct PanelCorrespondenceStats {
   int source_vertices = 0;
   int target_vertices = 0;
   double rotation_degrees = 0;  // the alignment's rotation
-  int source_corners = 0;  // found
+  int source_corners = 0;       // found
   int target_corners = 0;
   int matched_corners = 0;
   int contour_pairs = 0;  // including the corner pairs

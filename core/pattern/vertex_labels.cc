@@ -14,7 +14,8 @@ namespace {
 
 std::string_view Trim(std::string_view s) {
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r'))
+    s.remove_suffix(1);
   return s;
 }
 
@@ -53,9 +54,8 @@ absl::StatusOr<FaceLabels> FaceLabelsFromVertexLabels(int num_vertices,
                                                       const std::vector<std::string>& labels,
                                                       const std::string& ignore) {
   if (static_cast<int>(labels.size()) != num_vertices) {
-    return absl::InvalidArgumentError(absl::StrCat("vertex labels: ", labels.size(),
-                                                   " labels for a mesh of ", num_vertices,
-                                                   " vertices"));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "vertex labels: ", labels.size(), " labels for a mesh of ", num_vertices, " vertices"));
   }
   FaceLabels out;
   std::unordered_map<std::string, int> ids;
@@ -73,9 +73,8 @@ absl::StatusOr<FaceLabels> FaceLabelsFromVertexLabels(int num_vertices,
     for (int k = 0; k < 3; ++k) {
       const int v = faces(f, k);
       if (v < 0 || v >= num_vertices) {
-        return absl::InvalidArgumentError(
-            absl::StrCat("vertex labels: face ", f, " uses vertex ", v, " outside [0, ",
-                         num_vertices, ")"));
+        return absl::InvalidArgumentError(absl::StrCat("vertex labels: face ", f, " uses vertex ",
+                                                       v, " outside [0, ", num_vertices, ")"));
       }
       corner_label[k] = vertex_label[v];
     }

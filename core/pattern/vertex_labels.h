@@ -21,7 +21,7 @@ absl::StatusOr<std::vector<std::string>> ParseVertexLabels(std::string_view text
 absl::StatusOr<std::vector<std::string>> ReadVertexLabels(const std::string& path);
 
 struct FaceLabels {
-  std::vector<int32_t> face_labels;     // per face, into label_names
+  std::vector<int32_t> face_labels;      // per face, into label_names
   std::vector<std::string> label_names;  // in order of first appearance among the vertex labels
 };
 

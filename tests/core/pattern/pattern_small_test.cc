@@ -79,7 +79,7 @@ TEST(VertexLabelsTest, MajorityOfNonStitchCornersAndSeamFacesInherit) {
   // Faces: (0 1 2) two fronts + back -> front; (1 3 2) back + stitch + front: tie -> first
   // non-stitch corner (vertex 1: front); (3 4 5) all stitch -> neighbour (1 3 2)... no shared
   // edge, so it takes face (3 5 6)'s label through edge 3-5.
-  const std::vector<std::string> labels = {"front", "front", "back", "stitch",
+  const std::vector<std::string> labels = {"front",  "front",  "back", "stitch",
                                            "stitch", "stitch", "back"};
   mesh::Triangles faces(4, 3);
   faces << 0, 1, 2, 1, 3, 2, 3, 4, 5, 3, 5, 6;
@@ -124,7 +124,8 @@ TEST(CornerTest, CircleHasNone) {
   // A coarse circle (16 points: 157.5 degrees between edges, cos = -0.92) has none either.
   Points2 coarse(16, 2);
   for (int i = 0; i < 16; ++i) {
-    coarse.row(i) << std::cos(2 * std::numbers::pi * i / 16), std::sin(2 * std::numbers::pi * i / 16);
+    coarse.row(i) << std::cos(2 * std::numbers::pi * i / 16),
+        std::sin(2 * std::numbers::pi * i / 16);
   }
   EXPECT_TRUE(DetectCorners(coarse, Iota(16)).empty());
 }
@@ -133,7 +134,8 @@ TEST(CornerTest, NoiseMakesNoExtraCorners) {
   Points2 square = SamplePolygon({{0, 0}, {1, 0}, {1, 1}, {0, 1}}, 50);
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> jitter(-0.004, 0.004);  // 0.4% of the side, ~spacing/5
-  for (int i = 0; i < square.rows(); ++i) square.row(i) += Eigen::RowVector2d(jitter(rng), jitter(rng));
+  for (int i = 0; i < square.rows(); ++i)
+    square.row(i) += Eigen::RowVector2d(jitter(rng), jitter(rng));
   const std::vector<int> corners = DetectCorners(square, Iota(200));
   ASSERT_EQ(corners.size(), 4u);
   for (int k = 0; k < 4; ++k) EXPECT_LE(std::abs(corners[k] - 50 * k), 1);
@@ -167,8 +169,8 @@ TEST(CornerMatchingTest, SquareCornersMatchTheScaledRectangleCorners) {
   target.laplacians.resize(4, 2);
   target.laplacians << 0.5, 0.5, -0.5, -0.5, -0.5, 0.5, 0.5, -0.5;
   const auto pairs = MatchCorners(source, target, std::hypot(3.0, 1.5));
-  EXPECT_THAT(pairs, ElementsAre(std::pair(0, 1), std::pair(1, 3), std::pair(2, 0),
-                                 std::pair(3, 2)));
+  EXPECT_THAT(pairs,
+              ElementsAre(std::pair(0, 1), std::pair(1, 3), std::pair(2, 0), std::pair(3, 2)));
   // Only mutual best: a lone target corner takes one partner, the other source corner stays.
   CornerSet lone;
   lone.positions = target.positions.topRows(1);
@@ -195,17 +197,18 @@ TEST(Laplacian2dTest, ConstraintsAtRestKeepTheShapeAndATranslationMovesIt) {
   auto moved = DeformLaplacian2d(panel.positions, graph, constrained, targets);
   ASSERT_TRUE(moved.ok());
   // Not exact: the 1e-8 pull to the rest positions costs ~1e-6 against the weight-100 constraints.
-  EXPECT_LT(((*moved).rowwise() - Eigen::RowVector2d(2, -1) - panel.positions).cwiseAbs().maxCoeff(),
-            1e-5);
+  EXPECT_LT(
+      ((*moved).rowwise() - Eigen::RowVector2d(2, -1) - panel.positions).cwiseAbs().maxCoeff(),
+      1e-5);
   EXPECT_EQ(DeformLaplacian2d(panel.positions, graph, {0}, targets).status().code(),
             absl::StatusCode::kInvalidArgument);
 }
 
 TEST(Laplacian2dTest, LoopGraphLinksNeighbours) {
   const PointGraph g = LoopGraph(5, {{0, 1, 2, 3}});
-  EXPECT_THAT(std::vector<int>(g.neighbors.begin() + g.offsets[0],
-                               g.neighbors.begin() + g.offsets[1]),
-              ElementsAre(1, 3));
+  EXPECT_THAT(
+      std::vector<int>(g.neighbors.begin() + g.offsets[0], g.neighbors.begin() + g.offsets[1]),
+      ElementsAre(1, 3));
   EXPECT_EQ(g.offsets[5] - g.offsets[4], 0);
 }
 
@@ -335,9 +338,9 @@ TEST(PanelPairingTest, SplitCutsAPanelByALineInItsUnitFrame) {
   EXPECT_EQ(pattern.panels[0].label, "top");
   EXPECT_EQ(pattern.panels[0].num_faces(), 24);  // 3 of 4 rows
   EXPECT_EQ(pattern.panels[1].num_faces(), 8);
-  EXPECT_EQ(SplitPanel({.label = "top", .point = {0.5, 2.0}, .positive_label = "a",
-                        .negative_label = "b"},
-                       &pattern)
+  EXPECT_EQ(SplitPanel(
+                {.label = "top", .point = {0.5, 2.0}, .positive_label = "a", .negative_label = "b"},
+                &pattern)
                 .code(),
             absl::StatusCode::kInvalidArgument);
 }
@@ -400,9 +403,9 @@ TEST(PatternCorrespondenceTest, MarkersAreOneToOneAndTheObjDrawsThem) {
   // Every source vertex (15) has a mutual-closest target vertex on the twice finer grid.
   EXPECT_EQ(result->markers.size(), 15u);
   for (const auto& m : result->markers) {
-    EXPECT_LT((source_garment.positions.row(m.source) - target_garment.positions.row(m.target))
-                  .norm(),
-              1e-6);
+    EXPECT_LT(
+        (source_garment.positions.row(m.source) - target_garment.positions.row(m.target)).norm(),
+        1e-6);
   }
   const std::string obj = FormatPatternCorrespondenceObj(*result, {.pair_stride = 1});
   EXPECT_THAT(obj, HasSubstr("g corner_pairs\n"));

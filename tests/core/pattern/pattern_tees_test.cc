@@ -97,8 +97,7 @@ Points2 Normalised(const Panel& panel, const DesignPanel& design,
   const Eigen::RowVector2d size = p.colwise().maxCoeff() - lo;
   if (design_vertices != nullptr) {
     for (const Eigen::Vector2d& uv : design.vertices) {
-      design_vertices->push_back(
-          (design.ToDesign(uv).transpose() - lo).array() / size.array());
+      design_vertices->push_back((design.ToDesign(uv).transpose() - lo).array() / size.array());
     }
   }
   return ((p.rowwise() - lo).array().rowwise() / size.array()).matrix();
@@ -123,8 +122,8 @@ struct Quality {
   double mean_design_vertex_distance = 0;
   int corner_pairs_on_design_vertices = 0;  // matched corner pairs with both ends on one
   int corner_pairs_same_vertex = 0;         // ... on the same specification vertex
-  double same_label = 0;          // share of markers whose vertices carry the same label
-  double same_panel = 0;          // same, counting a seam (stitch) vertex as either side
+  double same_label = 0;                    // share of markers whose vertices carry the same label
+  double same_panel = 0;                    // same, counting a seam (stitch) vertex as either side
 };
 
 Quality Measure(const PatternCorrespondence& result, const Tee& source, const Tee& target) {
@@ -182,17 +181,17 @@ void ExpectOneToOne(const PatternCorrespondence& result) {
 void Print(const std::string& title, const PatternCorrespondence& result, const Quality& q) {
   std::cout << title << ": " << result.markers.size() << " markers, mean unit-frame distance "
             << q.mean_unit_distance << " (design vertices " << q.mean_design_vertex_distance
-            << "), same label " << q.same_label << ", same panel "
-            << q.same_panel << ", duplicates dropped " << result.duplicate_pairs
+            << "), same label " << q.same_label << ", same panel " << q.same_panel
+            << ", duplicates dropped " << result.duplicate_pairs
             << ", corner pairs on the same design vertex " << q.corner_pairs_same_vertex << " of "
             << q.corner_pairs_on_design_vertices << "\n";
   for (const auto& p : result.panels) {
     std::cout << "  " << p.source_label << " -> " << p.target_label << ": vertices "
               << p.source_vertices << " / " << p.target_vertices << ", rotation "
-              << p.rotation_degrees << " deg, corners "
-              << p.source_corners << " / " << p.target_corners << ", matched "
-              << p.matched_corners << ", contour pairs " << p.contour_pairs << ", dense pairs "
-              << p.vertex_pairs << ", markers " << p.markers << "\n";
+              << p.rotation_degrees << " deg, corners " << p.source_corners << " / "
+              << p.target_corners << ", matched " << p.matched_corners << ", contour pairs "
+              << p.contour_pairs << ", dense pairs " << p.vertex_pairs << ", markers " << p.markers
+              << "\n";
   }
 }
 
@@ -216,7 +215,7 @@ TEST(PatternTeesTest, TeeAToTeeB) {
   EXPECT_EQ(result->unmapped_pairs, 0);
   ExpectOneToOne(*result);
   // Mutually closest pairs between meshes of different density number at most the coarser
-  // panel's vertices; 77-90% of them are paired here (measured). Half would mean large parts of
+  // panel's vertices; 81-88% of them are paired here (measured). Half would mean large parts of
   // a panel left unpaired, i.e. a failed alignment.
   for (const auto& p : result->panels) {
     EXPECT_GE(p.markers, 0.5 * std::min(p.source_vertices, p.target_vertices)) << p.source_label;
@@ -226,12 +225,12 @@ TEST(PatternTeesTest, TeeAToTeeB) {
   // found on A and B, the rest have no partner close enough to be mutual best).
   EXPECT_GE(q.corner_pairs_on_design_vertices, 20);
   EXPECT_EQ(q.corner_pairs_same_vertex, q.corner_pairs_on_design_vertices);
-  // Pairs stay in the same part of their panels: mean distance 0.079 of the panel size in the
+  // Pairs stay in the same part of their panels: mean distance 0.055 of the panel size in the
   // unit-square design frames (measured). The two designs themselves move corresponding
   // specification corners by 0.17 on average in these frames, and a panel paired upside down or
   // mirrored gives ~0.5, so 0.1 separates "same region" from "wrong region".
   EXPECT_LT(q.mean_unit_distance, 0.1);
-  // Semantics in 3D: 99.4% of the markers join vertices of the same segmentation label
+  // Semantics in 3D: 99.6% of the markers join vertices of the same segmentation label
   // (measured), the rest join a seam (`stitch`) vertex to a vertex next to the seam; counting a
   // seam vertex as belonging to either side, all are on the same panel.
   EXPECT_GE(q.same_label, 0.99);
@@ -265,7 +264,7 @@ TEST(PatternTeesTest, MergedSleevesStillPairFrontWithFrontAndBackWithBack) {
   }
   std::cout << "sleeve markers " << sleeve_markers << ", same half " << same_half << "\n";
   // Joined sleeves are one panel each, so nothing but geometry keeps front halves on front
-  // halves: 99.2% of the sleeve markers stay on the same half (measured 2360 of 2379; the rest
+  // halves: 99.6% of the sleeve markers stay on the same half (measured 2342 of 2351; the rest
   // are on the seam joining the halves). 98% would still fail a merge that mirrors a half.
   EXPECT_GT(sleeve_markers, 2000);
   EXPECT_GE(same_half, 0.98 * sleeve_markers);
