@@ -21,7 +21,7 @@ struct Panel {
   Points2 positions;      // pattern coordinates (the garment's UV units: cm for the tees)
   mesh::Triangles faces;  // into positions
   // Per panel vertex: the garment vertex it is (-1 while unknown) and the garment UV index it
-  // came from (-1 for a pattern sent as its own mesh).
+  // came from (the chart's UV, or the nearest UV MapPatternToGarment found; -1 while unknown).
   std::vector<int> garment_vertex;
   std::vector<int> garment_uv;
 

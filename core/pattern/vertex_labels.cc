@@ -136,8 +136,13 @@ absl::StatusOr<FaceLabels> FaceLabelsFromVertexLabels(int num_vertices,
 
 absl::Status ApplyVertexLabels(const std::vector<std::string>& labels, mesh::TriMesh* mesh,
                                const std::string& ignore) {
-  ASSIGN_OR_RETURN(FaceLabels face_labels,
-                   FaceLabelsFromVertexLabels(mesh->num_vertices(), mesh->faces, labels, ignore));
+  absl::StatusOr<FaceLabels> result =
+      FaceLabelsFromVertexLabels(mesh->num_vertices(), mesh->faces, labels, ignore);
+  if (!result.ok()) {
+    return absl::Status(result.status().code(),
+                        absl::StrCat("mesh '", mesh->name, "': ", result.status().message()));
+  }
+  FaceLabels face_labels = *std::move(result);
   mesh->face_labels = std::move(face_labels.face_labels);
   mesh->label_names = std::move(face_labels.label_names);
   return absl::OkStatus();

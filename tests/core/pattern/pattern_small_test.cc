@@ -247,6 +247,47 @@ TEST(PanelCorrespondenceTest, SquareOntoScaledRectangle) {
   }
 }
 
+TEST(PanelCorrespondenceTest, CancelledTokenStops) {
+  jobs::CancelToken token;
+  token.Cancel();
+  EXPECT_EQ(MatchPanels(GridPanel("p", 4, 4, 1, 1), GridPanel("p", 4, 4, 1, 1), {}, token)
+                .status()
+                .code(),
+            absl::StatusCode::kCancelled);
+}
+
+TEST(PanelCorrespondenceTest, RotationSearchUndoesATurnedLayout) {
+  // An L-shaped panel (no symmetry to confuse the search) and the same panel turned by 12
+  // degrees, as a UV layout might store it: the search finds -12 and all corners pair.
+  mesh::TriMesh grid = geometry::MakeGrid(8, 8, 2, 2);
+  Panel l;
+  l.label = "l";
+  std::vector<int> keep;
+  for (int f = 0; f < grid.num_faces(); ++f) {
+    Eigen::RowVector3d c = Eigen::RowVector3d::Zero();
+    for (int k = 0; k < 3; ++k) c += grid.positions.row(grid.faces(f, k)) / 3;
+    if (c.x() < 1 || c.y() < 1) keep.push_back(f);
+  }
+  l.positions = grid.positions.leftCols<2>();
+  l.faces.resize(static_cast<Eigen::Index>(keep.size()), 3);
+  for (size_t i = 0; i < keep.size(); ++i) l.faces.row(i) = grid.faces.row(keep[i]);
+  for (int v = 0; v < l.num_vertices(); ++v)
+    l.garment_vertex.push_back(v), l.garment_uv.push_back(v);
+  // The cut-away quarter's inner grid vertices stay as points no face uses: no contour, no
+  // corners, and the deformation leaves them where the alignment put them.
+  Panel turned = l;
+  const double a = 12.0 * std::numbers::pi / 180.0;
+  for (int v = 0; v < l.num_vertices(); ++v) {
+    const double x = l.positions(v, 0), y = l.positions(v, 1);
+    turned.positions.row(v) << std::cos(a) * x - std::sin(a) * y, std::sin(a) * x + std::cos(a) * y;
+  }
+  auto match = MatchPanels(turned, l);
+  ASSERT_TRUE(match.ok()) << match.status();
+  EXPECT_EQ(match->rotation_degrees, -12.0);
+  EXPECT_EQ(match->corner_pairs.size(), 6u);
+  for (const auto& [s, t] : match->corner_pairs) EXPECT_EQ(s, t);
+}
+
 TEST(PanelCorrespondenceTest, DegeneratePanelIsInvalidArgument) {
   Panel flat = GridPanel("flat", 2, 2, 1, 1);
   flat.positions.col(1).setZero();  // all on a line

@@ -270,6 +270,40 @@ TEST(PatternTeesTest, MergedSleevesStillPairFrontWithFrontAndBackWithBack) {
   EXPECT_GE(same_half, 0.98 * sleeve_markers);
 }
 
+TEST(PatternTeesTest, SplitAtTheWaistPairsUpperWithUpperAndLowerWithLower) {
+  TRYON_REQUIRE_DATA(kTees);
+  const Tee& a = LoadTee("tee_0ADQ2LDQJA");
+  const Tee& b = LoadTee("tee_0AZKWACRSY");
+  // Front and back of both tees cut half-way up (their unit frames), as §5.2 cuts gowns at the
+  // waist; the sleeves pair as before.
+  PatternCorrespondenceOptions options;
+  for (const std::string label : {"front", "back"}) {
+    const PanelSplit split{.label = label,
+                           .point = {0.5, 0.5},
+                           .normal = {0, 1},
+                           .positive_label = label + "_upper",
+                           .negative_label = label + "_lower"};
+    options.pairing.source_splits.push_back(split);
+    options.pairing.target_splits.push_back(split);
+  }
+  auto result = ComputeGarmentCorrespondence(a.mesh, b.mesh, options);
+  ASSERT_TRUE(result.ok()) << result.status();
+  const Quality q = Measure(*result, a, b);
+  Print("tee A -> tee B, split at the waist", *result, q);
+  EXPECT_EQ(result->panels.size(), 8u);  // 4 halves + 4 sleeves
+  ExpectOneToOne(*result);
+  // The halves are separate panels, so no marker crosses the cut; each half still gets a dense
+  // correspondence (measured 1097-1995 markers) and matched corners (measured 5-11: the cut
+  // follows face edges, so its staircase adds corners on both sides).
+  for (size_t i = 0; i < result->matches.size(); ++i) {
+    const std::string& label = result->pairing.source.panels[result->pairing.pairs[i].source].label;
+    if (label.find("_") == std::string::npos) continue;
+    EXPECT_GT(result->panels[i].markers, 1000) << label;
+    EXPECT_GE(result->panels[i].matched_corners, 2) << label;
+  }
+  EXPECT_GE(q.same_label, 0.99);
+}
+
 TEST(PatternTeesTest, TeeAToItselfIsTheIdentity) {
   TRYON_REQUIRE_DATA(kTees);
   const Tee& a = LoadTee("tee_0ADQ2LDQJA");
