@@ -10,7 +10,7 @@ namespace tryon::pattern {
 std::vector<std::vector<int>> BoundaryLoops(const Points2& positions,
                                             const mesh::Triangles& faces) {
   // Sort the directed edges by their undirected key; a key seen once is a border edge, kept in
-  // its face's direction. (Sorting a flat array beats a map by ~10x at 100k faces.)
+  // its face's direction (a flat sorted array: no per-edge allocation as in a map).
   struct Edge {
     int lo, hi, from, to;
   };

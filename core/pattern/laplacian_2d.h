@@ -37,8 +37,9 @@ struct LaplacianDeformOptions {
   // Hard constraints: constrained points sit exactly on their targets and L(v') = delta holds
   // exactly at every other point. With uniform weights that is the symmetric graph-Laplacian
   // system K_ff v_f = (K v)_f - K_fc t (K = degree - adjacency) on the free points only: about a
-  // third of the normal equations' nonzeros, so several times faster to factor on a 30k-vertex
-  // panel, and the natural reading of Eq. 5 once nearly every border vertex is constrained.
+  // third of the normal equations' nonzeros (measured on the subdivided tees, 90k + 158k
+  // triangles: the panel step takes 0.10 s instead of 0.74 s), and the natural reading of Eq. 5
+  // once nearly every border vertex is constrained.
   bool hard_constraints = false;
 };
 

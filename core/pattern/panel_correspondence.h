@@ -45,8 +45,9 @@ struct PanelMatchOptions {
   CornerOptions corners;
   CornerMatchOptions corner_matching;
   LaplacianDeformOptions contour_deformation;
-  // The panel's contour pairs are hard constraints (see laplacian_2d.h): same result in spirit,
-  // several times faster at 100k triangles.
+  // The panel's contour pairs are hard constraints (see laplacian_2d.h): ~7x faster at 100k
+  // triangles, and on the tees slightly better (8400 vs 7826 markers, 99.6% vs 99.4% on the
+  // same label).
   LaplacianDeformOptions panel_deformation{.hard_constraints = true};
   bool border_to_border = true;  // step 6 as described above; false: all against all
 };
