@@ -21,7 +21,7 @@ struct Panel {
   Points2 positions;      // pattern coordinates (the garment's UV units: cm for the tees)
   mesh::Triangles faces;  // into positions
   // Per panel vertex: the garment vertex it is (-1 while unknown) and the garment UV index it
-  // came from (-1 for a pattern sent as its own mesh).
+  // came from (the chart's UV, or the nearest UV MapPatternToGarment found; -1 while unknown).
   std::vector<int> garment_vertex;
   std::vector<int> garment_uv;
 
@@ -64,7 +64,6 @@ absl::StatusOr<Pattern> PatternFromMeshes(const std::vector<mesh::TriMesh>& mesh
 // unrestricted search would cross panels; a garment without face labels searches all UVs).
 // A vertex farther than `tolerance` (pattern units) counts as a miss and keeps -1. Sets
 // exact_uvs = false, uv_tolerance and uv_misses. INVALID_ARGUMENT when the garment has no UVs.
-absl::Status MapPatternToGarment(const mesh::TriMesh& garment, double tolerance,
-                                 Pattern* pattern);
+absl::Status MapPatternToGarment(const mesh::TriMesh& garment, double tolerance, Pattern* pattern);
 
 }  // namespace tryon::pattern

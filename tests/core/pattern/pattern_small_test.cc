@@ -79,7 +79,7 @@ TEST(VertexLabelsTest, MajorityOfNonStitchCornersAndSeamFacesInherit) {
   // Faces: (0 1 2) two fronts + back -> front; (1 3 2) back + stitch + front: tie -> first
   // non-stitch corner (vertex 1: front); (3 4 5) all stitch -> neighbour (1 3 2)... no shared
   // edge, so it takes face (3 5 6)'s label through edge 3-5.
-  const std::vector<std::string> labels = {"front", "front", "back", "stitch",
+  const std::vector<std::string> labels = {"front",  "front",  "back", "stitch",
                                            "stitch", "stitch", "back"};
   mesh::Triangles faces(4, 3);
   faces << 0, 1, 2, 1, 3, 2, 3, 4, 5, 3, 5, 6;
@@ -124,7 +124,8 @@ TEST(CornerTest, CircleHasNone) {
   // A coarse circle (16 points: 157.5 degrees between edges, cos = -0.92) has none either.
   Points2 coarse(16, 2);
   for (int i = 0; i < 16; ++i) {
-    coarse.row(i) << std::cos(2 * std::numbers::pi * i / 16), std::sin(2 * std::numbers::pi * i / 16);
+    coarse.row(i) << std::cos(2 * std::numbers::pi * i / 16),
+        std::sin(2 * std::numbers::pi * i / 16);
   }
   EXPECT_TRUE(DetectCorners(coarse, Iota(16)).empty());
 }
@@ -133,7 +134,8 @@ TEST(CornerTest, NoiseMakesNoExtraCorners) {
   Points2 square = SamplePolygon({{0, 0}, {1, 0}, {1, 1}, {0, 1}}, 50);
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> jitter(-0.004, 0.004);  // 0.4% of the side, ~spacing/5
-  for (int i = 0; i < square.rows(); ++i) square.row(i) += Eigen::RowVector2d(jitter(rng), jitter(rng));
+  for (int i = 0; i < square.rows(); ++i)
+    square.row(i) += Eigen::RowVector2d(jitter(rng), jitter(rng));
   const std::vector<int> corners = DetectCorners(square, Iota(200));
   ASSERT_EQ(corners.size(), 4u);
   for (int k = 0; k < 4; ++k) EXPECT_LE(std::abs(corners[k] - 50 * k), 1);
@@ -167,8 +169,8 @@ TEST(CornerMatchingTest, SquareCornersMatchTheScaledRectangleCorners) {
   target.laplacians.resize(4, 2);
   target.laplacians << 0.5, 0.5, -0.5, -0.5, -0.5, 0.5, 0.5, -0.5;
   const auto pairs = MatchCorners(source, target, std::hypot(3.0, 1.5));
-  EXPECT_THAT(pairs, ElementsAre(std::pair(0, 1), std::pair(1, 3), std::pair(2, 0),
-                                 std::pair(3, 2)));
+  EXPECT_THAT(pairs,
+              ElementsAre(std::pair(0, 1), std::pair(1, 3), std::pair(2, 0), std::pair(3, 2)));
   // Only mutual best: a lone target corner takes one partner, the other source corner stays.
   CornerSet lone;
   lone.positions = target.positions.topRows(1);
@@ -195,17 +197,18 @@ TEST(Laplacian2dTest, ConstraintsAtRestKeepTheShapeAndATranslationMovesIt) {
   auto moved = DeformLaplacian2d(panel.positions, graph, constrained, targets);
   ASSERT_TRUE(moved.ok());
   // Not exact: the 1e-8 pull to the rest positions costs ~1e-6 against the weight-100 constraints.
-  EXPECT_LT(((*moved).rowwise() - Eigen::RowVector2d(2, -1) - panel.positions).cwiseAbs().maxCoeff(),
-            1e-5);
+  EXPECT_LT(
+      ((*moved).rowwise() - Eigen::RowVector2d(2, -1) - panel.positions).cwiseAbs().maxCoeff(),
+      1e-5);
   EXPECT_EQ(DeformLaplacian2d(panel.positions, graph, {0}, targets).status().code(),
             absl::StatusCode::kInvalidArgument);
 }
 
 TEST(Laplacian2dTest, LoopGraphLinksNeighbours) {
   const PointGraph g = LoopGraph(5, {{0, 1, 2, 3}});
-  EXPECT_THAT(std::vector<int>(g.neighbors.begin() + g.offsets[0],
-                               g.neighbors.begin() + g.offsets[1]),
-              ElementsAre(1, 3));
+  EXPECT_THAT(
+      std::vector<int>(g.neighbors.begin() + g.offsets[0], g.neighbors.begin() + g.offsets[1]),
+      ElementsAre(1, 3));
   EXPECT_EQ(g.offsets[5] - g.offsets[4], 0);
 }
 
@@ -242,6 +245,47 @@ TEST(PanelCorrespondenceTest, SquareOntoScaledRectangle) {
   for (const auto& [s, t] : match->vertex_pairs) {
     EXPECT_LE((affine(s) - target.positions.row(t)).norm(), half_cell + 1e-9);
   }
+}
+
+TEST(PanelCorrespondenceTest, CancelledTokenStops) {
+  jobs::CancelToken token;
+  token.Cancel();
+  EXPECT_EQ(MatchPanels(GridPanel("p", 4, 4, 1, 1), GridPanel("p", 4, 4, 1, 1), {}, token)
+                .status()
+                .code(),
+            absl::StatusCode::kCancelled);
+}
+
+TEST(PanelCorrespondenceTest, RotationSearchUndoesATurnedLayout) {
+  // An L-shaped panel (no symmetry to confuse the search) and the same panel turned by 12
+  // degrees, as a UV layout might store it: the search finds -12 and all corners pair.
+  mesh::TriMesh grid = geometry::MakeGrid(8, 8, 2, 2);
+  Panel l;
+  l.label = "l";
+  std::vector<int> keep;
+  for (int f = 0; f < grid.num_faces(); ++f) {
+    Eigen::RowVector3d c = Eigen::RowVector3d::Zero();
+    for (int k = 0; k < 3; ++k) c += grid.positions.row(grid.faces(f, k)) / 3;
+    if (c.x() < 1 || c.y() < 1) keep.push_back(f);
+  }
+  l.positions = grid.positions.leftCols<2>();
+  l.faces.resize(static_cast<Eigen::Index>(keep.size()), 3);
+  for (size_t i = 0; i < keep.size(); ++i) l.faces.row(i) = grid.faces.row(keep[i]);
+  for (int v = 0; v < l.num_vertices(); ++v)
+    l.garment_vertex.push_back(v), l.garment_uv.push_back(v);
+  // The cut-away quarter's inner grid vertices stay as points no face uses: no contour, no
+  // corners, and the deformation leaves them where the alignment put them.
+  Panel turned = l;
+  const double a = 12.0 * std::numbers::pi / 180.0;
+  for (int v = 0; v < l.num_vertices(); ++v) {
+    const double x = l.positions(v, 0), y = l.positions(v, 1);
+    turned.positions.row(v) << std::cos(a) * x - std::sin(a) * y, std::sin(a) * x + std::cos(a) * y;
+  }
+  auto match = MatchPanels(turned, l);
+  ASSERT_TRUE(match.ok()) << match.status();
+  EXPECT_EQ(match->rotation_degrees, -12.0);
+  EXPECT_EQ(match->corner_pairs.size(), 6u);
+  for (const auto& [s, t] : match->corner_pairs) EXPECT_EQ(s, t);
 }
 
 TEST(PanelCorrespondenceTest, DegeneratePanelIsInvalidArgument) {
@@ -335,9 +379,9 @@ TEST(PanelPairingTest, SplitCutsAPanelByALineInItsUnitFrame) {
   EXPECT_EQ(pattern.panels[0].label, "top");
   EXPECT_EQ(pattern.panels[0].num_faces(), 24);  // 3 of 4 rows
   EXPECT_EQ(pattern.panels[1].num_faces(), 8);
-  EXPECT_EQ(SplitPanel({.label = "top", .point = {0.5, 2.0}, .positive_label = "a",
-                        .negative_label = "b"},
-                       &pattern)
+  EXPECT_EQ(SplitPanel(
+                {.label = "top", .point = {0.5, 2.0}, .positive_label = "a", .negative_label = "b"},
+                &pattern)
                 .code(),
             absl::StatusCode::kInvalidArgument);
 }
@@ -400,9 +444,9 @@ TEST(PatternCorrespondenceTest, MarkersAreOneToOneAndTheObjDrawsThem) {
   // Every source vertex (15) has a mutual-closest target vertex on the twice finer grid.
   EXPECT_EQ(result->markers.size(), 15u);
   for (const auto& m : result->markers) {
-    EXPECT_LT((source_garment.positions.row(m.source) - target_garment.positions.row(m.target))
-                  .norm(),
-              1e-6);
+    EXPECT_LT(
+        (source_garment.positions.row(m.source) - target_garment.positions.row(m.target)).norm(),
+        1e-6);
   }
   const std::string obj = FormatPatternCorrespondenceObj(*result, {.pair_stride = 1});
   EXPECT_THAT(obj, HasSubstr("g corner_pairs\n"));
