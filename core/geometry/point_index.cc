@@ -1,0 +1,171 @@
+#include "core/geometry/point_index.h"
+
+#include <algorithm>
+#include <limits>
+#include <numeric>
+#include <queue>
+#include <utility>
+
+namespace tryon::geometry {
+namespace {
+
+constexpr int kLeafSize = 8;
+
+}  // namespace
+
+template <int D>
+PointIndex<D>::PointIndex(const Points& points) {
+  points_.resize(points.rows());
+  for (int i = 0; i < points.rows(); ++i) points_[i] = points.row(i).transpose();
+  order_.resize(points_.size());
+  std::iota(order_.begin(), order_.end(), 0);
+  if (!points_.empty()) {
+    nodes_.reserve(2 * points_.size() / kLeafSize + 2);
+    Build(0, size());
+  }
+}
+
+template <int D>
+int PointIndex<D>::Build(int begin, int end) {
+  const int id = static_cast<int>(nodes_.size());
+  nodes_.push_back(Node{begin, end});
+  if (end - begin <= kLeafSize) return id;
+  Point lo = points_[order_[begin]], hi = lo;
+  for (int i = begin + 1; i < end; ++i) {
+    lo = lo.cwiseMin(points_[order_[i]]);
+    hi = hi.cwiseMax(points_[order_[i]]);
+  }
+  int axis = 0;
+  (hi - lo).maxCoeff(&axis);
+  if (hi[axis] == lo[axis]) return id;  // all points coincide: keep one leaf
+  const int mid = begin + (end - begin) / 2;
+  std::nth_element(order_.begin() + begin, order_.begin() + mid, order_.begin() + end,
+                   [&](int a, int b) { return points_[a][axis] < points_[b][axis]; });
+  const double split = points_[order_[mid]][axis];
+  const int left = Build(begin, mid);
+  const int right = Build(mid, end);
+  Node& node = nodes_[id];
+  node.axis = axis;
+  node.split = split;
+  node.left = left;
+  node.right = right;
+  return id;
+}
+
+template <int D>
+int PointIndex<D>::Nearest(const Point& query, double* squared_distance) const {
+  return NearestIf(query, nullptr, squared_distance);
+}
+
+template <int D>
+int PointIndex<D>::NearestIf(const Point& query, const std::function<bool(int)>& accept,
+                             double* squared_distance) const {
+  int best = -1;
+  double best_d2 = std::numeric_limits<double>::infinity();
+  if (nodes_.empty()) {
+    if (squared_distance) *squared_distance = best_d2;
+    return best;
+  }
+  // Depth-first, nearer child first; a far child is visited only if the splitting plane is
+  // closer than the best so far. The stack holds (node, squared distance to its half-space).
+  std::pair<int, double> stack[128];
+  int top = 0;
+  stack[top++] = {0, 0.0};
+  while (top > 0) {
+    const auto [id, plane_d2] = stack[--top];
+    if (plane_d2 >= best_d2) continue;
+    const Node& node = nodes_[id];
+    if (node.axis < 0) {
+      for (int i = node.begin; i < node.end; ++i) {
+        const int p = order_[i];
+        const double d2 = (points_[p] - query).squaredNorm();
+        if (d2 < best_d2 && (!accept || accept(p))) {
+          best_d2 = d2;
+          best = p;
+        }
+      }
+      continue;
+    }
+    const double delta = query[node.axis] - node.split;
+    const int near = delta < 0 ? node.left : node.right;
+    const int far = delta < 0 ? node.right : node.left;
+    stack[top++] = {far, std::max(plane_d2, delta * delta)};
+    stack[top++] = {near, plane_d2};
+  }
+  if (squared_distance) *squared_distance = best_d2;
+  return best;
+}
+
+template <int D>
+std::vector<int> PointIndex<D>::KNearest(const Point& query, int k) const {
+  std::vector<int> result;
+  if (k <= 0 || nodes_.empty()) return result;
+  std::priority_queue<std::pair<double, int>> heap;  // max-heap of the k best so far
+  auto bound = [&] {
+    return static_cast<int>(heap.size()) < k ? std::numeric_limits<double>::infinity()
+                                             : heap.top().first;
+  };
+  std::pair<int, double> stack[128];
+  int top = 0;
+  stack[top++] = {0, 0.0};
+  while (top > 0) {
+    const auto [id, plane_d2] = stack[--top];
+    if (plane_d2 >= bound()) continue;
+    const Node& node = nodes_[id];
+    if (node.axis < 0) {
+      for (int i = node.begin; i < node.end; ++i) {
+        const int p = order_[i];
+        const double d2 = (points_[p] - query).squaredNorm();
+        if (d2 < bound()) {
+          heap.emplace(d2, p);
+          if (static_cast<int>(heap.size()) > k) heap.pop();
+        }
+      }
+      continue;
+    }
+    const double delta = query[node.axis] - node.split;
+    const int near = delta < 0 ? node.left : node.right;
+    const int far = delta < 0 ? node.right : node.left;
+    stack[top++] = {far, std::max(plane_d2, delta * delta)};
+    stack[top++] = {near, plane_d2};
+  }
+  result.resize(heap.size());
+  for (int i = static_cast<int>(result.size()) - 1; i >= 0; --i) {
+    result[i] = heap.top().second;
+    heap.pop();
+  }
+  return result;
+}
+
+template <int D>
+std::vector<int> PointIndex<D>::WithinRadius(const Point& query, double radius) const {
+  std::vector<int> result;
+  if (nodes_.empty() || !(radius >= 0)) return result;
+  const double r2 = radius * radius;
+  std::pair<int, double> stack[128];
+  int top = 0;
+  stack[top++] = {0, 0.0};
+  while (top > 0) {
+    const auto [id, plane_d2] = stack[--top];
+    if (plane_d2 > r2) continue;
+    const Node& node = nodes_[id];
+    if (node.axis < 0) {
+      for (int i = node.begin; i < node.end; ++i) {
+        const int p = order_[i];
+        if ((points_[p] - query).squaredNorm() <= r2) result.push_back(p);
+      }
+      continue;
+    }
+    const double delta = query[node.axis] - node.split;
+    const int near = delta < 0 ? node.left : node.right;
+    const int far = delta < 0 ? node.right : node.left;
+    stack[top++] = {far, std::max(plane_d2, delta * delta)};
+    stack[top++] = {near, plane_d2};
+  }
+  return result;
+}
+
+template class PointIndex<2>;
+template class PointIndex<3>;
+
+}  // namespace tryon::geometry

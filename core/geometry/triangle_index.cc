@@ -1,0 +1,220 @@
+#include "core/geometry/triangle_index.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <numeric>
+#include <unordered_map>
+#include <utility>
+
+namespace tryon::geometry {
+namespace {
+
+constexpr int kLeafSize = 4;
+
+// Closest point of triangle (a, b, c) to p by Voronoi regions (Ericson, Real-Time Collision
+// Detection, 5.1.5), returning the barycentric weights of the point.
+Eigen::Vector3d ClosestBarycentric(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
+                                   const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
+  const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return {1, 0, 0};
+  const Eigen::Vector3d bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return {0, 1, 0};
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) {
+    const double v = d1 / (d1 - d3);
+    return {1 - v, v, 0};
+  }
+  const Eigen::Vector3d cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return {0, 0, 1};
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) {
+    const double w = d2 / (d2 - d6);
+    return {1 - w, 0, w};
+  }
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
+    const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+    return {0, 1 - w, w};
+  }
+  const double denom = va + vb + vc;
+  if (!(std::abs(denom) > 0)) return {1, 0, 0};  // degenerate triangle: its first corner
+  const double v = vb / denom, w = vc / denom;
+  return {1 - v - w, v, w};
+}
+
+double BoxSquaredDistance(const Eigen::Vector3d& p, const Eigen::Vector3d& lo,
+                          const Eigen::Vector3d& hi) {
+  const Eigen::Vector3d d = (lo - p).cwiseMax(p - hi).cwiseMax(0.0);
+  return d.squaredNorm();
+}
+
+}  // namespace
+
+TriangleIndex::TriangleIndex(const mesh::Positions& positions, const mesh::Triangles& faces)
+    : positions_(positions) {
+  const int nv = static_cast<int>(positions.rows());
+  std::vector<int> kept;
+  kept.reserve(faces.rows());
+  for (int f = 0; f < faces.rows(); ++f) {
+    bool ok = true;
+    for (int k = 0; k < 3; ++k) ok = ok && faces(f, k) >= 0 && faces(f, k) < nv;
+    if (ok) kept.push_back(f);
+  }
+  faces_.resize(static_cast<int>(kept.size()), 3);
+  for (size_t i = 0; i < kept.size(); ++i) faces_.row(i) = faces.row(kept[i]);
+
+  const int nf = num_faces();
+  face_normals_.assign(nf, Eigen::Vector3d::Zero());
+  vertex_pseudo_normals_.assign(nv, Eigen::Vector3d::Zero());
+  edge_pseudo_normals_.assign(3 * nf, Eigen::Vector3d::Zero());
+  std::unordered_map<uint64_t, Eigen::Vector3d> edge_sum;
+  edge_sum.reserve(3 * nf);
+  auto edge_key = [](int a, int b) {
+    return (static_cast<uint64_t>(std::min(a, b)) << 32) | static_cast<uint32_t>(std::max(a, b));
+  };
+  for (int f = 0; f < nf; ++f) {
+    Eigen::Vector3d corner[3];
+    for (int k = 0; k < 3; ++k) corner[k] = positions_.row(faces_(f, k)).transpose();
+    const Eigen::Vector3d n = (corner[1] - corner[0]).cross(corner[2] - corner[0]);
+    const double len = n.norm();
+    if (len > 0) face_normals_[f] = n / len;
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::Vector3d e1 = corner[(k + 1) % 3] - corner[k];
+      const Eigen::Vector3d e2 = corner[(k + 2) % 3] - corner[k];
+      const double denom = e1.norm() * e2.norm();
+      const double angle = denom > 0 ? std::acos(std::clamp(e1.dot(e2) / denom, -1.0, 1.0)) : 0;
+      vertex_pseudo_normals_[faces_(f, k)] += angle * face_normals_[f];
+      edge_sum[edge_key(faces_(f, k), faces_(f, (k + 1) % 3))] += face_normals_[f];
+    }
+  }
+  for (int f = 0; f < nf; ++f)
+    for (int k = 0; k < 3; ++k)
+      edge_pseudo_normals_[3 * f + k] = edge_sum[edge_key(faces_(f, k), faces_(f, (k + 1) % 3))];
+
+  if (nf == 0) return;
+  std::vector<Eigen::Vector3d> centroids(nf);
+  for (int f = 0; f < nf; ++f)
+    centroids[f] =
+        (positions_.row(faces_(f, 0)) + positions_.row(faces_(f, 1)) + positions_.row(faces_(f, 2)))
+            .transpose() /
+        3.0;
+  order_.resize(nf);
+  std::iota(order_.begin(), order_.end(), 0);
+  nodes_.reserve(2 * nf / kLeafSize + 2);
+  Build(0, nf, centroids);
+}
+
+int TriangleIndex::Build(int begin, int end, std::vector<Eigen::Vector3d>& centroids) {
+  const int id = static_cast<int>(nodes_.size());
+  nodes_.push_back(Node{});
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d hi = -lo;
+  Eigen::Vector3d clo = lo, chi = hi;
+  for (int i = begin; i < end; ++i) {
+    const int f = order_[i];
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::Vector3d p = positions_.row(faces_(f, k)).transpose();
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+    clo = clo.cwiseMin(centroids[f]);
+    chi = chi.cwiseMax(centroids[f]);
+  }
+  nodes_[id].lo = lo;
+  nodes_[id].hi = hi;
+  nodes_[id].begin = begin;
+  nodes_[id].end = end;
+  int axis = 0;
+  (chi - clo).maxCoeff(&axis);
+  if (end - begin <= kLeafSize || chi[axis] == clo[axis]) return id;
+  const int mid = begin + (end - begin) / 2;
+  std::nth_element(order_.begin() + begin, order_.begin() + mid, order_.begin() + end,
+                   [&](int a, int b) { return centroids[a][axis] < centroids[b][axis]; });
+  const int left = Build(begin, mid, centroids);
+  const int right = Build(mid, end, centroids);
+  nodes_[id].left = left;
+  nodes_[id].right = right;
+  return id;
+}
+
+TriangleIndex::Hit TriangleIndex::Search(const Eigen::Vector3d& query,
+                                         const std::function<bool(int)>* accept) const {
+  Hit best;
+  best.squared_distance = std::numeric_limits<double>::infinity();
+  if (nodes_.empty()) return best;
+  // Depth-first with the nearer box first; boxes farther than the best hit are skipped.
+  std::pair<int, double> stack[128];
+  int top = 0;
+  stack[top++] = {0, BoxSquaredDistance(query, nodes_[0].lo, nodes_[0].hi)};
+  while (top > 0) {
+    const auto [id, box_d2] = stack[--top];
+    if (box_d2 >= best.squared_distance) continue;
+    const Node& node = nodes_[id];
+    if (node.left < 0) {
+      for (int i = node.begin; i < node.end; ++i) {
+        const int f = order_[i];
+        const Eigen::Vector3d a = positions_.row(faces_(f, 0)).transpose();
+        const Eigen::Vector3d b = positions_.row(faces_(f, 1)).transpose();
+        const Eigen::Vector3d c = positions_.row(faces_(f, 2)).transpose();
+        const Eigen::Vector3d w = ClosestBarycentric(query, a, b, c);
+        const Eigen::Vector3d p = w[0] * a + w[1] * b + w[2] * c;
+        const double d2 = (p - query).squaredNorm();
+        if (d2 < best.squared_distance && (!accept || (*accept)(f))) {
+          best = Hit{f, p, w, d2};
+        }
+      }
+      continue;
+    }
+    const double dl = BoxSquaredDistance(query, nodes_[node.left].lo, nodes_[node.left].hi);
+    const double dr = BoxSquaredDistance(query, nodes_[node.right].lo, nodes_[node.right].hi);
+    if (dl < dr) {
+      stack[top++] = {node.right, dr};
+      stack[top++] = {node.left, dl};
+    } else {
+      stack[top++] = {node.left, dl};
+      stack[top++] = {node.right, dr};
+    }
+  }
+  return best;
+}
+
+TriangleIndex::Hit TriangleIndex::Closest(const Eigen::Vector3d& query) const {
+  return Search(query, nullptr);
+}
+
+TriangleIndex::Hit TriangleIndex::ClosestIf(const Eigen::Vector3d& query,
+                                            const std::function<bool(int)>& accept) const {
+  return Search(query, accept ? &accept : nullptr);
+}
+
+double TriangleIndex::SignedDistance(const Eigen::Vector3d& query, Hit* hit) const {
+  const Hit h = Closest(query);
+  if (hit) *hit = h;
+  if (h.face < 0) return std::numeric_limits<double>::infinity();
+  // The closest feature: a corner when one weight is (nearly) 1, an edge when one is (nearly) 0.
+  constexpr double kEps = 1e-9;
+  Eigen::Vector3d normal = face_normals_[h.face];
+  int zeros = 0, zero_k = -1;
+  for (int k = 0; k < 3; ++k)
+    if (h.barycentric[k] <= kEps) {
+      ++zeros;
+      zero_k = k;
+    }
+  if (zeros >= 2) {
+    int corner = 0;
+    h.barycentric.maxCoeff(&corner);
+    normal = vertex_pseudo_normals_[faces_(h.face, corner)];
+  } else if (zeros == 1) {
+    // The edge opposite corner zero_k runs from corner (zero_k + 1) to (zero_k + 2).
+    normal = edge_pseudo_normals_[3 * h.face + (zero_k + 1) % 3];
+  }
+  const double distance = std::sqrt(h.squared_distance);
+  return (query - h.point).dot(normal) < 0 ? -distance : distance;
+}
+
+}  // namespace tryon::geometry
