@@ -340,7 +340,8 @@ absl::StatusOr<BodySegmentation> SegmentBodyByMorse(const mesh::TriMesh& body,
     int alias = -1;
     bool closed = false;
     double close_level = 0;
-    int closed_with = -1;  // the other label of the closing merge
+    int closed_with = -1;    // the other label of the closing merge
+    double persistence = 0;  // birth - close level of the closing merge
   };
   std::vector<Label> labels;
   std::vector<int> parent(n, -1), root_label(n, -1), vertex_label(n, -1);
@@ -371,6 +372,8 @@ absl::StatusOr<BodySegmentation> SegmentBodyByMorse(const mesh::TriMesh& body,
         const int a = root_label[r], b = root_label[survivor];
         labels[a].closed = labels[b].closed = true;
         labels[a].close_level = labels[b].close_level = morse[v];
+        labels[a].persistence = birth[r] - morse[v];
+        labels[b].persistence = birth[survivor] - morse[v];
         labels[a].closed_with = b;
         labels[b].closed_with = a;
         root_label[survivor] = static_cast<int>(labels.size());
@@ -389,9 +392,15 @@ absl::StatusOr<BodySegmentation> SegmentBodyByMorse(const mesh::TriMesh& body,
     if (labels[l].leaf && labels[l].closed) limbs.push_back(l);
   }
   if (limbs.size() != 4) {
+    std::string found;
+    for (int l : limbs) {
+      absl::StrAppend(&found, found.empty() ? "" : ", ", "ending at level ", labels[l].close_level,
+                      " after ", labels[l].persistence);
+    }
     return Invalid(body, absl::StrCat("the Morse sweep found ", limbs.size(),
                                       " limbs instead of 4 (arms touching the body or not a "
-                                      "human shape?)"));
+                                      "human shape?): ",
+                                      found));
   }
   auto resolve = [&](int l) {
     while (labels[l].alias >= 0) l = labels[l].alias;

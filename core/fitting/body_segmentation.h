@@ -73,7 +73,12 @@ absl::StatusOr<BodySegmentation> SegmentBodyBySkinWeights(const mesh::TriMesh& b
                                                           const SkeletonPartBones& bones = {});
 
 struct HeatGeodesicOptions {
-  double time_factor = 1.0;  // t = time_factor * h^2, h the mean edge length (Crane et al. 2013)
+  // t = time_factor * h^2, h the mean edge length. Crane et al. 2013 take factor 1 for accuracy,
+  // but then the heat decays like exp(-d / h) and falls under round-off some 40 edges from the
+  // source: MakeHuman's toes are ~200 edges from the head top, and with factor 1 its legs came out
+  // 40% too short. Factor 100 (decay exp(-d / 10 h)) keeps the whole body representable; it
+  // smooths the distance only near the source (sphere test: mean error 0.3% of the half circle).
+  double time_factor = 100.0;
 };
 
 // Geodesic distance from `source` to every vertex by the heat method (cotangent Laplacian, lumped
@@ -88,8 +93,9 @@ struct MorseSegmentationOptions {
   Eigen::Vector3d front = Eigen::Vector3d::UnitZ();
   int head_top = -1;  // -1: the vertex highest along `up`
   // A branch of the level-set sweep is a limb when it lives longer than this fraction of the
-  // largest geodesic distance (fingers, toes, heels and the nose live shorter).
-  double persistence = 0.08;
+  // largest geodesic distance (fingers, toes, heels, the nose and breasts live shorter: a
+  // female macro body's breast branch lives 0.08; legs and arms live 0.24 and 0.4).
+  double persistence = 0.15;
   int perimeter_levels = 120;  // iso-contours sampled between head top and armpits for I_neck
   HeatGeodesicOptions heat;
 };

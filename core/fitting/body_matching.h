@@ -1,0 +1,64 @@
+#pragma once
+// Body matching: where each vertex of the reference body H_R lands on the target body H_T.
+//
+// - Shared topology (same vertex count and identical faces: bodies morphed or posed from one
+//   template): the direct vertex correspondence.
+// - Otherwise, per body part (body_segmentation.h), a cylindrical parameterisation in the spirit
+//   of Lee et al. 2013 section 5.4 and CAD'17's (length along bone, angle): each part's axis is the
+//   polyline through the centroids of `axis_samples` bands of the Morse function (geodesic
+//   distance from the head top), its reference direction the torso's front turned by the
+//   smallest rotation taking the torso's up onto the local axis (no twist, the paper's rule).
+//   A vertex has (l, phi, rho): l the arc length of its band position along the axis (design-
+//   preserving: l / axis length), phi its angle about the axis, rho its distance. A reference
+//   vertex's image is the target point at the same (l, phi) with rho interpolated from the
+//   `neighbours` nearest target vertices in (l, R cos phi, R sin phi) (R the reference part's mean
+//   radius, so angle and length weigh alike: CAD'17's l_a = a C / 360), then snapped to the closest
+//   point of the target surface. This replaces the paper's torso alignment (E = w1 EC + w2 ES and
+//   Algorithm 1) by the same parameterisation for the torso: see the limits in the report.
+// Both bodies in the same units (millimetres for the fitting job).
+
+#include <cstdint>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "core/fitting/body_segmentation.h"
+#include "core/jobs/cancel_token.h"
+#include "core/mesh/tri_mesh.h"
+
+namespace tryon::fitting {
+
+enum class MatchMode {
+  kSizePreserving,    // l in body units from the part's start: a sleeve keeps its length
+  kDesignPreserving,  // l as a fraction of the part's length: a sleeve ends where it ended
+};
+
+struct BodyMatchingOptions {
+  MatchMode mode = MatchMode::kSizePreserving;
+  int axis_samples = 12;             // bands per part along its axis
+  int neighbours = 4;                // target vertices interpolated per reference vertex
+  bool force_parameterised = false;  // use the parameterisation even for shared topology (tests)
+  Eigen::Vector3d front = Eigen::Vector3d::UnitZ();  // the torso's front, both bodies
+  // A reference vertex whose nearest target parameter lies farther than this many mean target
+  // edge lengths (or past the end of the target part) is not trusted.
+  double trust_distance = 4.0;
+};
+
+struct BodyMatch {
+  mesh::Positions image;         // per reference vertex, its point on the target body
+  std::vector<uint8_t> trusted;  // per reference vertex
+  bool shared_topology = false;
+};
+
+// True when the two meshes have the same vertex count and identical face lists.
+bool SharesTopology(const mesh::TriMesh& a, const mesh::TriMesh& b);
+
+// INVALID_ARGUMENT naming the body when a segmentation does not fit its body, a part is missing
+// on one body, or the bodies' heights differ by more than 3x (units mixed up).
+absl::StatusOr<BodyMatch> MatchBodies(const mesh::TriMesh& reference,
+                                      const BodySegmentation& reference_segmentation,
+                                      const mesh::TriMesh& target,
+                                      const BodySegmentation& target_segmentation,
+                                      const BodyMatchingOptions& options = {},
+                                      const jobs::CancelToken& cancel = jobs::NeverCancelled());
+
+}  // namespace tryon::fitting

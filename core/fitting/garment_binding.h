@@ -1,0 +1,74 @@
+#pragma once
+// Garment binding and transfer (Lee et al. 2013 sections 4 and 5.3).
+//
+// Binding: each garment vertex goes to its closest body triangle whose normal agrees with the
+// garment's (n_C . n_f > 0; the paper's check, so a sleeve's inner side does not bind to the
+// torso it faces). It is stored as the barycentric point on that triangle plus the offset from
+// that point expressed in the triangle's own frame (first edge, normal x first edge, normal), so
+// the offset turns and keeps its length when the triangle moves. Garment segment: the body part of
+// the bound triangle's nearest corner. A vertex whose plain closest triangle faces away gets its
+// segment by flood fill from its neighbours (the paper's rule) and is then bound to the closest
+// agreeing triangle of that segment.
+//
+// Transfer: the bound point is carried through the body match (body_matching.h) corner by corner,
+// the offset through the image triangle's frame; each vertex keeps its offset length (size-
+// preserving). A vertex is valid when the normal check passed, its triangle lies within one body
+// segment and the match trusted all three corners; part 2 of fitting smooths the others.
+
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "absl/status/statusor.h"
+#include "core/fitting/body_matching.h"
+#include "core/fitting/body_segmentation.h"
+#include "core/fitting/transferred_garment.h"
+#include "core/jobs/cancel_token.h"
+#include "core/mesh/tri_mesh.h"
+
+namespace tryon::fitting {
+
+struct GarmentBinding {
+  std::vector<int> face;                     // per garment vertex, a body face
+  std::vector<Eigen::Vector3d> barycentric;  // weights of the face's corners
+  std::vector<Eigen::Vector3d> offset;       // in the face's frame (edge, normal x edge, normal)
+  std::vector<uint8_t> segment;              // per garment vertex, a BodyPart
+  std::vector<uint8_t> valid;
+  int normal_check_failures = 0;
+  int border_vertices = 0;
+};
+
+struct BindingOptions {
+  // Garment normals from its faces; their orientation is checked against the body (most of a
+  // garment faces away from the skin) and flipped when the garment is inside out.
+  bool orient_garment_normals = true;
+};
+
+// INVALID_ARGUMENT naming the mesh for an empty or malformed garment or body, or a segmentation of
+// another size.
+absl::StatusOr<GarmentBinding> BindGarment(
+    const mesh::TriMesh& garment, const mesh::TriMesh& body, const BodySegmentation& segmentation,
+    const BindingOptions& options = {}, const jobs::CancelToken& cancel = jobs::NeverCancelled());
+
+// Positions of the bound garment on a body with the same faces whose vertices are now at
+// `body_positions` (a deformed copy, or a BodyMatch image). INVALID_ARGUMENT on a size mismatch.
+absl::StatusOr<mesh::Positions> ApplyBinding(const GarmentBinding& binding,
+                                             const mesh::Triangles& body_faces,
+                                             const mesh::Positions& body_positions);
+
+struct TransferOptions {
+  BindingOptions binding;
+  BodyMatchingOptions matching;
+};
+
+// The whole of part 1: binding on the reference, body matching, transfer. The segmentations are
+// the caller's (SegmentBodyBySkinWeights or SegmentBodyByMorse). Both bodies must be in
+// millimetres (DetectBodyUnits; INVALID_ARGUMENT otherwise, naming the body).
+absl::StatusOr<TransferredGarment> TransferGarment(
+    const mesh::TriMesh& garment, const mesh::TriMesh& reference,
+    const BodySegmentation& reference_segmentation, const mesh::TriMesh& target,
+    const BodySegmentation& target_segmentation, const TransferOptions& options = {},
+    const jobs::CancelToken& cancel = jobs::NeverCancelled());
+
+}  // namespace tryon::fitting
