@@ -6,6 +6,7 @@
 #include "absl/strings/str_cat.h"
 #include "core/geometry/point_index.h"
 #include "core/geometry/triangle_index.h"
+#include "core/geometry/vertex_adjacency.h"
 #include "core/status_macros.h"
 #include "core/util/parallel_for.h"
 
@@ -188,6 +189,71 @@ absl::StatusOr<Eigen::VectorXd> MorseOf(const mesh::TriMesh& body, const BodySeg
   return HeatGeodesicDistance(body, top, {}, cancel);
 }
 
+// See BodyMatchingOptions::border_rings and smoothing_iterations.
+void SmoothDisplacements(const mesh::TriMesh& reference, const BodySegmentation& reference_seg,
+                         const mesh::TriMesh& target, const BodySegmentation& target_seg,
+                         const geometry::TriangleIndex& target_surface,
+                         const BodyMatchingOptions& options, BodyMatch& match) {
+  const int n = reference.num_vertices();
+  const geometry::VertexAdjacency adjacency = geometry::BuildVertexAdjacency(n, reference.faces);
+  std::vector<int> ring(n, -1);
+  std::vector<int> frontier;
+  for (int v = 0; v < n; ++v) {
+    for (int i = adjacency.offsets[v]; i < adjacency.offsets[v + 1]; ++i) {
+      if (reference_seg.vertex_part[adjacency.neighbors[i]] != reference_seg.vertex_part[v]) {
+        ring[v] = 0;
+        frontier.push_back(v);
+        break;
+      }
+    }
+  }
+  for (int r = 1; r < options.border_rings; ++r) {
+    std::vector<int> next;
+    for (int v : frontier) {
+      for (int i = adjacency.offsets[v]; i < adjacency.offsets[v + 1]; ++i) {
+        const int w = adjacency.neighbors[i];
+        if (ring[w] < 0) {
+          ring[w] = r;
+          next.push_back(w);
+        }
+      }
+    }
+    frontier = std::move(next);
+  }
+  mesh::Positions t = match.image - reference.positions;
+  mesh::Positions next = t;
+  auto sweep = [&](bool border_only, double weight) {
+    for (int v = 0; v < n; ++v) {
+      const int degree = adjacency.degree(v);
+      // Open-border vertices keep theirs: their one-sided mean would drag them inwards.
+      if (degree == 0 || adjacency.on_boundary[v] || (border_only && ring[v] < 0)) continue;
+      Eigen::RowVector3d mean = Eigen::RowVector3d::Zero();
+      for (int i = adjacency.offsets[v]; i < adjacency.offsets[v + 1]; ++i) {
+        mean += t.row(adjacency.neighbors[i]);
+      }
+      next.row(v) = (1 - weight) * t.row(v) + weight * mean / degree;
+    }
+    std::swap(t, next);
+    next = t;
+  };
+  for (int k = 0; k < options.border_iterations; ++k) sweep(true, 1.0);
+  for (int k = 0; k < options.smoothing_iterations; ++k) sweep(false, 0.5);
+  const bool smoothed_all = options.smoothing_iterations > 0;
+  util::ParallelFor(n, 2, [&](int v) {
+    if (!smoothed_all && ring[v] < 0) return;
+    const Eigen::Vector3d guess = (reference.positions.row(v) + t.row(v)).transpose();
+    const uint8_t part = reference_seg.vertex_part[v];
+    // Snap onto the faces of the vertex's part or its neighbours across the border.
+    const geometry::TriangleIndex::Hit hit = target_surface.ClosestIf(guess, [&](int f) {
+      for (int k = 0; k < 3; ++k) {
+        if (target_seg.vertex_part[target.faces(f, k)] == part || ring[v] >= 0) return true;
+      }
+      return false;
+    });
+    match.image.row(v) = (hit.face >= 0 ? hit.point : guess).transpose();
+  });
+}
+
 }  // namespace
 
 bool SharesTopology(const mesh::TriMesh& a, const mesh::TriMesh& b) {
@@ -298,6 +364,9 @@ absl::StatusOr<BodyMatch> MatchBodies(const mesh::TriMesh& reference,
           inside && nearest <= trust && (hit.face < 0 || std::sqrt(hit.squared_distance) <= trust);
     });
   }
+  RETURN_IF_ERROR(cancel.Check());
+  SmoothDisplacements(reference, reference_segmentation, target, target_segmentation,
+                      target_surface, options, out);
   return out;
 }
 

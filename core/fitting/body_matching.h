@@ -41,6 +41,15 @@ struct BodyMatchingOptions {
   // A reference vertex whose nearest target parameter lies farther than this many mean target
   // edge lengths (or past the end of the target part) is not trusted.
   double trust_distance = 4.0;
+  // The parts are matched independently, so the map jumps at part borders; the displacement
+  // (image - position) of the vertices within `border_rings` rings of a border is then replaced by
+  // the harmonic blend of its surroundings (`border_iterations` Jacobi sweeps, everything else
+  // fixed: the paper's linear interpolation at borders) and re-snapped to the target surface.
+  // Then `smoothing_iterations` sweeps of weight 0.5 over all displacements (the paper's
+  // smoothness term E_S) remove the nearest-neighbour jitter.
+  int border_rings = 3;
+  int border_iterations = 30;
+  int smoothing_iterations = 50;
 };
 
 struct BodyMatch {

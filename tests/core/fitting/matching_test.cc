@@ -50,33 +50,37 @@ TEST(BodyMatchingTest, CylindricalCoordinatesAcrossTopologies) {
   const mesh::TriMesh ref = Tube(24, 16, 50, length_ref);
   const mesh::TriMesh target = Tube(40, 50, radius_target, length_target);
   ASSERT_FALSE(SharesTopology(ref, target));
-  for (MatchMode mode : {MatchMode::kSizePreserving, MatchMode::kDesignPreserving}) {
-    BodyMatchingOptions options;
-    options.mode = mode;
-    const auto match =
-        MatchBodies(ref, LimbSegmentation(ref), target, LimbSegmentation(target), options);
-    ASSERT_TRUE(match.ok()) << match.status();
-    EXPECT_FALSE(match->shared_topology);
-    double worst = 0;
-    int trusted = 0;
-    for (int v = 0; v < ref.num_vertices(); ++v) {
-      const Eigen::Vector3d p = ref.positions.row(v);
-      const double y = p.y() - 100.0;
-      const double expected_y =
-          100.0 + (mode == MatchMode::kSizePreserving ? y : y * length_target / length_ref);
-      const Eigen::Vector3d radial = Eigen::Vector3d(p.x(), 0, p.z()).normalized();
-      const Eigen::Vector3d expected = radius_target * radial + Eigen::Vector3d(0, expected_y, 0);
-      worst = std::max(worst, (match->image.row(v).transpose() - expected).norm());
-      trusted += match->trusted[v];
+  for (const int sweeps : {0, 50})
+    for (MatchMode mode : {MatchMode::kSizePreserving, MatchMode::kDesignPreserving}) {
+      BodyMatchingOptions options;
+      options.mode = mode;
+      options.smoothing_iterations = sweeps;
+      const auto match =
+          MatchBodies(ref, LimbSegmentation(ref), target, LimbSegmentation(target), options);
+      ASSERT_TRUE(match.ok()) << match.status();
+      EXPECT_FALSE(match->shared_topology);
+      double worst = 0;
+      int trusted = 0;
+      for (int v = 0; v < ref.num_vertices(); ++v) {
+        const Eigen::Vector3d p = ref.positions.row(v);
+        const double y = p.y() - 100.0;
+        const double expected_y =
+            100.0 + (mode == MatchMode::kSizePreserving ? y : y * length_target / length_ref);
+        const Eigen::Vector3d radial = Eigen::Vector3d(p.x(), 0, p.z()).normalized();
+        const Eigen::Vector3d expected = radius_target * radial + Eigen::Vector3d(0, expected_y, 0);
+        worst = std::max(worst, (match->image.row(v).transpose() - expected).norm());
+        trusted += match->trusted[v];
+      }
+      std::cout << (mode == MatchMode::kSizePreserving ? "size" : "design") << "-preserving, "
+                << sweeps << " sweeps, tube match: max error " << worst << " mm, trusted "
+                << trusted << " / " << ref.num_vertices() << "\n";
+      // The target is a 40-gon: its chord sags radius (1 - cos(pi / 40)) = 0.18 mm below the
+      // circle, and snapping to it moves a point by up to that; 0.5 mm leaves room for rounding.
+      // Smoothing the displacements (radial, so not harmonic on the tube) and snapping back costs
+      // up to 0.7 mm more (measured).
+      EXPECT_LT(worst, sweeps == 0 ? 0.5 : 1.0);
+      EXPECT_EQ(trusted, ref.num_vertices());
     }
-    std::cout << (mode == MatchMode::kSizePreserving ? "size" : "design")
-              << "-preserving tube match: max error " << worst << " mm, trusted " << trusted
-              << " / " << ref.num_vertices() << "\n";
-    // The target is a 40-gon: its chord sags radius (1 - cos(pi / 40)) = 0.18 mm below the
-    // circle, and snapping to it moves a point by up to that; 0.5 mm leaves room for rounding.
-    EXPECT_LT(worst, 0.5);
-    EXPECT_EQ(trusted, ref.num_vertices());
-  }
 }
 
 TEST(BodyMatchingTest, RejectsMixedUnitsAndMissingParts) {
@@ -140,7 +144,17 @@ TEST(BodyMatchingTest, ParameterisedMatchAgainstTheTrueCorrespondenceOnMakeHuman
       std::cout << ", " << BodyPartName(static_cast<BodyPart>(p)) << " " << sum[p] / count[p];
     }
     std::cout << "; trusted " << trusted << " / " << target.num_vertices() << "\n";
-    EXPECT_LT(all / target.num_vertices(), 60.0);
+    // Measured (12 bands, 50 smoothing sweeps): design-preserving mean 12.3 mm (arms 3.9, legs
+    // 9.8, torso 20), size-preserving 17.7 mm (legs 27.6: the female legs are shorter and the
+    // size-preserving map keeps lengths, so it departs from the correspondence by design). The
+    // bound is a third above, and far below the ~60 mm a segment or left/right mix-up gives.
+    const bool design = mode == MatchMode::kDesignPreserving;
+    EXPECT_LT(all / target.num_vertices(), design ? 16.0 : 23.0);
+    if (design) {
+      EXPECT_LT(
+          sum[static_cast<int>(BodyPart::kLeftArm)] / count[static_cast<int>(BodyPart::kLeftArm)],
+          6.0);
+    }
   }
 }
 
