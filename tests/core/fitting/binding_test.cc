@@ -72,6 +72,26 @@ TEST(GarmentBindingTest, NormalCheckSkipsTheTriangleFacingAway) {
   }
 }
 
+TEST(GarmentTransferTest, RejectsBodiesInMetres) {
+  mesh::TriMesh body = geometry::MakeTube(12, 8, 150, 1700);  // mm
+  body.name = "tube_mm";
+  mesh::TriMesh metres = body;
+  metres.positions /= 1000.0;
+  metres.name = "tube_m";
+  BodySegmentation seg;
+  seg.vertex_part.assign(body.num_vertices(), static_cast<uint8_t>(BodyPart::kTorso));
+  mesh::TriMesh garment = geometry::MakeGrid(2, 2, 50, 50);
+  garment.positions.rowwise() += Eigen::RowVector3d(-25, 800, 170);
+  const auto out = TransferGarment(garment, body, seg, metres, seg);
+  ASSERT_FALSE(out.ok());
+  EXPECT_EQ(out.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(out.status().message(), ::testing::HasSubstr("tube_m"));
+  EXPECT_THAT(out.status().message(), ::testing::HasSubstr("metres"));
+  const auto same = TransferGarment(garment, body, seg, body, seg);
+  ASSERT_TRUE(same.ok()) << same.status();
+  EXPECT_LT((same->positions - garment.positions).cwiseAbs().maxCoeff(), 1e-9);
+}
+
 // ---- Real data: MakeHuman suits, reference answer = the .mhclo refit on the target body ----
 
 struct FullBase {
