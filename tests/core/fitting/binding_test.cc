@@ -12,6 +12,7 @@
 #include "core/body/morph_target.h"
 #include "core/fitting/garment_binding.h"
 #include "core/geometry/primitives.h"
+#include "core/geometry/triangle_index.h"
 #include "core/mesh/obj_io.h"
 #include "tests/shared_data_fixtures.h"
 #include "tests/test_data.h"
@@ -296,6 +297,49 @@ TEST_F(MakeHumanTransferTest, WalkPoseByLinearBlendSkinning) {
 TEST_F(MakeHumanTransferTest, FemaleMacroThroughTheParameterisedMatch) {
   Check("female_casualsuit01", Morphed("macrodetails/caucasian-female-young.target", 1.0), "female",
         35.0, 150.0, 150.0, /*parameterised=*/true);
+}
+
+// Other topology, other pose, other units: the female suit from the MakeHuman base (A-pose, mm)
+// onto the SMPL template (T-pose, stored in metres and scaled by 1000 here: the fitting takes mm).
+// No reference answer exists, so we check the garment lands on the body: its distance to the SMPL
+// skin should stay on the scale of its clearance on the reference (mean 5.4 mm).
+TEST_F(MakeHumanTransferTest, OntoTheSmplTemplateOfOtherTopologyAndPose) {
+  TRYON_REQUIRE_DATA("garments/pattern_generator/bodies/f_smpl_template.obj");
+  auto smpl =
+      mesh::ReadObj(testing::DataPath("garments/pattern_generator/bodies/f_smpl_template.obj"));
+  ASSERT_TRUE(smpl.ok()) << smpl.status();
+  smpl->positions *= 1000.0;  // metres -> mm
+  smpl->name = "smpl_mm";
+  const auto garment = body::ReadMhcloGarment(
+      testing::DataPath("makehuman/clothes/female_casualsuit01/female_casualsuit01.mhclo"));
+  ASSERT_TRUE(garment.ok());
+  mesh::TriMesh on_base = garment->mesh;
+  on_base.positions = *body::RefitMhclo(garment->binding, base_->mm);
+  const auto ref_seg = SegmentBodyByMorse(reference_);
+  const auto smpl_seg = SegmentBodyByMorse(*smpl);
+  ASSERT_TRUE(ref_seg.ok()) << ref_seg.status();
+  ASSERT_TRUE(smpl_seg.ok()) << smpl_seg.status();
+  const auto got = TransferGarment(on_base, reference_, *ref_seg, *smpl, *smpl_seg);
+  ASSERT_TRUE(got.ok()) << got.status();
+  EXPECT_FALSE(got->stats.shared_topology);
+  const geometry::TriangleIndex skin(smpl->positions, smpl->faces);
+  double sum = 0;
+  int inside = 0, far = 0;
+  for (int v = 0; v < got->positions.rows(); ++v) {
+    const double d = skin.SignedDistance(got->positions.row(v).transpose());
+    sum += std::abs(d);
+    inside += d < 0;
+    far += std::abs(d) > 50.0;
+  }
+  const int n = static_cast<int>(got->positions.rows());
+  std::cout << "suit -> SMPL: mean |distance to skin| " << sum / n << " mm, inside " << inside
+            << ", farther than 50 mm " << far << ", valid " << got->stats.num_valid << " / " << n
+            << "; match " << got->stats.seconds_matching * 1e3 << " ms\n";
+  // Measured: mean 5.2 mm, none farther than 50 mm, 29% inside (skin-tight suit; part 2 pushes
+  // those out). A wrong limb or a left/right swap puts hundreds of vertices decimetres off; the
+  // bounds allow twice the reference clearance on average and 1% strays.
+  EXPECT_LT(sum / n, 11.0);
+  EXPECT_LT(far, 0.01 * n);
 }
 
 }  // namespace
