@@ -160,7 +160,10 @@ absl::StatusOr<Eigen::VectorXd> HeatGeodesicDistance(const mesh::TriMesh& mesh, 
   laplacian.setFromTriplets(triplets.begin(), triplets.end());
   Eigen::SparseMatrix<double> heat = laplacian * t;
   for (int v = 0; v < n; ++v) heat.coeffRef(v, v) += std::max(mass[v], 1e-12 * h * h);
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(heat);
+  // The heat and Poisson matrices share one sparsity pattern: analyse once, factor twice.
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver;
+  solver.analyzePattern(heat);
+  solver.factorize(heat);
   if (solver.info() != Eigen::Success) return Invalid(mesh, "heat system did not factor");
   Eigen::VectorXd delta = Eigen::VectorXd::Zero(n);
   delta[local[source]] = 1.0;
@@ -192,10 +195,9 @@ absl::StatusOr<Eigen::VectorXd> HeatGeodesicDistance(const mesh::TriMesh& mesh, 
   }
   Eigen::SparseMatrix<double> poisson = laplacian;
   poisson.coeffRef(local[source], local[source]) += 1.0;  // pins the free constant
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> poisson_solver(poisson);
-  if (poisson_solver.info() != Eigen::Success)
-    return Invalid(mesh, "Poisson system did not factor");
-  Eigen::VectorXd phi = poisson_solver.solve(-divergence);
+  solver.factorize(poisson);
+  if (solver.info() != Eigen::Success) return Invalid(mesh, "Poisson system did not factor");
+  Eigen::VectorXd phi = solver.solve(-divergence);
   phi.array() -= phi[local[source]];
   if (phi.sum() < 0) phi = -phi;
   if (!phi.allFinite()) return Invalid(mesh, "geodesic distance is not finite");
