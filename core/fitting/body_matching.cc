@@ -351,17 +351,21 @@ absl::StatusOr<BodyMatch> MatchBodies(const mesh::TriMesh& reference,
       }
       rho /= weight_sum;
       const Eigen::Vector3d guess = FromCylindrical(axis_target, axis_target.d_min + l, c.phi, rho);
+      const int v = ref_verts[i];
+      const bool inside = !size || c.l <= length_target;
+      out.trusted[v] = inside && nearest <= trust;
+      out.image.row(v) = guess.transpose();
+      // With smoothing on, SmoothDisplacements snaps every vertex once at the end.
+      if (options.smoothing_iterations > 0) return;
       const geometry::TriangleIndex::Hit hit = target_surface.ClosestIf(guess, [&](int f) {
         for (int k = 0; k < 3; ++k) {
           if (target_segmentation.vertex_part[target.faces(f, k)] == part) return true;
         }
         return false;
       });
-      const int v = ref_verts[i];
-      out.image.row(v) = (hit.face >= 0 ? hit.point : guess).transpose();
-      const bool inside = !size || c.l <= length_target;
-      out.trusted[v] =
-          inside && nearest <= trust && (hit.face < 0 || std::sqrt(hit.squared_distance) <= trust);
+      if (hit.face < 0) return;
+      out.image.row(v) = hit.point.transpose();
+      if (std::sqrt(hit.squared_distance) > trust) out.trusted[v] = 0;
     });
   }
   RETURN_IF_ERROR(cancel.Check());

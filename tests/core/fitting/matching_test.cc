@@ -144,8 +144,8 @@ TEST(BodyMatchingTest, ParameterisedMatchAgainstTheTrueCorrespondenceOnMakeHuman
       std::cout << ", " << BodyPartName(static_cast<BodyPart>(p)) << " " << sum[p] / count[p];
     }
     std::cout << "; trusted " << trusted << " / " << target.num_vertices() << "\n";
-    // Measured (12 bands, 50 smoothing sweeps): design-preserving mean 12.3 mm (arms 3.9, legs
-    // 9.8, torso 20), size-preserving 17.7 mm (legs 27.6: the female legs are shorter and the
+    // Measured (12 bands, 50 smoothing sweeps): design-preserving mean 12.5 mm (arms 4.2, legs
+    // 9.7, torso 20), size-preserving 18.2 mm (legs 28.3: the female legs are shorter and the
     // size-preserving map keeps lengths, so it departs from the correspondence by design). The
     // bound is a third above, and far below the ~60 mm a segment or left/right mix-up gives.
     const bool design = mode == MatchMode::kDesignPreserving;
