@@ -89,12 +89,15 @@ TriangleIndex::TriangleIndex(const mesh::Positions& positions, const mesh::Trian
       const double denom = e1.norm() * e2.norm();
       const double angle = denom > 0 ? std::acos(std::clamp(e1.dot(e2) / denom, -1.0, 1.0)) : 0;
       vertex_pseudo_normals_[faces_(f, k)] += angle * face_normals_[f];
-      edge_sum[edge_key(faces_(f, k), faces_(f, (k + 1) % 3))] += face_normals_[f];
+      // try_emplace: Eigen's default constructor leaves a vector uninitialised.
+      auto [it, inserted] = edge_sum.try_emplace(edge_key(faces_(f, k), faces_(f, (k + 1) % 3)),
+                                                 Eigen::Vector3d::Zero());
+      it->second += face_normals_[f];
     }
   }
   for (int f = 0; f < nf; ++f)
     for (int k = 0; k < 3; ++k)
-      edge_pseudo_normals_[3 * f + k] = edge_sum[edge_key(faces_(f, k), faces_(f, (k + 1) % 3))];
+      edge_pseudo_normals_[3 * f + k] = edge_sum.at(edge_key(faces_(f, k), faces_(f, (k + 1) % 3)));
 
   if (nf == 0) return;
   std::vector<Eigen::Vector3d> centroids(nf);
