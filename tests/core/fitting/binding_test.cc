@@ -296,7 +296,7 @@ TEST_F(MakeHumanTransferTest, WalkPoseByLinearBlendSkinning) {
 // the weak point (matching_test measures the body match itself). Measured mean 19.4 mm, max 49.6.
 TEST_F(MakeHumanTransferTest, FemaleMacroThroughTheParameterisedMatch) {
   Check("female_casualsuit01", Morphed("macrodetails/caucasian-female-young.target", 1.0), "female",
-        35.0, 150.0, 150.0, /*parameterised=*/true);
+        25.0, 70.0, 70.0, /*parameterised=*/true);
 }
 
 // Other topology, other pose, other units: the female suit from the MakeHuman base (A-pose, mm)
