@@ -19,7 +19,7 @@ struct TransferStats {
   double mean_offset = 0;         // mean |garment - bound body point| on the reference (body units)
   double max_offset = 0;
   // Wall-clock seconds per stage.
-  double seconds_segmentation = 0;
+  double seconds_segmentation = 0;  // left 0 by TransferGarment: the caller segments the bodies
   double seconds_binding = 0;
   double seconds_matching = 0;
   double seconds_transfer = 0;
