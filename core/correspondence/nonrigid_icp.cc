@@ -258,6 +258,15 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
   if (absl::Status s = CheckMesh(source_reference, "source"); !s.ok()) return s;
   if (absl::Status s = CheckMesh(target, "target"); !s.ok()) return s;
   if (absl::Status s = CheckOptions(options); !s.ok()) return s;
+  if (!options.source_vertex_groups.empty() &&
+      (static_cast<int>(options.source_vertex_groups.size()) != source_reference.num_vertices() ||
+       static_cast<int>(options.target_face_groups.size()) != target.num_faces())) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("non-rigid ICP: ", options.source_vertex_groups.size(),
+                     " source vertex groups and ", options.target_face_groups.size(),
+                     " target face groups for ", source_reference.num_vertices(),
+                     " source vertices and ", target.num_faces(), " target faces"));
+  }
   if (absl::Status s = CheckMarkers(source_reference, target, markers); !s.ok()) return s;
 
   const mesh::Positions& ref = source_reference.positions;
@@ -536,6 +545,8 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
 
   // Closest valid points.
   const geometry::TriangleIndex target_index(target.positions, target.faces);
+  const bool use_groups =
+      !options.source_vertex_groups.empty() && !options.target_face_groups.empty();
   const double cos_limit = std::cos(options.max_normal_angle_degrees * M_PI / 180.0);
   const double max_sq =
       options.max_distance > 0.0 ? options.max_distance * options.max_distance : HUGE_VAL;
@@ -551,8 +562,14 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
       valid[v] = 0;
       if (!(length > 0.0)) return;
       n /= length;
-      const geometry::TriangleIndex::Hit hit = target_index.ClosestIf(
-          q, [&](int face) { return target_index.face_normal(face).dot(n) > cos_limit; });
+      const int group = use_groups ? options.source_vertex_groups[v] : -1;
+      const geometry::TriangleIndex::Hit hit = target_index.ClosestIf(q, [&](int face) {
+        if (group >= 0 && options.target_face_groups[face] >= 0 &&
+            options.target_face_groups[face] != group) {
+          return false;
+        }
+        return target_index.face_normal(face).dot(n) > cos_limit;
+      });
       if (hit.face < 0 || !(hit.squared_distance <= max_sq)) return;
       closest.row(v) = hit.point.transpose();
       valid[v] = 1;

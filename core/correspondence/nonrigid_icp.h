@@ -97,6 +97,12 @@ struct NonRigidIcpOptions {
   // A target triangle is valid for a vertex when the angle between the triangle's normal and the
   // vertex's current (area-weighted) normal is below this.
   double max_normal_angle_degrees = 90.0;
+  // Optional semantic groups (e.g. sewing-pattern panels): when both are given, a source vertex
+  // of group g >= 0 takes closest points only on target faces of group g, so a sleeve cannot
+  // slide onto the back it touches at the armpit. Group -1 (on either side) matches anything.
+  // Sizes: one per source vertex and one per target face; empty = no groups.
+  std::vector<int> source_vertex_groups;
+  std::vector<int> target_face_groups;
 };
 
 struct NonRigidIcpResult {

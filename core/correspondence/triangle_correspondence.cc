@@ -60,13 +60,19 @@ FaceFrames ComputeFrames(const mesh::TriMesh& m) {
 // For every face of `from`, the compatible faces of `to` (nearest only, or all within reach).
 std::vector<std::vector<int>> Match(const FaceFrames& from, const FaceFrames& to,
                                     const geometry::PointIndex3& to_index, double distance,
-                                    double cos_limit, bool all) {
+                                    double cos_limit, bool all, const std::vector<int>& from_groups,
+                                    const std::vector<int>& to_groups) {
+  const bool grouped = !from_groups.empty() && !to_groups.empty();
   const int n = static_cast<int>(from.centroids.rows());
   std::vector<std::vector<int>> matches(n);
   util::ParallelFor(n, kMaxThreads, [&](int f) {
     const Eigen::Vector3d c = from.centroids.row(f).transpose();
     const Eigen::Vector3d normal = from.normals.row(f).transpose();
-    auto compatible = [&](int g) { return to.normals.row(g).dot(normal) > cos_limit; };
+    const int group = grouped ? from_groups[f] : -1;
+    auto compatible = [&](int g) {
+      if (group >= 0 && to_groups[g] >= 0 && to_groups[g] != group) return false;
+      return to.normals.row(g).dot(normal) > cos_limit;
+    };
     // Candidates within reach only: a radius search bounds the work even where no compatible
     // triangle is near (a folded region), which an unbounded nearest-if search would not.
     const std::vector<int> candidates = to_index.WithinRadius(c, distance);
@@ -110,6 +116,15 @@ absl::StatusOr<TriangleCorrespondence> BuildTriangleCorrespondence(
         "triangle correspondence: max_normal_angle_degrees = ", options.max_normal_angle_degrees,
         " must be in (0, 180]"));
   }
+  if ((!options.source_face_groups.empty() &&
+       static_cast<int>(options.source_face_groups.size()) != deformed_source.num_faces()) ||
+      (!options.target_face_groups.empty() &&
+       static_cast<int>(options.target_face_groups.size()) != target.num_faces())) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("triangle correspondence: ", options.source_face_groups.size(), " source and ",
+                     options.target_face_groups.size(), " target face groups for ",
+                     deformed_source.num_faces(), " and ", target.num_faces(), " faces"));
+  }
   const FaceFrames source = ComputeFrames(deformed_source);
   const FaceFrames target_frames = ComputeFrames(target);
   TriangleCorrespondence result;
@@ -125,11 +140,11 @@ absl::StatusOr<TriangleCorrespondence> BuildTriangleCorrespondence(
   if (absl::Status s = cancel.Check(); !s.ok()) return s;
   const std::vector<std::vector<int>> forward =
       Match(source, target_frames, target_index, result.max_centroid_distance, cos_limit,
-            options.all_within_distance);
+            options.all_within_distance, options.source_face_groups, options.target_face_groups);
   if (absl::Status s = cancel.Check(); !s.ok()) return s;
   const std::vector<std::vector<int>> backward =
       Match(target_frames, source, source_index, result.max_centroid_distance, cos_limit,
-            options.all_within_distance);
+            options.all_within_distance, options.target_face_groups, options.source_face_groups);
   if (absl::Status s = cancel.Check(); !s.ok()) return s;
 
   for (int s = 0; s < result.num_source_faces; ++s) {

@@ -23,6 +23,10 @@ struct TriangleCorrespondenceOptions {
   double max_centroid_distance = 0.0;
   double max_normal_angle_degrees = 90.0;
   bool all_within_distance = false;
+  // Optional semantic groups (sewing-pattern panels), one per face of each mesh: two faces whose
+  // groups are both >= 0 and differ are not compatible. Empty = no groups.
+  std::vector<int> source_face_groups;
+  std::vector<int> target_face_groups;
 };
 
 struct TrianglePair {
