@@ -6,6 +6,7 @@ add_library(tryon_client_lib STATIC
   job_args.cc
   latency_stats.cc
   mesh_files.cc
+  pattern_view.cc
   server_process.cc
   tryon_client.cc)
 target_link_libraries(tryon_client_lib PUBLIC tryon_core tryon_proto gRPC::grpc++)

@@ -1,11 +1,16 @@
 #include "client/job_args.h"
 
+#include <glob.h>
+
 #include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "client/mesh_files.h"
+#include "client/pattern_view.h"
+#include "core/correspondence/marker_file.h"
 #include "core/mesh/draco_codec.h"
+#include "core/pattern/vertex_labels.h"
 #include "core/util/flag_parser.h"
 
 namespace tryon::client {
@@ -13,12 +18,26 @@ namespace {
 
 constexpr char kTransferUsage[] =
     "transfer: Sumner-Popovic deformation transfer. Moves the deformation source-ref ->\n"
-    "source-deformed (a pose, sculpted wrinkles) onto target. Today source and target must share\n"
-    "topology (sizes graded from one mesh, bodies from one template). One result per\n"
-    "--source-deformed; -o out.obj writes out.obj (or out_0.obj, out_1.obj, ... for several).\n"
+    "source-deformed (a pose, sculpted wrinkles) onto target; the result keeps the target's\n"
+    "vertex order and count. One result per --source-deformed (repeat it, or give a quoted glob\n"
+    "such as 'poses/*.obj'); -o out.obj writes out.obj (or out_0.obj, out_1.obj, ...).\n"
+    "How source and target correspond (--mode, default auto):\n"
+    "  same-topology  vertex i is vertex i (sizes graded from one mesh, bodies of one template);\n"
+    "                 auto picks it when the meshes share topology and no markers/patterns come\n"
+    "  pattern        garments with sewing patterns: panel labels (OBJ `g` groups, or per-vertex\n"
+    "                 --source-labels/--target-labels files) and UVs give markers, non-rigid ICP\n"
+    "                 makes them dense; patterns are the UV charts unless --source-pattern/\n"
+    "                 --target-pattern give them; --merge-* / --split-* reshape panels\n"
+    "  markers        any two meshes: --markers FILE, one 'source_index target_index' pair per\n"
+    "                 line (0-based, # comments); auto picks it for markers without patterns\n"
     "\n"
     "  tryon run transfer --source-ref S.obj --source-deformed S_posed.obj --target T.obj -o "
-    "out.obj\n";
+    "out.obj\n"
+    "  tryon run transfer --source-ref teeA.obj --source-labels teeA_seg.txt --source-deformed \\\n"
+    "      teeA_posed.obj --target teeB.obj --target-labels teeB_seg.txt --pattern-view "
+    "view.obj -o teeB_posed.obj\n"
+    "  tryon run transfer --markers pairs.txt --source-ref A.obj --source-deformed 'A_*.obj' "
+    "--target B.obj -o B.obj\n";
 
 constexpr char kAdaptUsage[] =
     "adapt-body: a template body adapted to measurements (ANSUR II names, mm); the measurements\n"
@@ -38,25 +57,157 @@ constexpr char kAdaptUsage[] =
     "LEVEL=FRONT:SIDE adds one level (e.g. --silhouette-level hip=370:240).\n";
 
 constexpr char kFitUsage[] =
-    "fit: a garment draped on a reference body moved onto a target body. Declared in the API;\n"
-    "this server version answers UNIMPLEMENTED.\n"
+    "fit: a garment draped on a reference body moved onto a target body of another shape, pose\n"
+    "or mesh, at its real size (it is not resized): bodies segmented into torso, arms and legs,\n"
+    "matched, the garment carried along, then smoothed, pushed out of the body and relaxed at\n"
+    "its rest lengths. Bodies and garment in millimetres, Y up, facing +Z. The result keeps the\n"
+    "garment's vertex order and count; its quality figures say how much is inside the body and\n"
+    "how stretched it is.\n"
     "\n"
     "  tryon run fit --ref-body A.obj --garment G.obj --target-body B.obj -o out.obj\n";
 
-absl::Status SetMesh(const std::string& spec, const std::string& flag, v1::MeshInput* input) {
+// A mesh flag's value: `asset:SHA` is sent as a reference; a file is loaded here (with its
+// per-vertex panel labels when `labels` names a labels file).
+struct MeshSpec {
+  std::string spec;
+  bool is_asset = false;
+  mesh::TriMesh mesh;  // loaded file
+};
+
+absl::StatusOr<MeshSpec> LoadSpec(const std::string& spec, const std::string& flag,
+                                  const std::string& labels = "") {
   if (spec.empty()) return absl::InvalidArgumentError(absl::StrCat("--", flag, " is required"));
+  MeshSpec out;
+  out.spec = spec;
   if (absl::StartsWith(spec, "asset:")) {
-    input->set_asset_sha256(spec.substr(6));
-    return absl::OkStatus();
+    if (!labels.empty()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("--", flag, " is an asset: its labels must be in the asset itself"));
+    }
+    out.is_asset = true;
+    return out;
   }
   auto mesh = LoadMesh(spec);
   if (!mesh.ok()) return mesh.status();
-  auto bytes = mesh::EncodeDraco(*mesh);  // lossless, sequential: the order survives
+  out.mesh = *std::move(mesh);
+  if (!labels.empty()) {
+    auto vertex_labels = pattern::ReadVertexLabels(labels);
+    if (!vertex_labels.ok()) return vertex_labels.status();
+    if (absl::Status s = pattern::ApplyVertexLabels(*vertex_labels, &out.mesh); !s.ok()) return s;
+  }
+  return out;
+}
+
+absl::Status SetInput(const MeshSpec& spec, v1::MeshInput* input) {
+  if (spec.is_asset) {
+    input->set_asset_sha256(spec.spec.substr(6));
+    return absl::OkStatus();
+  }
+  auto bytes = mesh::EncodeDraco(spec.mesh);  // lossless, sequential: the order survives
   if (!bytes.ok()) return bytes.status();
   input->set_draco(*std::move(bytes));
-  input->set_expected_vertices(mesh->num_vertices());
-  input->set_expected_faces(mesh->num_faces());
+  input->set_expected_vertices(spec.mesh.num_vertices());
+  input->set_expected_faces(spec.mesh.num_faces());
   return absl::OkStatus();
+}
+
+absl::Status SetMesh(const std::string& spec, const std::string& flag, v1::MeshInput* input) {
+  auto loaded = LoadSpec(spec, flag);
+  if (!loaded.ok()) return loaded.status();
+  return SetInput(*loaded, input);
+}
+
+// --source-deformed values: files, assets, or globs (expanded in name order).
+absl::StatusOr<std::vector<std::string>> ExpandPoses(const std::vector<std::string>& flags) {
+  std::vector<std::string> out;
+  for (const std::string& f : flags) {
+    if (absl::StartsWith(f, "asset:") || f.find_first_of("*?[") == std::string::npos) {
+      out.push_back(f);
+      continue;
+    }
+    glob_t g{};
+    const int rc = glob(f.c_str(), 0, nullptr, &g);
+    if (rc == 0) {
+      for (size_t i = 0; i < g.gl_pathc; ++i) out.emplace_back(g.gl_pathv[i]);
+    }
+    globfree(&g);
+    if (rc != 0) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("--source-deformed '", f, "' matches no file"));
+    }
+  }
+  return out;
+}
+
+// "lfsleeve+lbsleeve=lsleeve" -> a merge.
+absl::Status AddMerge(const std::string& flag, const std::string& value,
+                      std::vector<pattern::PanelMerge>* out) {
+  const size_t eq = value.find('=');
+  pattern::PanelMerge merge;
+  if (eq != std::string::npos) {
+    for (absl::string_view m : absl::StrSplit(value.substr(0, eq), '+')) {
+      if (!m.empty()) merge.members.emplace_back(m);
+    }
+    merge.merged_label = value.substr(eq + 1);
+  }
+  if (merge.members.size() < 2 || merge.merged_label.empty()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "--", flag, " '", value, "' is not A+B[+...]=MERGED (e.g. lfsleeve+lbsleeve=lsleeve)"));
+  }
+  out->push_back(std::move(merge));
+  return absl::OkStatus();
+}
+
+// "front=top/bottom" or "front@0.4=top/bottom": a horizontal cut at that normalised height.
+absl::Status AddSplit(const std::string& flag, const std::string& value,
+                      std::vector<pattern::PanelSplit>* out) {
+  const size_t eq = value.find('=');
+  const size_t slash = value.find('/', eq == std::string::npos ? 0 : eq);
+  pattern::PanelSplit split;
+  bool ok = eq != std::string::npos && slash != std::string::npos;
+  if (ok) {
+    std::string label = value.substr(0, eq);
+    if (const size_t at = label.find('@'); at != std::string::npos) {
+      ok = absl::SimpleAtod(label.substr(at + 1), &split.point.y());
+      label = label.substr(0, at);
+    }
+    split.label = label;
+    split.positive_label = value.substr(eq + 1, slash - eq - 1);
+    split.negative_label = value.substr(slash + 1);
+    ok = ok && !split.label.empty() && !split.positive_label.empty() &&
+         !split.negative_label.empty();
+  }
+  if (!ok) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--", flag, " '", value,
+                     "' is not LABEL[@HEIGHT]=ABOVE/BELOW (e.g. dress@0.6=bodice/skirt; HEIGHT is "
+                     "0..1 of the panel's height, default 0.5)"));
+  }
+  out->push_back(std::move(split));
+  return absl::OkStatus();
+}
+
+void MergesToProto(const std::vector<pattern::PanelMerge>& merges,
+                   google::protobuf::RepeatedPtrField<v1::PanelMerge>* out) {
+  for (const pattern::PanelMerge& m : merges) {
+    v1::PanelMerge* merge = out->Add();
+    for (const std::string& member : m.members) merge->add_members(member);
+    merge->set_merged_label(m.merged_label);
+  }
+}
+
+void SplitsToProto(const std::vector<pattern::PanelSplit>& splits,
+                   google::protobuf::RepeatedPtrField<v1::PanelSplit>* out) {
+  for (const pattern::PanelSplit& s : splits) {
+    v1::PanelSplit* split = out->Add();
+    split->set_label(s.label);
+    split->set_point_x(s.point.x());
+    split->set_point_y(s.point.y());
+    split->set_normal_x(s.normal.x());
+    split->set_normal_y(s.normal.y());
+    split->set_positive_label(s.positive_label);
+    split->set_negative_label(s.negative_label);
+  }
 }
 
 void AddCommon(util::FlagParser& p, JobArgs& args, int* bits, int64_t* timeout_ms,
@@ -76,42 +227,130 @@ void ApplyCommon(JobArgs& args, int bits, int64_t timeout_ms, const std::string&
 
 absl::StatusOr<JobArgs> ParseTransfer(const std::vector<std::string>& rest) {
   JobArgs args;
-  std::string source_ref, target, smoothing = "none";
-  std::vector<std::string> poses;
+  std::string source_ref, target, smoothing = "default", mode = "auto";
+  std::string source_labels, target_labels, source_pattern, target_pattern, markers_file;
+  std::string pattern_view;
+  std::vector<std::string> pose_flags, source_merges, target_merges, source_splits, target_splits;
   int iterations = 0, bits = 0;
   int64_t timeout_ms = 0;
   std::string tag;
   util::FlagParser p(kTransferUsage);
   p.AddString("source-ref", &source_ref, "source in its reference pose (.obj/.drc/asset:SHA)");
-  p.AddRepeated("source-deformed", &poses, "source deformed (same topology as --source-ref)");
+  p.AddRepeated("source-deformed", &pose_flags,
+                "source deformed (same topology as --source-ref); repeat it or give a glob");
   p.AddString("target", &target, "target mesh to deform");
-  p.AddString("smoothing", &smoothing, "none, taubin or humphrey: smooth the references first");
+  p.AddString("mode", &mode, "auto, same-topology, pattern or markers");
+  p.AddString("markers", &markers_file, "marker pairs file: 'source_index target_index' a line");
+  p.AddString("source-labels", &source_labels,
+              "per-vertex panel labels of --source-ref, one a line (e.g. *_segmentation.txt)");
+  p.AddString("target-labels", &target_labels, "per-vertex panel labels of --target");
+  p.AddString("source-pattern", &source_pattern, "sewing pattern of the source (2D mesh)");
+  p.AddString("target-pattern", &target_pattern, "sewing pattern of the target (2D mesh)");
+  p.AddRepeated("merge-source", &source_merges, "A+B=MERGED: join source panels");
+  p.AddRepeated("merge-target", &target_merges, "A+B=MERGED: join target panels");
+  p.AddRepeated("split-source", &source_splits, "LABEL[@H]=ABOVE/BELOW: cut a source panel");
+  p.AddRepeated("split-target", &target_splits, "LABEL[@H]=ABOVE/BELOW: cut a target panel");
+  p.AddString("pattern-view", &pattern_view,
+              "write the pattern correspondence as an OBJ to look at (computed here)");
+  p.AddString("smoothing", &smoothing,
+              "default (none; humphrey in pattern mode), none, taubin or humphrey");
   p.AddInt("smoothing-iterations", &iterations, "smoothing iterations (0 = default 10)");
   AddCommon(p, args, &bits, &timeout_ms, &tag);
   if (absl::Status s = p.Parse(rest); !s.ok()) return s;
   if (p.help_requested()) return absl::NotFoundError(p.Help());
-  if (poses.empty()) return absl::InvalidArgumentError("--source-deformed is required");
+  if (pose_flags.empty()) return absl::InvalidArgumentError("--source-deformed is required");
+  auto poses = ExpandPoses(pose_flags);
+  if (!poses.ok()) return poses.status();
   v1::TransferJob* job = args.request.mutable_transfer();
-  if (absl::Status s = SetMesh(source_ref, "source-ref", job->mutable_source_reference()); !s.ok())
-    return s;
+
+  auto source = LoadSpec(source_ref, "source-ref", source_labels);
+  if (!source.ok()) return source.status();
+  auto target_spec = LoadSpec(target, "target", target_labels);
+  if (!target_spec.ok()) return target_spec.status();
+  if (absl::Status s = SetInput(*source, job->mutable_source_reference()); !s.ok()) return s;
   args.inputs.emplace_back("source_reference", source_ref);
-  for (size_t i = 0; i < poses.size(); ++i) {
-    if (absl::Status s = SetMesh(poses[i], "source-deformed", job->add_source_deformed()); !s.ok())
+  for (size_t i = 0; i < poses->size(); ++i) {
+    const std::string& pose = (*poses)[i];
+    if (absl::Status s = SetMesh(pose, "source-deformed", job->add_source_deformed()); !s.ok())
       return s;
     args.inputs.emplace_back(
-        poses.size() == 1 ? "source_deformed" : absl::StrCat("source_deformed[", i, "]"), poses[i]);
+        poses->size() == 1 ? "source_deformed" : absl::StrCat("source_deformed[", i, "]"), pose);
   }
-  if (absl::Status s = SetMesh(target, "target", job->mutable_target()); !s.ok()) return s;
+  if (absl::Status s = SetInput(*target_spec, job->mutable_target()); !s.ok()) return s;
   args.inputs.emplace_back("target", target);
+  if (!source_pattern.empty()) {
+    if (absl::Status s = SetMesh(source_pattern, "source-pattern", job->mutable_source_pattern());
+        !s.ok())
+      return s;
+    args.inputs.emplace_back("source_pattern", source_pattern);
+  }
+  if (!target_pattern.empty()) {
+    if (absl::Status s = SetMesh(target_pattern, "target-pattern", job->mutable_target_pattern());
+        !s.ok())
+      return s;
+    args.inputs.emplace_back("target_pattern", target_pattern);
+  }
+  if (!markers_file.empty()) {
+    auto text = ReadFileBytes(markers_file);
+    if (!text.ok()) return text.status();
+    auto markers = correspondence::ParseMarkerFile(*text, markers_file);
+    if (!markers.ok()) return markers.status();
+    for (const correspondence::Marker& m : *markers) {
+      v1::Marker* out = job->add_markers();
+      out->set_source(m.source);
+      out->set_target(m.target);
+    }
+  }
+  pattern::PairingOptions pairing;
+  for (const std::string& v : source_merges) {
+    if (absl::Status s = AddMerge("merge-source", v, &pairing.source_merges); !s.ok()) return s;
+  }
+  for (const std::string& v : target_merges) {
+    if (absl::Status s = AddMerge("merge-target", v, &pairing.target_merges); !s.ok()) return s;
+  }
+  for (const std::string& v : source_splits) {
+    if (absl::Status s = AddSplit("split-source", v, &pairing.source_splits); !s.ok()) return s;
+  }
+  for (const std::string& v : target_splits) {
+    if (absl::Status s = AddSplit("split-target", v, &pairing.target_splits); !s.ok()) return s;
+  }
+  MergesToProto(pairing.source_merges, job->mutable_pattern()->mutable_source_merges());
+  MergesToProto(pairing.target_merges, job->mutable_pattern()->mutable_target_merges());
+  SplitsToProto(pairing.source_splits, job->mutable_pattern()->mutable_source_splits());
+  SplitsToProto(pairing.target_splits, job->mutable_pattern()->mutable_target_splits());
+  if (mode == "auto") {
+    job->set_mode(v1::TRANSFER_MODE_AUTO);
+  } else if (mode == "same-topology") {
+    job->set_mode(v1::TRANSFER_MODE_SAME_TOPOLOGY);
+  } else if (mode == "pattern") {
+    job->set_mode(v1::TRANSFER_MODE_PATTERN);
+  } else if (mode == "markers") {
+    job->set_mode(v1::TRANSFER_MODE_MARKERS);
+  } else {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--mode '", mode, "' is not auto, same-topology, pattern or markers"));
+  }
   if (smoothing == "taubin") {
     job->mutable_options()->set_smoothing(v1::SMOOTHING_TAUBIN);
   } else if (smoothing == "humphrey") {
     job->mutable_options()->set_smoothing(v1::SMOOTHING_HUMPHREY);
-  } else if (smoothing != "none") {
+  } else if (smoothing == "none") {
+    job->mutable_options()->set_smoothing(v1::SMOOTHING_NONE);
+  } else if (smoothing != "default") {
     return absl::InvalidArgumentError(
-        absl::StrCat("--smoothing '", smoothing, "' is not none, taubin or humphrey"));
+        absl::StrCat("--smoothing '", smoothing, "' is not default, none, taubin or humphrey"));
   }
   job->mutable_options()->set_smoothing_iterations(iterations);
+  if (!pattern_view.empty()) {
+    if (source->is_asset || target_spec->is_asset) {
+      return absl::InvalidArgumentError(
+          "--pattern-view is computed on this machine: give --source-ref and --target as files");
+    }
+    if (absl::Status s = WritePatternView(source->mesh, target_spec->mesh, source_pattern,
+                                          target_pattern, pairing, pattern_view);
+        !s.ok())
+      return s;
+  }
   ApplyCommon(args, bits, timeout_ms, tag);
   return args;
 }
@@ -217,23 +456,40 @@ absl::StatusOr<JobArgs> ParseAdaptBody(const std::vector<std::string>& rest) {
 
 absl::StatusOr<JobArgs> ParseFit(const std::vector<std::string>& rest) {
   JobArgs args;
-  std::string ref_body, garment, target_body;
-  int bits = 0;
+  std::string ref_body, garment, target_body, matching = "size";
+  int bits = 0, relaxation_steps = 0;
+  double clearance = 0;
   int64_t timeout_ms = 0;
   std::string tag;
   util::FlagParser p(kFitUsage);
   p.AddString("ref-body", &ref_body, "body the garment is draped on");
   p.AddString("garment", &garment, "the draped garment");
   p.AddString("target-body", &target_body, "body to fit the garment onto");
+  p.AddString("matching", &matching,
+              "size (default: the garment keeps its lengths) or design (it follows the body's "
+              "proportions)");
+  p.AddInt("relaxation-steps", &relaxation_steps, "cloth relaxation steps (0 = 30, -1 = none)");
+  p.AddDouble("clearance-mm", &clearance, "gap kept between garment and skin (0 = 2 mm)");
   AddCommon(p, args, &bits, &timeout_ms, &tag);
   if (absl::Status s = p.Parse(rest); !s.ok()) return s;
   if (p.help_requested()) return absl::NotFoundError(p.Help());
   v1::FitJob* job = args.request.mutable_fit();
   if (absl::Status s = SetMesh(ref_body, "ref-body", job->mutable_reference_body()); !s.ok())
     return s;
+  args.inputs.emplace_back("reference_body", ref_body);
   if (absl::Status s = SetMesh(garment, "garment", job->mutable_garment()); !s.ok()) return s;
+  args.inputs.emplace_back("garment", garment);
   if (absl::Status s = SetMesh(target_body, "target-body", job->mutable_target_body()); !s.ok())
     return s;
+  args.inputs.emplace_back("target_body", target_body);
+  if (matching == "design") {
+    job->mutable_options()->set_matching(v1::FIT_MATCHING_DESIGN_PRESERVING);
+  } else if (matching != "size") {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--matching '", matching, "' is not size or design"));
+  }
+  job->mutable_options()->set_relaxation_steps(relaxation_steps);
+  job->mutable_options()->set_clearance_mm(clearance);
   ApplyCommon(args, bits, timeout_ms, tag);
   return args;
 }

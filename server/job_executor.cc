@@ -9,7 +9,9 @@
 #include "absl/strings/str_cat.h"
 #include "core/body/template_file.h"
 #include "core/jobs/adapt_body_job.h"
+#include "core/jobs/fit_job.h"
 #include "core/mesh/draco_codec.h"
+#include "core/pattern/panel_pairing.h"
 #include "core/status_macros.h"
 #include "core/util/parallel_for.h"
 #include "server/status_convert.h"
@@ -61,6 +63,42 @@ class EventObserver : public jobs::JobObserver {
   Metrics& metrics_;
 };
 
+pattern::PanelMerge MergeFromProto(const v1::PanelMerge& m) {
+  pattern::PanelMerge merge;
+  merge.members.assign(m.members().begin(), m.members().end());
+  merge.merged_label = m.merged_label();
+  return merge;
+}
+
+pattern::PanelSplit SplitFromProto(const v1::PanelSplit& s) {
+  pattern::PanelSplit split;
+  split.label = s.label();
+  if (s.has_point_x()) split.point.x() = s.point_x();
+  if (s.has_point_y()) split.point.y() = s.point_y();
+  if (s.has_normal_x() || s.has_normal_y()) split.normal = {s.normal_x(), s.normal_y()};
+  split.positive_label = s.positive_label();
+  split.negative_label = s.negative_label();
+  return split;
+}
+
+// The request's merges and splits; the pattern code checks the labels against the patterns.
+absl::StatusOr<pattern::PairingOptions> PairingFromProto(const v1::PatternOptions& p) {
+  pattern::PairingOptions pairing;
+  for (const auto& m : p.source_merges()) pairing.source_merges.push_back(MergeFromProto(m));
+  for (const auto& m : p.target_merges()) pairing.target_merges.push_back(MergeFromProto(m));
+  for (const auto& s : p.source_splits()) pairing.source_splits.push_back(SplitFromProto(s));
+  for (const auto& s : p.target_splits()) pairing.target_splits.push_back(SplitFromProto(s));
+  for (const auto* splits : {&pairing.source_splits, &pairing.target_splits}) {
+    for (const pattern::PanelSplit& s : *splits) {
+      if (!s.point.allFinite() || !s.normal.allFinite()) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("pattern: the split of '", s.label, "' has a non-finite point or normal"));
+      }
+    }
+  }
+  return pairing;
+}
+
 }  // namespace
 
 void JobExecutor::Execute(const std::shared_ptr<Job>& job) {
@@ -74,8 +112,13 @@ void JobExecutor::Execute(const std::shared_ptr<Job>& job) {
   v1::JobResult result;
   grpc::Status status;
   try {
-    status = job->request().has_adapt_body() ? RunAdaptBody(*job, runner, &result)
-                                             : RunTransfer(*job, runner, &result);
+    if (job->request().has_adapt_body()) {
+      status = RunAdaptBody(*job, runner, &result);
+    } else if (job->request().has_fit()) {
+      status = RunFit(*job, runner, &result);
+    } else {
+      status = RunTransfer(*job, runner, &result);
+    }
   } catch (const std::bad_alloc&) {
     status = grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
                           "out of memory while running the job; send smaller meshes");
@@ -105,6 +148,9 @@ grpc::Status JobExecutor::RunTransfer(Job& job, jobs::StageRunner& runner, v1::J
   jobs::TransferJobOptions options;
   options.limits = limits_;
   switch (request.options().smoothing()) {
+    case v1::SMOOTHING_NONE:
+      options.smoothing = jobs::Smoothing::kNone;
+      break;
     case v1::SMOOTHING_TAUBIN:
       options.smoothing = jobs::Smoothing::kTaubin;
       break;
@@ -112,14 +158,37 @@ grpc::Status JobExecutor::RunTransfer(Job& job, jobs::StageRunner& runner, v1::J
       options.smoothing = jobs::Smoothing::kHumphrey;
       break;
     default:
-      options.smoothing = jobs::Smoothing::kNone;
+      options.smoothing = jobs::Smoothing::kDefault;
   }
   if (request.options().smoothing_iterations() > 0) {
     options.smoothing_iterations = request.options().smoothing_iterations();
   }
+  switch (request.mode()) {
+    case v1::TRANSFER_MODE_SAME_TOPOLOGY:
+      options.mode = jobs::TransferMode::kSameTopology;
+      break;
+    case v1::TRANSFER_MODE_PATTERN:
+      options.mode = jobs::TransferMode::kPattern;
+      break;
+    case v1::TRANSFER_MODE_MARKERS:
+      options.mode = jobs::TransferMode::kMarkers;
+      break;
+    default:
+      options.mode = jobs::TransferMode::kAuto;
+  }
   if (request.source_deformed_size() == 0) {
     return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
                         "transfer needs at least one source_deformed mesh");
+  }
+  if (auto pairing = PairingFromProto(request.pattern()); pairing.ok()) {
+    options.correspondence.pairing = *std::move(pairing);
+  } else {
+    return ToGrpcStatus(pairing.status());
+  }
+  options.correspondence.pattern_uv_tolerance = request.pattern().uv_tolerance();
+  if (!(options.correspondence.pattern_uv_tolerance >= 0)) {
+    return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                        "pattern.uv_tolerance must be >= 0 (0 = the default)");
   }
 
   // The references first: the target's factorisation (phase 1) needs only them, so the poses
@@ -127,14 +196,25 @@ grpc::Status JobExecutor::RunTransfer(Job& job, jobs::StageRunner& runner, v1::J
   jobs::TransferReferences references;
   absl::Status decoded = runner.Run("decode", [&](jobs::StageStats& stats) -> absl::Status {
     DecodeStats decode_stats;
-    auto meshes = DecodeRequestMeshes(
-        {{&request.source_reference(), "source_reference"}, {&request.target(), "target"}},
-        job.assets(), decoded_cache_, runner.cancel(), &decode_stats);
+    std::vector<NamedMeshInput> inputs = {{&request.source_reference(), "source_reference"},
+                                          {&request.target(), "target"}};
+    if (request.has_source_pattern())
+      inputs.push_back({&request.source_pattern(), "source_pattern"});
+    if (request.has_target_pattern())
+      inputs.push_back({&request.target_pattern(), "target_pattern"});
+    auto meshes =
+        DecodeRequestMeshes(inputs, job.assets(), decoded_cache_, runner.cancel(), &decode_stats);
     if (!meshes.ok()) return meshes.status();
     references.source_reference = (*meshes)[0];
     references.target = (*meshes)[1];
+    size_t next = 2;
+    if (request.has_source_pattern()) references.source_pattern = (*meshes)[next++];
+    if (request.has_target_pattern()) references.target_pattern = (*meshes)[next++];
+    for (const v1::Marker& m : request.markers()) {
+      references.markers.push_back({m.source(), m.target()});
+    }
     stats.Set("bytes", static_cast<double>(decode_stats.bytes_decoded));
-    stats.Set("meshes", 2);
+    stats.Set("meshes", static_cast<double>(inputs.size()));
     stats.Set("cache_hits", decode_stats.cache_hits);
     return absl::OkStatus();
   });
@@ -169,7 +249,9 @@ grpc::Status JobExecutor::RunTransfer(Job& job, jobs::StageRunner& runner, v1::J
     }
   } join{poses_future};
 
-  auto prepared = jobs::PrepareTransfer(references, options, &solver_cache_, runner);
+  auto prepared = jobs::PrepareTransfer(
+      references, options, {.targets = &solver_cache_, .correspondences = &correspondence_cache_},
+      runner);
   if (!prepared.ok()) return ToGrpcStatus(prepared.status());
 
   std::vector<jobs::MeshPtr> poses;
@@ -291,6 +373,48 @@ grpc::Status JobExecutor::RunAdaptBody(Job& job, jobs::StageRunner& runner, v1::
     level->set_front_measured_mm(output->silhouette_after[i].front_width);
     level->set_side_measured_mm(output->silhouette_after[i].side_width);
     level->set_legs(asked.legs);
+  }
+  for (const auto& [key, value] : output->quality) (*result->mutable_quality())[key] = value;
+  return grpc::Status::OK;
+}
+
+}  // namespace tryon::server
+
+namespace tryon::server {
+
+grpc::Status JobExecutor::RunFit(Job& job, jobs::StageRunner& runner, v1::JobResult* result) {
+  const v1::FitJob& request = job.request().fit();
+  jobs::FitJobInput input;
+  absl::Status decoded = runner.Run("decode", [&](jobs::StageStats& stats) -> absl::Status {
+    DecodeStats decode_stats;
+    auto meshes = DecodeRequestMeshes({{&request.reference_body(), "reference_body"},
+                                       {&request.garment(), "garment"},
+                                       {&request.target_body(), "target_body"}},
+                                      job.assets(), decoded_cache_, runner.cancel(), &decode_stats);
+    if (!meshes.ok()) return meshes.status();
+    input.reference_body = (*meshes)[0];
+    input.garment = (*meshes)[1];
+    input.target_body = (*meshes)[2];
+    stats.Set("bytes", static_cast<double>(decode_stats.bytes_decoded));
+    stats.Set("meshes", 3);
+    stats.Set("cache_hits", decode_stats.cache_hits);
+    return absl::OkStatus();
+  });
+  if (!decoded.ok()) return ToGrpcStatus(decoded);
+
+  jobs::FitJobOptions options;
+  options.limits = limits_;
+  options.matching = request.options().matching() == v1::FIT_MATCHING_DESIGN_PRESERVING
+                         ? fitting::MatchMode::kDesignPreserving
+                         : fitting::MatchMode::kSizePreserving;
+  if (request.options().relaxation_steps() != 0) {
+    options.relaxation_steps = request.options().relaxation_steps();
+  }
+  if (request.options().clearance_mm() > 0) options.clearance_mm = request.options().clearance_mm();
+  auto output = jobs::RunFitJob(input, options, runner);
+  if (!output.ok()) return ToGrpcStatus(output.status());
+  if (absl::Status s = EncodeResults({output->garment}, job, runner, result); !s.ok()) {
+    return ToGrpcStatus(s);
   }
   for (const auto& [key, value] : output->quality) (*result->mutable_quality())[key] = value;
   return grpc::Status::OK;

@@ -20,11 +20,13 @@ namespace tryon::server {
 class JobExecutor {
  public:
   JobExecutor(mesh::MeshLimits limits, Metrics& metrics, DecodedMeshCache& decoded_cache,
-              jobs::PreparedTargetCache& solver_cache, BodyModels& body_models)
+              jobs::PreparedTargetCache& solver_cache,
+              jobs::CorrespondenceCache& correspondence_cache, BodyModels& body_models)
       : limits_(limits),
         metrics_(metrics),
         decoded_cache_(decoded_cache),
         solver_cache_(solver_cache),
+        correspondence_cache_(correspondence_cache),
         body_models_(body_models) {}
 
   // Runs the job to its end: the job is finished (succeeded, failed or cancelled) on return.
@@ -33,6 +35,7 @@ class JobExecutor {
  private:
   grpc::Status RunTransfer(Job& job, jobs::StageRunner& runner, v1::JobResult* result);
   grpc::Status RunAdaptBody(Job& job, jobs::StageRunner& runner, v1::JobResult* result);
+  grpc::Status RunFit(Job& job, jobs::StageRunner& runner, v1::JobResult* result);
   // The "encode" stage: every result mesh to Draco (side by side), appended to `result`.
   absl::Status EncodeResults(const std::vector<mesh::TriMesh>& meshes, const Job& job,
                              jobs::StageRunner& runner, v1::JobResult* result);
@@ -41,6 +44,7 @@ class JobExecutor {
   Metrics& metrics_;
   DecodedMeshCache& decoded_cache_;
   jobs::PreparedTargetCache& solver_cache_;
+  jobs::CorrespondenceCache& correspondence_cache_;
   BodyModels& body_models_;
 };
 

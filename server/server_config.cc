@@ -28,7 +28,9 @@ void Register(util::FlagParser& p, ServerConfig& c) {
              "TRYON_MAX_MESSAGE_MB");
   p.AddInt64("asset-cache-mb", &c.asset_cache_mb, "bytes kept for uploaded assets, MiB",
              "TRYON_ASSET_CACHE_MB");
-  p.AddInt64("solver-cache-mb", &c.solver_cache_mb, "bytes kept for prefactored systems, MiB",
+  p.AddInt64("solver-cache-mb", &c.solver_cache_mb,
+             "bytes kept for prefactored systems, MiB (each of two caches: target factors, and "
+             "correspondences between different meshes)",
              "TRYON_SOLVER_CACHE_MB");
   p.AddInt64("max-vertices", &c.max_vertices, "largest mesh accepted, vertices",
              "TRYON_MAX_VERTICES");

@@ -27,13 +27,14 @@ TryonServer::TryonServer(ServerConfig config)
       // Decoded assets share the asset budget's order of magnitude: a quarter of it.
       decoded_cache_(static_cast<size_t>(config_.asset_cache_mb) << 18),
       solver_cache_(static_cast<size_t>(config_.solver_cache_mb) << 20),
+      correspondence_cache_(static_cast<size_t>(config_.solver_cache_mb) << 20),
       registry_(static_cast<size_t>(std::max(0, config_.job_retention)),
                 std::chrono::seconds(config_.job_retention_seconds)) {
   mesh::MeshLimits limits;
   limits.max_vertices = config_.max_vertices;
   limits.max_faces = 2 * config_.max_vertices;
-  executor_ =
-      std::make_unique<JobExecutor>(limits, metrics_, decoded_cache_, solver_cache_, body_models_);
+  executor_ = std::make_unique<JobExecutor>(limits, metrics_, decoded_cache_, solver_cache_,
+                                            correspondence_cache_, body_models_);
   pool_ = std::make_unique<WorkerPool>(
       ResolveWorkers(config_.workers), config_.queue_size,
       [this](const std::shared_ptr<Job>& job) { executor_->Execute(job); });
@@ -47,7 +48,8 @@ TryonServer::TryonServer(ServerConfig config)
       [this] { return pool_->workers(); },
       {{"assets", [this] { return assets_.stats(); }},
        {"decoded_meshes", [this] { return decoded_cache_.stats(); }},
-       {"solvers", [this] { return solver_cache_.stats(); }}},
+       {"solvers", [this] { return solver_cache_.stats(); }},
+       {"correspondences", [this] { return correspondence_cache_.stats(); }}},
   });
 }
 

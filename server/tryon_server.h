@@ -44,6 +44,7 @@ class TryonServer {
   InMemoryAssetStore assets_;
   DecodedMeshCache decoded_cache_;
   jobs::PreparedTargetCache solver_cache_;
+  jobs::CorrespondenceCache correspondence_cache_;
   InMemoryJobRegistry registry_;
   BodyModels body_models_;  // loaded in Start
   std::unique_ptr<JobExecutor> executor_;

@@ -18,6 +18,7 @@ namespace tryon::server {
 namespace {
 
 constexpr int kMaxPoses = 256;
+constexpr int kMaxMarkers = 1000000;  // marker pairs per transfer job
 
 grpc::Status Invalid(std::string message) {
   return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, std::move(message));
@@ -83,6 +84,34 @@ grpc::Status CheckTransfer(const v1::TransferJob& job, AssetStore& assets, Job::
     }
   }
   if (auto s = CheckMesh(job.target(), "transfer.target", assets, pinned); !s.ok()) return s;
+  if (job.has_source_pattern()) {
+    if (auto s = CheckMesh(job.source_pattern(), "transfer.source_pattern", assets, pinned);
+        !s.ok()) {
+      return s;
+    }
+  }
+  if (job.has_target_pattern()) {
+    if (auto s = CheckMesh(job.target_pattern(), "transfer.target_pattern", assets, pinned);
+        !s.ok()) {
+      return s;
+    }
+  }
+  if (!v1::TransferMode_IsValid(job.mode())) {
+    return Invalid(absl::StrCat("transfer.mode ", job.mode(), " is not a known TransferMode"));
+  }
+  if (job.markers_size() > kMaxMarkers) {
+    return Invalid(
+        absl::StrCat("transfer.markers has ", job.markers_size(), " pairs; at most ", kMaxMarkers));
+  }
+  for (int i = 0; i < job.markers_size(); ++i) {
+    if (job.markers(i).source() < 0 || job.markers(i).target() < 0) {
+      return Invalid(absl::StrCat("transfer.markers[", i, "] has a negative vertex index (",
+                                  job.markers(i).source(), ", ", job.markers(i).target(), ")"));
+    }
+  }
+  if (job.mode() == v1::TRANSFER_MODE_MARKERS && job.markers_size() == 0) {
+    return Invalid("transfer.mode is MARKERS but transfer.markers is empty");
+  }
   if (!v1::Smoothing_IsValid(job.options().smoothing())) {
     return Invalid(absl::StrCat("transfer.options.smoothing ", job.options().smoothing(),
                                 " is not a known Smoothing value"));
@@ -91,6 +120,29 @@ grpc::Status CheckTransfer(const v1::TransferJob& job, AssetStore& assets, Job::
   if (iterations < 0 || iterations > 1000) {
     return Invalid(absl::StrCat("transfer.options.smoothing_iterations must be in [0, 1000], got ",
                                 iterations));
+  }
+  return grpc::Status::OK;
+}
+
+grpc::Status CheckFit(const v1::FitJob& job, AssetStore& assets, Job::AssetMap* pinned) {
+  if (auto s = CheckMesh(job.reference_body(), "fit.reference_body", assets, pinned); !s.ok()) {
+    return s;
+  }
+  if (auto s = CheckMesh(job.garment(), "fit.garment", assets, pinned); !s.ok()) return s;
+  if (auto s = CheckMesh(job.target_body(), "fit.target_body", assets, pinned); !s.ok()) return s;
+  if (!v1::FitMatching_IsValid(job.options().matching())) {
+    return Invalid(
+        absl::StrCat("fit.options.matching ", job.options().matching(), " is not a FitMatching"));
+  }
+  const int steps = job.options().relaxation_steps();
+  if (steps < -1 || steps > 1000) {
+    return Invalid(absl::StrCat(
+        "fit.options.relaxation_steps must be -1 (none), 0 (default) or up to 1000, got ", steps));
+  }
+  const double clearance = job.options().clearance_mm();
+  if (!(clearance >= 0 && clearance <= 50)) {
+    return Invalid(absl::StrCat("fit.options.clearance_mm must be in [0, 50] (0 = default 2), got ",
+                                clearance));
   }
   return grpc::Status::OK;
 }
@@ -364,9 +416,9 @@ grpc::Status TryonService::Admit(grpc::CallbackServerContext* context,
       }
       break;
     case v1::JobRequest::kFit:
-      return grpc::Status(grpc::StatusCode::UNIMPLEMENTED,
-                          "job type fit (pose-independent garment fitting) is declared in tryon.v1 "
-                          "but not implemented by this server yet; transfer and adapt_body run");
+      type = "fit";
+      if (auto s = CheckFit(request.fit(), assets_, &pinned); !s.ok()) return s;
+      break;
     case v1::JobRequest::JOB_NOT_SET:
       return Invalid("JobRequest names no job: set one of transfer, adapt_body, fit");
   }

@@ -1,9 +1,13 @@
 #include "tests/shared_data_fixtures.h"
 
+#include <map>
 #include <memory>
+#include <mutex>
 
 #include <gtest/gtest.h>
 
+#include "core/mesh/obj_io.h"
+#include "core/pattern/vertex_labels.h"
 #include "tests/test_data.h"
 
 namespace tryon::testing {
@@ -32,6 +36,28 @@ const body::AnthropometricSurvey* SharedAnsurSurvey() {
     return loaded;
   }();
   return survey.get();
+}
+
+const mesh::TriMesh* SharedTee(const std::string& id) {
+  static std::mutex mu;
+  static std::map<std::string, std::unique_ptr<const mesh::TriMesh>> tees;
+  std::lock_guard<std::mutex> lock(mu);
+  if (auto it = tees.find(id); it != tees.end()) return it->second.get();
+  const std::string stem = std::string(kTeesDir) + "/" + id + "/" + id;
+  std::unique_ptr<const mesh::TriMesh> loaded;
+  if (DataExists(stem + "_sim.obj")) {
+    auto m = mesh::ReadObj(DataPath(stem + "_sim.obj"));
+    auto labels = pattern::ReadVertexLabels(DataPath(stem + "_sim_segmentation.txt"));
+    EXPECT_TRUE(m.ok()) << m.status();
+    EXPECT_TRUE(labels.ok()) << labels.status();
+    if (m.ok() && labels.ok()) {
+      m->name = id;
+      const absl::Status s = pattern::ApplyVertexLabels(*labels, &*m);
+      EXPECT_TRUE(s.ok()) << s;
+      if (s.ok()) loaded = std::make_unique<const mesh::TriMesh>(*std::move(m));
+    }
+  }
+  return tees.emplace(id, std::move(loaded)).first->second.get();
 }
 
 }  // namespace tryon::testing

@@ -1,10 +1,11 @@
 #pragma once
 // Real data from ../shared/data, loaded once per test binary and shared read-only by every suite
 // that needs it: the MakeHuman template (base.obj + two JSON files, ~45 ms) and the ANSUR II
-// survey (two CSVs, ~35 ms).
+// survey (two CSVs, ~35 ms), and the two Korosteleva 2021 tees with their panel labels.
 
 #include "core/body/anthropometric_survey.h"
 #include "core/body/makehuman_template.h"
+#include "core/mesh/tri_mesh.h"
 
 namespace tryon::testing {
 
@@ -12,5 +13,13 @@ namespace tryon::testing {
 // error fails the calling test.
 const body::BodyTemplate* SharedMakeHumanTemplate();
 const body::AnthropometricSurvey* SharedAnsurSurvey();
+
+// The tee directories under garments/korosteleva2021_tees (centimetres, UVs = pattern cm).
+inline constexpr char kTeesDir[] = "garments/korosteleva2021_tees";
+inline constexpr char kTeeA[] = "tee_0ADQ2LDQJA";  // 11,442 v / 22,572 tris
+inline constexpr char kTeeB[] = "tee_0AZKWACRSY";  // 19,988 v / 39,595 tris, longer, other sleeves
+// `<id>_sim.obj` with face labels from `<id>_sim_segmentation.txt` (seam vertices' `stitch`
+// label ignored, see core/pattern/vertex_labels.h).
+const mesh::TriMesh* SharedTee(const std::string& id);
 
 }  // namespace tryon::testing

@@ -523,12 +523,14 @@ class InteropTest(unittest.TestCase):
         self.assertEqual(cm.exception.code(), grpc.StatusCode.FAILED_PRECONDITION)
         self.assertIn("import-makehuman", cm.exception.details())
 
-    def test_fit_unimplemented(self):
+    def test_fit_on_meshes_that_are_not_bodies_is_invalid_argument(self):
+        # Sleeve tubes 400 mm long are no person: the fit job says which mesh and why.
         F = Fixture
         request = pb.JobRequest(fit=pb.FitJob(reference_body=pb.MeshInput(draco=F.ref),
                                               garment=pb.MeshInput(draco=F.deformed),
                                               target_body=pb.MeshInput(draco=F.target)))
-        self.assertRunFails(request, grpc.StatusCode.UNIMPLEMENTED)
+        _, error = self.assertRunFails(request, grpc.StatusCode.INVALID_ARGUMENT)
+        self.assertIn("reference_body", error.details())
 
     def test_unknown_job_id_not_found(self):
         for name, call in (

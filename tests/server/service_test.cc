@@ -99,6 +99,111 @@ TEST(ServiceTest, TransferReproducesASimilarityOnAnotherShape) {
   EXPECT_LT(max_error, 1e-3) << "mm";
 }
 
+// Largest distance between `got` and `a x + t` applied to `target`'s vertices.
+double MaxErrorToMapped(const mesh::TriMesh& got, const mesh::TriMesh& target,
+                        const Eigen::Matrix3d& a, const Eigen::Vector3d& t) {
+  return (got.positions - Mapped(target, a, t).positions).rowwise().norm().maxCoeff();
+}
+
+std::vector<std::string> FinishedStages(const std::vector<v1::JobEvent>& events) {
+  std::vector<std::string> stages;
+  for (const auto& e : events)
+    if (e.has_stage_finished()) stages.push_back(e.stage_finished().name());
+  return stages;
+}
+
+// Two tubes of other resolutions (other topology), with UVs and front/back panel labels: the
+// default mode runs the pattern correspondence, and a similarity of the source arrives on the
+// target exactly (its gradient is the same on every triangle) and in place (the first-order
+// component offsets are exact for affine motions). Another pose reuses the correspondence.
+TEST(ServiceTest, PatternModeTransfersBetweenGarmentsOfOtherTopology) {
+  TestServer server;
+  ASSERT_TRUE(server.start_status().ok());
+  auto client = server.Client();
+  const mesh::TriMesh source = geometry::MakeTube(24, 12, 50, 400);
+  const mesh::TriMesh target = geometry::MakeTube(31, 17, 50, 400);
+  const Eigen::Vector3d t(10, -20, 30);
+  grpc::Status status;
+  auto events =
+      RunJob(client, TransferRequest(source, Mapped(source, Similarity(), t), target), &status);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  EXPECT_THAT(
+      FinishedStages(events),
+      ::testing::ElementsAre("decode", "validate", "smooth", "pattern", "icp", "match_triangles",
+                             "prepare", "decode_poses", "transfer", "encode"));
+  const v1::JobResult& result = events.back().result();
+  EXPECT_EQ(result.quality().at("mode_pattern"), 1);
+  EXPECT_GT(result.quality().at("pattern_markers"), 0);
+  EXPECT_GE(result.quality().at("same_label_share"), 0.95);
+  auto solved = mesh::DecodeDraco(result.meshes(0).draco(), "result");
+  ASSERT_TRUE(solved.ok());
+  ASSERT_EQ(solved->num_vertices(), target.num_vertices());
+  // The default HC smoothing moves the target's references a little (an open tube's rims), so
+  // the similarity arrives up to that: 1% of the 400 mm length.
+  EXPECT_LT(MaxErrorToMapped(*solved, target, Similarity(), t), 4.0);
+
+  // A second pose of the same pair: the correspondence comes from the cache.
+  events =
+      RunJob(client, TransferRequest(source, Mapped(source, Similarity(), -t), target), &status);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  EXPECT_THAT(FinishedStages(events),
+              ::testing::ElementsAre("decode", "validate", "smooth", "prepare", "decode_poses",
+                                     "transfer", "encode"));
+  EXPECT_EQ(events.back().result().quality().at("correspondence_cache_hit"), 1);
+}
+
+// Markers between two tubes of other topology, three poses in one job: one result each.
+TEST(ServiceTest, MarkersModeTransfersSeveralPosesInOneJob) {
+  TestServer server;
+  ASSERT_TRUE(server.start_status().ok());
+  auto client = server.Client();
+  mesh::TriMesh source = geometry::MakeTube(20, 10, 50, 400);
+  mesh::TriMesh target = geometry::MakeTube(27, 13, 60, 400);
+  for (mesh::TriMesh* m : {&source, &target}) {  // plain meshes: no UVs, no labels
+    m->uvs.resize(0, 2);
+    m->uv_faces.resize(0, 3);
+    m->face_labels.clear();
+    m->label_names.clear();
+  }
+  v1::JobRequest request;
+  v1::TransferJob* job = request.mutable_transfer();
+  *job = TransferRequest(source, source, target).transfer();
+  job->clear_source_deformed();
+  const Eigen::Vector3d shifts[3] = {{0, 0, 0}, {5, 0, 0}, {0, 0, 9}};
+  for (const Eigen::Vector3d& shift : shifts) {
+    job->add_source_deformed()->set_draco(*mesh::EncodeDraco(Mapped(source, Similarity(), shift)));
+  }
+  // Rim vertices at the same angles: source vertex (k, i) at index i * 20 + k.
+  for (int k = 0; k < 20; k += 5) {
+    v1::Marker* bottom = job->add_markers();
+    bottom->set_source(k);
+    bottom->set_target(k * 27 / 20);
+    v1::Marker* top = job->add_markers();
+    top->set_source(10 * 20 + k);
+    top->set_target(13 * 27 + k * 27 / 20);
+  }
+  grpc::Status status;
+  auto events = RunJob(client, request, &status);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  const v1::JobResult& result = events.back().result();
+  EXPECT_EQ(result.quality().at("mode_markers"), 1);
+  ASSERT_EQ(result.meshes_size(), 3);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(result.meshes(i).name(), absl::StrCat("result_", i));
+    auto solved = mesh::DecodeDraco(result.meshes(i).draco(), "result");
+    ASSERT_TRUE(solved.ok());
+    // Markers at matching angles but a thicker tube: the correspondence is approximate where
+    // the radii differ, so the similarity arrives within a few mm on a 400 mm tube.
+    EXPECT_LT(MaxErrorToMapped(*solved, target, Similarity(), shifts[i]), 10.0) << i;
+  }
+
+  // A marker out of range names itself and the mesh.
+  job->mutable_markers(0)->set_target(100000);
+  RunJob(client, request, &status);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr("marker 0"));
+}
+
 TEST(ServiceTest, SecondPoseOfTheSameTargetUsesTheCachedFactorization) {
   TestServer server;
   ASSERT_TRUE(server.start_status().ok());
@@ -137,8 +242,12 @@ TEST(ServiceTest, BadMeshesAreInvalidArgumentNamingTheMeshAndTheServerGoesOn) {
   EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_THAT(status.error_message(), HasSubstr("source_reference"));
 
-  const mesh::TriMesh other = geometry::MakeTube(16, 9, 50, 400);  // other vertex count
-  RunJob(client, TransferRequest(source, source, other), &status);
+  // Another vertex count where the request insists on the same-topology mode (in the default
+  // mode the meshes would be put in correspondence instead).
+  const mesh::TriMesh other = geometry::MakeTube(16, 9, 50, 400);
+  v1::JobRequest mismatch = TransferRequest(source, source, other);
+  mismatch.mutable_transfer()->set_mode(v1::TRANSFER_MODE_SAME_TOPOLOGY);
+  RunJob(client, mismatch, &status);
   EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_THAT(status.error_message(), HasSubstr("target"));
 
@@ -194,7 +303,7 @@ TEST(ServiceTest, BodyJobsWithoutTemplateOrSurveyAreFailedPreconditionAtOnce) {
   EXPECT_THAT(status.error_message(), HasSubstr("--ansur-dir"));
 }
 
-TEST(ServiceTest, DeclaredButUnbuiltJobTypesAreUnimplemented) {
+TEST(ServiceTest, FitWithoutMeshesIsInvalidArgumentNamingTheField) {
   TestServer server;
   ASSERT_TRUE(server.start_status().ok());
   auto client = server.Client();
@@ -202,11 +311,11 @@ TEST(ServiceTest, DeclaredButUnbuiltJobTypesAreUnimplemented) {
   v1::JobRequest fit;
   fit.mutable_fit();
   RunJob(client, fit, &status);
-  EXPECT_EQ(status.error_code(), grpc::StatusCode::UNIMPLEMENTED);
-  EXPECT_THAT(status.error_message(), HasSubstr("fit"));
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr("fit.reference_body"));
   v1::SubmitResponse response;
   status = client.Submit(fit, &response);
-  EXPECT_EQ(status.error_code(), grpc::StatusCode::UNIMPLEMENTED);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
 }
 
 TEST(ServiceTest, UnknownIdsAreNotFound) {
