@@ -15,60 +15,14 @@
 
 #include <benchmark/benchmark.h>
 
-#include "core/mesh/obj_io.h"
+#include "bench/bench_data.h"
+#include "core/geometry/subdivision.h"
 #include "core/pattern/pattern_correspondence.h"
-#include "core/pattern/vertex_labels.h"
 
 namespace {
 
 using tryon::mesh::TriMesh;
 namespace pattern = tryon::pattern;
-
-// One 1-to-4 midpoint subdivision of positions and of the UV wedges (each UV edge split at its
-// own midpoint, so seams stay seams); children keep their parent's face label.
-TriMesh Subdivide(const TriMesh& m) {
-  TriMesh out;
-  out.name = m.name + "_x4";
-  out.label_names = m.label_names;
-  std::map<std::pair<int, int>, int> vertex_mid, uv_mid;
-  std::vector<Eigen::RowVector3d> positions;
-  std::vector<Eigen::RowVector2d> uvs;
-  for (int v = 0; v < m.num_vertices(); ++v) positions.push_back(m.positions.row(v));
-  for (int u = 0; u < m.uvs.rows(); ++u) uvs.push_back(m.uvs.row(u));
-  auto mid = [](auto& table, auto& points, int a, int b) {
-    const std::pair<int, int> key(std::min(a, b), std::max(a, b));
-    auto it = table.find(key);
-    if (it != table.end()) return it->second;
-    points.push_back(0.5 * (points[a] + points[b]));
-    return table[key] = static_cast<int>(points.size()) - 1;
-  };
-  std::vector<std::array<int, 3>> faces, uv_faces;
-  for (int f = 0; f < m.num_faces(); ++f) {
-    const int a = m.faces(f, 0), b = m.faces(f, 1), c = m.faces(f, 2);
-    const int ab = mid(vertex_mid, positions, a, b), bc = mid(vertex_mid, positions, b, c),
-              ca = mid(vertex_mid, positions, c, a);
-    const int ua = m.uv_faces(f, 0), ub = m.uv_faces(f, 1), uc = m.uv_faces(f, 2);
-    const int uab = mid(uv_mid, uvs, ua, ub), ubc = mid(uv_mid, uvs, ub, uc),
-              uca = mid(uv_mid, uvs, uc, ua);
-    faces.insert(faces.end(), {{a, ab, ca}, {ab, b, bc}, {ca, bc, c}, {ab, bc, ca}});
-    uv_faces.insert(uv_faces.end(),
-                    {{ua, uab, uca}, {uab, ub, ubc}, {uca, ubc, uc}, {uab, ubc, uca}});
-    for (int k = 0; k < 4; ++k) out.face_labels.push_back(m.face_labels[f]);
-  }
-  out.positions.resize(static_cast<Eigen::Index>(positions.size()), 3);
-  for (size_t i = 0; i < positions.size(); ++i) out.positions.row(i) = positions[i];
-  out.uvs.resize(static_cast<Eigen::Index>(uvs.size()), 2);
-  for (size_t i = 0; i < uvs.size(); ++i) out.uvs.row(i) = uvs[i];
-  out.faces.resize(static_cast<Eigen::Index>(faces.size()), 3);
-  out.uv_faces.resize(static_cast<Eigen::Index>(faces.size()), 3);
-  for (size_t i = 0; i < faces.size(); ++i) {
-    for (int k = 0; k < 3; ++k) {
-      out.faces(i, k) = faces[i][k];
-      out.uv_faces(i, k) = uv_faces[i][k];
-    }
-  }
-  return out;
-}
 
 struct Pair {
   TriMesh source, target;
@@ -78,21 +32,12 @@ const Pair* GetPair(bool subdivided) {
   static std::map<bool, std::unique_ptr<Pair>> cache;
   auto& slot = cache[subdivided];
   if (slot) return slot.get();
-  auto load = [](const std::string& id) -> std::unique_ptr<TriMesh> {
-    const std::string base =
-        std::string(TRYON_DATA_DIR) + "/garments/korosteleva2021_tees/" + id + "/" + id;
-    auto mesh = tryon::mesh::ReadObj(base + "_sim.obj");  // centimetres, as its UVs
-    auto labels = pattern::ReadVertexLabels(base + "_sim_segmentation.txt");
-    if (!mesh.ok() || !labels.ok()) return nullptr;
-    if (!pattern::ApplyVertexLabels(*labels, &*mesh).ok()) return nullptr;
-    return std::make_unique<TriMesh>(*std::move(mesh));
-  };
-  auto a = load("tee_0ADQ2LDQJA");
-  auto b = load("tee_0AZKWACRSY");
+  auto a = tryon::bench::LoadTee(tryon::bench::kTeeA);
+  auto b = tryon::bench::LoadTee(tryon::bench::kTeeB);
   if (!a || !b) return nullptr;
   slot = std::make_unique<Pair>();
-  slot->source = subdivided ? Subdivide(*a) : *a;
-  slot->target = subdivided ? Subdivide(*b) : *b;
+  slot->source = subdivided ? tryon::geometry::SubdivideMidpoint(*a) : *a;
+  slot->target = subdivided ? tryon::geometry::SubdivideMidpoint(*b) : *b;
   return slot.get();
 }
 

@@ -569,7 +569,7 @@ int DemoCommand(const Args& args_in) {
                "larger target)\n";
   const DemoMeshes meshes = MakeDemoMeshes(around, along);
   for (const mesh::TriMesh* m :
-       {&meshes.source_reference, &meshes.source_deformed, &meshes.target}) {
+       {&meshes.source_reference, &meshes.source_deformed, &meshes.target, &meshes.other_target}) {
     const std::string path = (std::filesystem::path(out_dir) / (m->name + ".obj")).string();
     if (absl::Status s = SaveMesh(*m, path); !s.ok()) return Fail(s);
   }
@@ -628,6 +628,36 @@ int DemoCommand(const Args& args_in) {
     }
     std::cout << "demo: wrote " << out_dir
               << "/{source_reference,source_deformed,target,result}.obj\n";
+  }
+  if (rc == kOk) {
+    // The same pose onto the larger size meshed differently: the pattern mode (front and back
+    // panels from the UV charts, non-rigid ICP, many-to-many transfer).
+    if (absl::Status s = encode(meshes.other_target, transfer->mutable_target()); !s.ok()) {
+      rc = Fail(s);
+    }
+    const std::string other_path =
+        (std::filesystem::path(out_dir) / "result_other_topology.obj").string();
+    std::cout << "demo: running transfer onto a target of another topology ("
+              << meshes.other_target.num_vertices() << " vs "
+              << meshes.source_reference.num_vertices() << " vertices: pattern mode)\n";
+    v1::JobResult other;
+    status = client.Run(job.request, [&](const v1::JobEvent& event) {
+      PrintEvent(event);
+      if (event.has_result()) other = event.result();
+    });
+    if (rc != kOk) {
+    } else if (!status.ok()) {
+      rc = Fail(status);
+    } else if (absl::Status s = WriteResults(other, other_path); !s.ok()) {
+      rc = Fail(s);
+    } else if (auto solved = mesh::DecodeDraco(other.meshes(0).draco(), "result"); solved.ok()) {
+      const Eigen::VectorXd d =
+          (solved->positions - meshes.other_target_bent.positions).rowwise().norm();
+      std::cout << absl::StrFormat(
+          "demo: other-topology result vs. that target bent the same way: mean %.1f mm, max %.1f "
+          "mm\ndemo: wrote %s\n",
+          d.mean(), d.maxCoeff(), other_path);
+    }
   }
   if (server != nullptr) {
     const int code = server->Stop();

@@ -50,6 +50,13 @@ mesh::Positions AddWrinkles(const mesh::Positions& p, double radius, double leng
   return out;
 }
 
+// A sleeve is one sewing-pattern panel: one label for all faces (MakeTube's front/back halves
+// would make the pattern mode pair half-panels).
+void OnePanel(mesh::TriMesh& m) {
+  m.label_names = {"sleeve"};
+  m.face_labels.assign(m.num_faces(), 0);
+}
+
 }  // namespace
 
 DemoMeshes MakeDemoMeshes(int around, int along) {
@@ -58,6 +65,7 @@ DemoMeshes MakeDemoMeshes(int around, int along) {
   d.source_reference = geometry::MakeTube(around, along, radius, length);
   d.source_reference.name = "source_reference";
   d.source_reference.metadata["units"] = "mm";
+  OnePanel(d.source_reference);
   d.source_deformed = d.source_reference;
   d.source_deformed.name = "source_deformed";
   d.source_deformed.positions =
@@ -67,10 +75,20 @@ DemoMeshes MakeDemoMeshes(int around, int along) {
   d.target = geometry::MakeTube(around, along, 1.2 * radius, 1.1 * length);
   d.target.name = "target";
   d.target.metadata["units"] = "mm";
+  OnePanel(d.target);
   d.target_bent = d.target;
   d.target_bent.name = "target_bent";
   d.target_bent.positions = Bend(d.target.positions, 1.1 * length);
   d.target_bent.normals.resize(0, 3);
+  d.other_target = geometry::MakeTube(std::max(3, around * 3 / 4 + 1),
+                                      std::max(1, along * 3 / 4 + 1), 1.2 * radius, 1.1 * length);
+  d.other_target.name = "other_target";
+  d.other_target.metadata["units"] = "mm";
+  OnePanel(d.other_target);
+  d.other_target_bent = d.other_target;
+  d.other_target_bent.name = "other_target_bent";
+  d.other_target_bent.positions = Bend(d.other_target.positions, 1.1 * length);
+  d.other_target_bent.normals.resize(0, 3);
   return d;
 }
 

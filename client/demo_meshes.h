@@ -13,6 +13,10 @@ struct DemoMeshes {
   mesh::TriMesh target;
   // The target bent by the same elbow bend, without wrinkles: what a person expects to see.
   mesh::TriMesh target_bent;
+  // The same larger size meshed differently (another topology: 3/4 of the resolution), with its
+  // front/back panels and UVs, for the pattern mode; and it bent by the elbow bend.
+  mesh::TriMesh other_target;
+  mesh::TriMesh other_target_bent;
 };
 
 // Millimetres: a 600 mm sleeve of radius 55 mm (source) and 66 mm x 660 mm (target).

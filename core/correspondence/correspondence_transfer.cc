@@ -76,11 +76,14 @@ absl::StatusOr<mesh::Positions> CorrespondenceTransfer::Apply(
   if (!source_gradients.ok()) return source_gradients.status();
   if (absl::Status s = cancel.Check(); !s.ok()) return s;
 
-  // Per target face: the mean of its matched source gradients. Per target vertex x: the motion
-  // the matched source triangles s of its faces predict for it to first order, the mean of
-  // d_s + S_s (x - r_s) - x (r_s, d_s: s's reference and deformed centroids), which is exact for
-  // an affine source motion wherever x sits. Per component: the mean over its vertices, i.e. the
-  // motion of the vertex centroid that Apply moves.
+  // Per target face: the mean of its matched source gradients. Per target vertex: the motion of
+  // its corresponding source points, the mean of d_s - r_s over the matched source triangles s of
+  // its faces (r_s, d_s: s's reference and deformed centroids). Per component: the mean over its
+  // vertices, i.e. the motion of the vertex centroid that Apply moves. This is the semantic
+  // placement (a graded size bends at its own elbow, not at the source's), the rule the
+  // same-topology path uses too. It is not the first-order extrapolation d_s + S_s (x - r_s) - x,
+  // which is exact for an affine motion of two co-located meshes but, for a target placed or
+  // sized differently, applies the source's hinge to the target: 22 mm off on the demo's sleeve.
   const int num_components = transfer_->num_components();
   const int num_target_vertices = transfer_->num_vertices();
   transfer::DeformationGradients target_gradients(num_target_faces_, Eigen::Matrix3d::Identity());
@@ -99,12 +102,10 @@ absl::StatusOr<mesh::Positions> CorrespondenceTransfer::Apply(
       const int s = pair_source_[p];
       const Eigen::Matrix3d& gradient = (*source_gradients)[s];
       sum += gradient;
-      const Eigen::Vector3d r = centroid(source_reference, s);
-      const Eigen::Vector3d d = centroid(source_deformed, s);
+      const Eigen::Vector3d motion = centroid(source_deformed, s) - centroid(source_reference, s);
       for (int k = 0; k < 3; ++k) {
         const int v = target_faces_(t, k);
-        const Eigen::Vector3d x = target_positions_.row(v).transpose();
-        vertex_motion[v] += d + gradient * (x - r) - x;
+        vertex_motion[v] += motion;
         ++vertex_count[v];
       }
     }

@@ -9,12 +9,10 @@
 // (DeformationTransfer raises it to a tiny floor): they follow their neighbours. The weights depend
 // on the correspondence only, so the factor is built once (Prepare) and every pose is one Apply.
 // Translation (DeformationTransfer solves the shape up to one translation per component): each
-// target vertex x is given the motion its matched source triangles s predict to first order,
-// mean of d_s + S_s (x - r_s) - x over the pairs of its faces (r_s, d_s: the reference and
-// deformed centroids of s, S_s its gradient), and each component is moved by the mean over its
-// vertices. This is the brief's "mean motion of the matched source centroids" plus a first-order
-// correction for where the target vertex sits relative to them; it makes an affine source motion
-// arrive exactly, in the common space of source and target. So the result does not drift; a
+// target vertex is given the motion of its corresponding source points, the mean of d_s - r_s
+// over the matched source triangles s of its faces (r_s, d_s: their reference and deformed
+// centroids), and each component is moved by the mean over its vertices: semantic placement, as
+// the same-topology path (a graded size bends at its own elbow). So the result does not drift; a
 // component with no matched triangle keeps its reference centroid.
 
 #include <cstddef>

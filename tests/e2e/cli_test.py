@@ -397,6 +397,11 @@ class DemoTest(CliTestCase):
             self.assertTrue(os.path.isfile(os.path.join(out, name + ".obj")), name)
         self.assertEqual(len(read_obj(os.path.join(out, "result.obj"))),
                          len(read_obj(os.path.join(out, "target.obj"))))
+        # The second job: the pattern mode onto the same size meshed differently.
+        other = read_obj(os.path.join(out, "result_other_topology.obj"))
+        self.assertEqual(len(other), len(read_obj(os.path.join(out, "other_target.obj"))))
+        self.assertNotEqual(len(other), len(read_obj(os.path.join(out, "target.obj"))))
+        self.assertIn("pattern mode", proc.stdout)
         self.assertIn("stopped tryon-server (exit code 0)", proc.stdout)
 
 
