@@ -130,8 +130,8 @@ TEST(PatternTransferJobTest, TeeAPoseAndWrinklesArriveOnTeeB) {
   // ...but the truth is not itself a gradient-preserving map between two different designs: it
   // hinges each sleeve about its own garment's shoulder with an ease over half the sleeve, whose
   // shear differs on tee B's shorter, higher sleeve, and tee B's A-line skirt has no counterpart
-  // on tee A. So the vertex error is bounded at about 1.3x what was measured (mean 31%, p95
-  // 94% of the mean motion), to catch regressions rather than to claim exactness; the exact
+  // on tee A. So the vertex error is bounded at about 1.3x what was measured (mean 32%, p95
+  // 96% of the mean motion), to catch regressions rather than to claim exactness; the exact
   // cases are the remeshed tee below and the rigid turn.
   EXPECT_LT(mean_error, 0.40 * mean_motion);
   EXPECT_LT(p95, 1.25 * mean_motion);
