@@ -54,9 +54,16 @@ jobs::TransferJobOptions Options() {
 
 void PrintStages(const char* what, const jobs::RecordingObserver& observer, const Case& c) {
   std::printf("%s: %d -> %d triangles:", what, c.source->num_faces(), c.target->num_faces());
-  for (const jobs::StageReport& r : observer.reports)
+  for (const jobs::StageReport& r : observer.reports) {
     std::printf(" %s %.0f ms", r.name.c_str(), r.wall_ms);
+  }
   std::printf("\n");
+  for (const jobs::StageReport& r : observer.reports) {
+    if (r.name != "icp" && r.name != "pattern") continue;
+    std::printf("  %s:", r.name.c_str());
+    for (const auto& [k, v] : r.stats) std::printf(" %s=%g", k.c_str(), v);
+    std::printf("\n");
+  }
 }
 
 void BM_GarmentTransferUncached(benchmark::State& state) {
