@@ -12,8 +12,10 @@
 #include <Eigen/SparseCore>
 
 #include "absl/strings/str_cat.h"
+#include "core/correspondence/mesh_checks.h"
 #include "core/geometry/connected_components.h"
 #include "core/geometry/triangle_index.h"
+#include "core/transfer/deformation_transfer.h"
 #include "core/util/parallel_for.h"
 
 namespace tryon::correspondence {
@@ -38,25 +40,7 @@ std::string Describe(const mesh::TriMesh& m, const char* role) {
 }
 
 absl::Status CheckMesh(const mesh::TriMesh& m, const char* role) {
-  const std::string what = Describe(m, role);
-  if (m.num_faces() == 0) return absl::InvalidArgumentError(absl::StrCat(what, " has no faces"));
-  for (int f = 0; f < m.num_faces(); ++f) {
-    for (int k = 0; k < 3; ++k) {
-      const int v = m.faces(f, k);
-      if (v < 0 || v >= m.num_vertices()) {
-        return absl::InvalidArgumentError(absl::StrCat(what, ": face ", f, " has vertex index ", v,
-                                                       " out of range [0, ", m.num_vertices(),
-                                                       ")"));
-      }
-    }
-  }
-  for (int v = 0; v < m.num_vertices(); ++v) {
-    if (!m.positions.row(v).allFinite()) {
-      return absl::InvalidArgumentError(
-          absl::StrCat(what, ": vertex ", v, " has a non-finite coordinate"));
-    }
-  }
-  return absl::OkStatus();
+  return CheckCorrespondenceMesh(m, role);
 }
 
 absl::Status CheckOptions(const NonRigidIcpOptions& o) {
@@ -134,17 +118,6 @@ bool IsDegenerate(const Eigen::Vector3d& p1, const Eigen::Vector3d& p2, const Ei
   const double longest_sq =
       std::max({(p2 - p1).squaredNorm(), (p3 - p2).squaredNorm(), (p1 - p3).squaredNorm()});
   return !(doubled_area > kDegenerateRatio * longest_sq);
-}
-
-// Sumner's frame [v2-v1, v3-v1, v4-v1], v4-v1 = n / sqrt(|n|).
-Eigen::Matrix3d Frame(const Eigen::Vector3d& p1, const Eigen::Vector3d& p2,
-                      const Eigen::Vector3d& p3) {
-  Eigen::Matrix3d frame;
-  frame.col(0) = p2 - p1;
-  frame.col(1) = p3 - p1;
-  const Eigen::Vector3d n = frame.col(0).cross(frame.col(1));
-  frame.col(2) = n / std::sqrt(n.norm());
-  return frame;
 }
 
 // Area-weighted vertex normals (unnormalised is fine for the angle test).
@@ -329,7 +302,7 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
             Describe(source_reference, "source"), ": face ", f, " (vertices ", faces(f, 0), ", ",
             faces(f, 1), ", ", faces(f, 2), ") is degenerate (zero or near-zero area)"));
       }
-      coefficients[f] = e * Frame(p1, p2, p3).inverse();
+      coefficients[f] = e * transfer::SumnerFrame(p1, p2, p3).inverse();
     }
   }
   if (absl::Status s = cancel.Check(); !s.ok()) return s;
@@ -523,7 +496,7 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
     for (int f = 0; f < sys.num_unknowns - num_free; ++f) {
       const Eigen::Vector3d p1 = ref.row(faces(f, 0)), p2 = ref.row(faces(f, 1)),
                             p3 = ref.row(faces(f, 2));
-      last_solution.row(num_free + f) = (p1 + Frame(p1, p2, p3).col(2)).transpose();
+      last_solution.row(num_free + f) = (p1 + transfer::SumnerFrame(p1, p2, p3).col(2)).transpose();
     }
   }
   bool factored = false;

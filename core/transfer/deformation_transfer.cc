@@ -30,19 +30,6 @@ using FaceOperator = Eigen::Matrix<double, 4, 3>;
 // Right-hand sides and solutions: one row per unknown, x/y/z side by side.
 using Rows3 = Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>;
 
-// Sumner's frame [v2-v1, v3-v1, v4-v1] with v4-v1 = n / sqrt(|n|), n = (v2-v1) x (v3-v1).
-// For a collapsed triangle (n = 0) the third column is zero.
-Eigen::Matrix3d Frame(const Eigen::Vector3d& p1, const Eigen::Vector3d& p2,
-                      const Eigen::Vector3d& p3) {
-  Eigen::Matrix3d frame;
-  frame.col(0) = p2 - p1;
-  frame.col(1) = p3 - p1;
-  const Eigen::Vector3d n = frame.col(0).cross(frame.col(1));
-  const double length = n.norm();
-  frame.col(2) = length > 0.0 ? Eigen::Vector3d(n / std::sqrt(length)) : Eigen::Vector3d::Zero();
-  return frame;
-}
-
 bool IsDegenerate(const Eigen::Vector3d& p1, const Eigen::Vector3d& p2, const Eigen::Vector3d& p3) {
   const double doubled_area = (p2 - p1).cross(p3 - p1).norm();
   const double longest_sq =
@@ -86,6 +73,17 @@ absl::Status DegenerateFaceError(const std::string& what, const mesh::Triangles&
 
 }  // namespace
 
+Eigen::Matrix3d SumnerFrame(const Eigen::Vector3d& p1, const Eigen::Vector3d& p2,
+                            const Eigen::Vector3d& p3) {
+  Eigen::Matrix3d frame;
+  frame.col(0) = p2 - p1;
+  frame.col(1) = p3 - p1;
+  const Eigen::Vector3d n = frame.col(0).cross(frame.col(1));
+  const double length = n.norm();
+  frame.col(2) = length > 0.0 ? Eigen::Vector3d(n / std::sqrt(length)) : Eigen::Vector3d::Zero();
+  return frame;
+}
+
 absl::StatusOr<DeformationGradients> ComputeDeformationGradients(const mesh::Positions& reference,
                                                                  const mesh::Positions& deformed,
                                                                  const mesh::Triangles& faces) {
@@ -109,9 +107,9 @@ absl::StatusOr<DeformationGradients> ComputeDeformationGradients(const mesh::Pos
     if (IsDegenerate(r1, r2, r3)) {
       return DegenerateFaceError("deformation gradients (reference)", faces, f);
     }
-    const Eigen::Matrix3d frame_inverse = Frame(r1, r2, r3).inverse();
-    gradients[f] = Frame(Corner(deformed, faces, f, 0), Corner(deformed, faces, f, 1),
-                         Corner(deformed, faces, f, 2)) *
+    const Eigen::Matrix3d frame_inverse = SumnerFrame(r1, r2, r3).inverse();
+    gradients[f] = SumnerFrame(Corner(deformed, faces, f, 0), Corner(deformed, faces, f, 1),
+                               Corner(deformed, faces, f, 2)) *
                    frame_inverse;
   }
   return gradients;
@@ -287,7 +285,7 @@ absl::StatusOr<std::shared_ptr<const DeformationTransfer>> DeformationTransfer::
     const Eigen::Vector3d p2 = Corner(positions, faces, f, 1);
     const Eigen::Vector3d p3 = Corner(positions, faces, f, 2);
     if (IsDegenerate(p1, p2, p3)) return DegenerateFaceError(what, faces, f);
-    const Eigen::Matrix3d q = Frame(p1, p2, p3).inverse();
+    const Eigen::Matrix3d q = SumnerFrame(p1, p2, p3).inverse();
     const FaceOperator g = e * q;
     FaceOperator& op = impl->face_operators[f];
     Eigen::Matrix4d element;

@@ -39,6 +39,12 @@ namespace tryon::transfer {
 
 using DeformationGradients = std::vector<Eigen::Matrix3d>;  // one per triangle
 
+// Sumner's frame [v2-v1, v3-v1, v4-v1] with v4-v1 = n / sqrt(|n|), n = (v2-v1) x (v3-v1); for a
+// collapsed triangle (n = 0) the third column is zero. Shared by the transfer and the
+// correspondence phase (core/correspondence/nonrigid_icp.h).
+Eigen::Matrix3d SumnerFrame(const Eigen::Vector3d& p1, const Eigen::Vector3d& p2,
+                            const Eigen::Vector3d& p3);
+
 // S_j = V'_j V_j^-1 for every triangle of `faces` (shared by reference and deformed).
 // INVALID_ARGUMENT if a reference triangle is degenerate.
 absl::StatusOr<DeformationGradients> ComputeDeformationGradients(const mesh::Positions& reference,
