@@ -261,6 +261,51 @@ class RunTest(CliTestCase):
         self.assertEqual(proc.stdout.strip(), "SERVING")
 
 
+class MarkersTest(CliTestCase):
+    def test_markers_and_a_glob_of_poses(self):
+        # The same bent sheet meshed at another resolution (other topology), four corner markers,
+        # two poses given as one glob: one result each, in the target's vertex order.
+        n, m = 20, 13
+        tgt_v, tgt_faces = grid(m, bent)
+        target = self.path("sheet13.obj")
+        write_obj(target, tgt_v, tgt_faces)
+        poses_dir = os.path.join(self.dir, "poses")
+        os.makedirs(poses_dir, exist_ok=True)
+        shifts = [(0.0, 0.0, 0.0), (0.5, -0.2, 0.1)]
+        for k, t in enumerate(shifts):
+            write_obj(os.path.join(poses_dir, "pose_%d.obj" % k),
+                      apply_affine(MAP_A, t, self.ref_v), self.faces)
+        markers = self.path("markers.txt")
+        with open(markers, "w") as f:
+            f.write("# corners: source index, target index\n")
+            for (i, j) in ((0, 0), (1, 0), (0, 1), (1, 1)):
+                f.write("%d %d\n" % (j * (n - 1) * n + i * (n - 1), j * (m - 1) * m + i * (m - 1)))
+        out = self.path("sheet_out.obj")
+        proc = self.ok("run", "transfer", "--source-ref", self.ref, "--source-deformed",
+                       os.path.join(poses_dir, "pose_*.obj"), "--target", target, "--markers",
+                       markers, "-o", out, *self.server_args())
+        for stage in ("icp", "match_triangles", "prepare", "transfer"):
+            self.assertRegex(proc.stdout, r"(?m)^\s*stage %s\s+[\d.]+ ms" % stage)
+        for k, t in enumerate(shifts):
+            path = self.path("sheet_out_%d.obj" % k)
+            verts = read_obj(path)
+            self.assertEqual(len(verts), len(tgt_v), path)
+            # A similarity arrives exactly in shape; the placement follows the corresponding
+            # points, so compare after removing the mean offset: within 1% of the sheet's size.
+            expected = apply_affine(MAP_A, t, tgt_v)
+            c_got, c_exp = centroid(verts), centroid(expected)
+            moved = [tuple(p[q] - c_got[q] + c_exp[q] for q in range(3)) for p in verts]
+            self.assertLess(max_deviation(moved, expected), 0.01 * bbox_diagonal(expected), path)
+
+    def test_bad_marker_file_names_the_line(self):
+        markers = self.path("bad_markers.txt")
+        with open(markers, "w") as f:
+            f.write("0 0\n1 two\n")
+        proc = tryon("run", *self.transfer_args(), "--markers", markers, *self.server_args())
+        self.assertNotEqual(proc.returncode, 0, describe(proc))
+        self.assertIn("bad_markers.txt:2", proc.stderr)
+
+
 class JobCommandsTest(CliTestCase):
     def test_submit_watch_get_cancel(self):
         proc = self.ok("submit", *self.transfer_args(), *self.server_args())
