@@ -525,6 +525,9 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
       options.max_distance > 0.0 ? options.max_distance * options.max_distance : HUGE_VAL;
   mesh::Positions closest(num_vertices, 3);
   std::vector<char> valid(num_vertices, 0);
+  // Each vertex's previous closest face: vertices move little between iterations, so it bounds
+  // the next search from the start (the same answer, a fraction of the tree visited).
+  std::vector<int> last_face(num_vertices, -1);
   auto find_closest = [&]() -> double {
     const mesh::Positions normals = VertexNormals(current, faces);
     util::ParallelFor(num_free, kMaxThreads, [&](int u) {
@@ -536,13 +539,17 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
       if (!(length > 0.0)) return;
       n /= length;
       const int group = use_groups ? options.source_vertex_groups[v] : -1;
-      const geometry::TriangleIndex::Hit hit = target_index.ClosestIf(q, [&](int face) {
-        if (group >= 0 && options.target_face_groups[face] >= 0 &&
-            options.target_face_groups[face] != group) {
-          return false;
-        }
-        return target_index.face_normal(face).dot(n) > cos_limit;
-      });
+      const geometry::TriangleIndex::Hit hit = target_index.ClosestIf(
+          q,
+          [&](int face) {
+            if (group >= 0 && options.target_face_groups[face] >= 0 &&
+                options.target_face_groups[face] != group) {
+              return false;
+            }
+            return target_index.face_normal(face).dot(n) > cos_limit;
+          },
+          last_face[v]);
+      last_face[v] = hit.face;
       if (hit.face < 0 || !(hit.squared_distance <= max_sq)) return;
       closest.row(v) = hit.point.transpose();
       valid[v] = 1;

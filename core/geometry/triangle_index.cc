@@ -145,11 +145,27 @@ int TriangleIndex::Build(int begin, int end, std::vector<Eigen::Vector3d>& centr
   return id;
 }
 
+TriangleIndex::Hit TriangleIndex::FaceHit(const Eigen::Vector3d& query, int f) const {
+  const Eigen::Vector3d a = positions_.row(faces_(f, 0)).transpose();
+  const Eigen::Vector3d b = positions_.row(faces_(f, 1)).transpose();
+  const Eigen::Vector3d c = positions_.row(faces_(f, 2)).transpose();
+  const Eigen::Vector3d w = ClosestBarycentric(query, a, b, c);
+  const Eigen::Vector3d p = w[0] * a + w[1] * b + w[2] * c;
+  return Hit{f, p, w, (p - query).squaredNorm()};
+}
+
 TriangleIndex::Hit TriangleIndex::Search(const Eigen::Vector3d& query,
-                                         const std::function<bool(int)>* accept) const {
+                                         const std::function<bool(int)>* accept, int hint) const {
   Hit best;
   best.squared_distance = std::numeric_limits<double>::infinity();
   if (nodes_.empty()) return best;
+  if (hint >= 0 && hint < num_faces() && (!accept || (*accept)(hint))) {
+    best = FaceHit(query, hint);
+    // Strictly below the hint's distance from here on, so ties keep the hint: nudge the bound
+    // up by one ulp to still visit faces at exactly that distance (the plain search's answer).
+    best.squared_distance =
+        std::nextafter(best.squared_distance, std::numeric_limits<double>::infinity());
+  }
   // Depth-first with the nearer box first; boxes farther than the best hit are skipped.
   std::pair<int, double> stack[128];
   int top = 0;
@@ -161,15 +177,8 @@ TriangleIndex::Hit TriangleIndex::Search(const Eigen::Vector3d& query,
     if (node.left < 0) {
       for (int i = node.begin; i < node.end; ++i) {
         const int f = order_[i];
-        const Eigen::Vector3d a = positions_.row(faces_(f, 0)).transpose();
-        const Eigen::Vector3d b = positions_.row(faces_(f, 1)).transpose();
-        const Eigen::Vector3d c = positions_.row(faces_(f, 2)).transpose();
-        const Eigen::Vector3d w = ClosestBarycentric(query, a, b, c);
-        const Eigen::Vector3d p = w[0] * a + w[1] * b + w[2] * c;
-        const double d2 = (p - query).squaredNorm();
-        if (d2 < best.squared_distance && (!accept || (*accept)(f))) {
-          best = Hit{f, p, w, d2};
-        }
+        const Hit h = FaceHit(query, f);
+        if (h.squared_distance < best.squared_distance && (!accept || (*accept)(f))) best = h;
       }
       continue;
     }
@@ -183,6 +192,7 @@ TriangleIndex::Hit TriangleIndex::Search(const Eigen::Vector3d& query,
       stack[top++] = {node.right, dr};
     }
   }
+  if (best.face >= 0) best.squared_distance = (best.point - query).squaredNorm();
   return best;
 }
 
@@ -191,8 +201,9 @@ TriangleIndex::Hit TriangleIndex::Closest(const Eigen::Vector3d& query) const {
 }
 
 TriangleIndex::Hit TriangleIndex::ClosestIf(const Eigen::Vector3d& query,
-                                            const std::function<bool(int)>& accept) const {
-  return Search(query, accept ? &accept : nullptr);
+                                            const std::function<bool(int)>& accept,
+                                            int hint) const {
+  return Search(query, accept ? &accept : nullptr, hint);
 }
 
 double TriangleIndex::SignedDistance(const Eigen::Vector3d& query, Hit* hit) const {

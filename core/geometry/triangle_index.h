@@ -34,7 +34,11 @@ class TriangleIndex {
 
   Hit Closest(const Eigen::Vector3d& query) const;
   // The closest point on a face that `accept` admits (e.g. a normal check); face = -1 if none.
-  Hit ClosestIf(const Eigen::Vector3d& query, const std::function<bool(int)>& accept) const;
+  // `hint`: a face likely to be close (the previous answer of an iteration); when accepted its
+  // distance bounds the search from the start, which prunes most of the tree. The same closest
+  // distance (between faces at exactly equal distance either may be returned).
+  Hit ClosestIf(const Eigen::Vector3d& query, const std::function<bool(int)>& accept,
+                int hint = -1) const;
   // Distance to the surface, negative inside. Returns +inf for an empty mesh. When `hit` is
   // given it receives the closest point.
   double SignedDistance(const Eigen::Vector3d& query, Hit* hit = nullptr) const;
@@ -49,7 +53,9 @@ class TriangleIndex {
     int begin = 0, end = 0;     // range in order_ for a leaf
   };
   int Build(int begin, int end, std::vector<Eigen::Vector3d>& centroids);
-  Hit Search(const Eigen::Vector3d& query, const std::function<bool(int)>* accept) const;
+  Hit Search(const Eigen::Vector3d& query, const std::function<bool(int)>* accept,
+             int hint = -1) const;
+  Hit FaceHit(const Eigen::Vector3d& query, int face) const;
 
   mesh::Positions positions_;
   mesh::Triangles faces_;

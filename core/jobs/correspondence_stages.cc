@@ -310,6 +310,7 @@ absl::StatusOr<PreparedCorrespondence> BuildCorrespondence(const CorrespondenceI
     stats.Set("markers", static_cast<double>(markers.size()));
     stats.Set("iterations", icp.iterations);
     stats.Set("factorizations", icp.factorizations);
+    stats.Set("cg_iterations", icp.cg_iterations);
     for (size_t i = 0; i < icp.mean_distance.size(); ++i) {
       stats.Set(absl::StrCat("residual_", i), icp.mean_distance[i]);
     }
