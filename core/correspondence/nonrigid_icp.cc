@@ -14,6 +14,7 @@
 #include "absl/strings/str_cat.h"
 #include "core/correspondence/mesh_checks.h"
 #include "core/geometry/connected_components.h"
+#include "core/geometry/mesh_normals.h"
 #include "core/geometry/triangle_index.h"
 #include "core/transfer/deformation_transfer.h"
 #include "core/util/parallel_for.h"
@@ -118,17 +119,6 @@ bool IsDegenerate(const Eigen::Vector3d& p1, const Eigen::Vector3d& p2, const Ei
   const double longest_sq =
       std::max({(p2 - p1).squaredNorm(), (p3 - p2).squaredNorm(), (p1 - p3).squaredNorm()});
   return !(doubled_area > kDegenerateRatio * longest_sq);
-}
-
-// Area-weighted vertex normals (unnormalised is fine for the angle test).
-mesh::Positions VertexNormals(const mesh::Positions& p, const mesh::Triangles& faces) {
-  mesh::Positions normals = mesh::Positions::Zero(p.rows(), 3);
-  for (Eigen::Index f = 0; f < faces.rows(); ++f) {
-    const Eigen::RowVector3d a = p.row(faces(f, 0)), b = p.row(faces(f, 1)), c = p.row(faces(f, 2));
-    const Eigen::RowVector3d n = (b - a).cross(c - a);
-    for (int k = 0; k < 3; ++k) normals.row(faces(f, k)) += n;
-  }
-  return normals;
 }
 
 // Pairs of faces that share an edge (every pair around a non-manifold edge).
@@ -529,7 +519,7 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
   // the next search from the start (the same answer, a fraction of the tree visited).
   std::vector<int> last_face(num_vertices, -1);
   auto find_closest = [&]() -> double {
-    const mesh::Positions normals = VertexNormals(current, faces);
+    const mesh::Positions normals = geometry::VertexNormals(current, faces);
     util::ParallelFor(num_free, kMaxThreads, [&](int u) {
       const int v = sys.free_vertices[u];
       const Eigen::Vector3d q = current.row(v).transpose();

@@ -6,6 +6,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/correspondence/mesh_checks.h"
+#include "core/geometry/mesh_normals.h"
 #include "core/geometry/point_index.h"
 #include "core/util/parallel_for.h"
 
@@ -26,18 +27,13 @@ struct FaceFrames {
 
 FaceFrames ComputeFrames(const mesh::TriMesh& m) {
   FaceFrames out;
-  out.centroids.resize(m.num_faces(), 3);
-  out.normals.resize(m.num_faces(), 3);
+  out.centroids = geometry::FaceCentroids(m.positions, m.faces);
+  out.normals = geometry::FaceNormals(m.positions, m.faces);
   double edges = 0.0;
   for (int f = 0; f < m.num_faces(); ++f) {
-    const Eigen::RowVector3d a = m.positions.row(m.faces(f, 0));
-    const Eigen::RowVector3d b = m.positions.row(m.faces(f, 1));
-    const Eigen::RowVector3d c = m.positions.row(m.faces(f, 2));
-    out.centroids.row(f) = (a + b + c) / 3.0;
-    const Eigen::RowVector3d n = (b - a).cross(c - a);
-    const double length = n.norm();
-    out.normals.row(f) = length > 0.0 ? Eigen::RowVector3d(n / length) : Eigen::RowVector3d::Zero();
-    edges += (b - a).norm() + (c - b).norm() + (a - c).norm();
+    for (int k = 0; k < 3; ++k) {
+      edges += (m.positions.row(m.faces(f, (k + 1) % 3)) - m.positions.row(m.faces(f, k))).norm();
+    }
   }
   out.mean_edge = edges / (3.0 * m.num_faces());
   return out;

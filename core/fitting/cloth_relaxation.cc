@@ -13,6 +13,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/fitting/penetration.h"
+#include "core/geometry/mesh_normals.h"
 #include "core/util/parallel_for.h"
 
 namespace tryon::fitting {
@@ -287,7 +288,7 @@ absl::StatusOr<ClothRelaxationResult> ClothRelaxation::Relax(
   mesh::Positions normals;
   double orientation = 1.0;
   if (collide) {
-    normals = GarmentVertexNormals(faces_, x);
+    normals = geometry::VertexNormals(x, faces_);
     orientation = GarmentOrientation(*body, x, normals);
   }
   auto query = [&](int v) {
@@ -389,7 +390,7 @@ absl::StatusOr<ClothRelaxationResult> ClothRelaxation::Relax(
     x = solution;
     // Collisions against remembered contact planes, re-querying vertices that moved far.
     if (collide) {
-      normals = GarmentVertexNormals(faces_, x);
+      normals = geometry::VertexNormals(x, faces_);
       ForChunks(n, threads, [&](int v) {
         ContactCache& c = cache[v];
         Eigen::Vector3d q = x.row(v).transpose();
@@ -420,7 +421,7 @@ absl::StatusOr<ClothRelaxationResult> ClothRelaxation::Relax(
   // Final exact pass: no vertex is left inside because of the plane approximation.
   if (collide && options.final_projection) {
     std::vector<uint8_t> pushed(n, 0);
-    normals = GarmentVertexNormals(faces_, x);
+    normals = geometry::VertexNormals(x, faces_);
     std::atomic<int64_t> final_queries{0};
     ForChunks(n, threads, [&](int v) {
       const ContactCache& c = cache[v];

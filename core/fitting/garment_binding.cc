@@ -5,6 +5,7 @@
 #include <deque>
 
 #include "absl/strings/str_cat.h"
+#include "core/geometry/mesh_normals.h"
 #include "core/geometry/triangle_index.h"
 #include "core/geometry/vertex_adjacency.h"
 #include "core/status_macros.h"
@@ -25,22 +26,6 @@ absl::Status CheckMesh(const mesh::TriMesh& m) {
     return Invalid(m, "has a face index out of range");
   }
   return absl::OkStatus();
-}
-
-// Area-weighted vertex normals (zero for vertices no face uses).
-mesh::Positions VertexNormals(const mesh::Positions& x, const mesh::Triangles& faces) {
-  mesh::Positions n = mesh::Positions::Zero(x.rows(), 3);
-  for (int f = 0; f < faces.rows(); ++f) {
-    const Eigen::RowVector3d a = x.row(faces(f, 1)) - x.row(faces(f, 0));
-    const Eigen::RowVector3d b = x.row(faces(f, 2)) - x.row(faces(f, 0));
-    const Eigen::RowVector3d c = a.cross(b);
-    for (int k = 0; k < 3; ++k) n.row(faces(f, k)) += c;
-  }
-  for (int v = 0; v < n.rows(); ++v) {
-    const double len = n.row(v).norm();
-    if (len > 0) n.row(v) /= len;
-  }
-  return n;
 }
 
 // The frame (first edge, normal x edge, normal) of triangle (a, b, c), as matrix columns.
@@ -77,7 +62,7 @@ absl::StatusOr<GarmentBinding> BindGarment(const mesh::TriMesh& garment, const m
   }
   const int n = garment.num_vertices();
   const geometry::TriangleIndex surface(body.positions, body.faces);
-  mesh::Positions normals = VertexNormals(garment.positions, garment.faces);
+  mesh::Positions normals = geometry::VertexNormals(garment.positions, garment.faces);
   std::vector<geometry::TriangleIndex::Hit> hits(n);
   util::ParallelFor(n, 2, [&](int v) { hits[v] = surface.Closest(Row(garment.positions, v)); });
   RETURN_IF_ERROR(cancel.Check());

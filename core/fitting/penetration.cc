@@ -6,6 +6,7 @@
 #include <string>
 
 #include "absl/strings/str_cat.h"
+#include "core/geometry/mesh_normals.h"
 #include "core/util/parallel_for.h"
 
 namespace tryon::fitting {
@@ -85,26 +86,6 @@ bool ProjectOutside(const geometry::TriangleIndex& body, const Eigen::Vector3d& 
   return true;
 }
 
-mesh::Positions GarmentVertexNormals(const mesh::Triangles& garment_faces,
-                                     const mesh::Positions& positions) {
-  const int n = static_cast<int>(positions.rows());
-  mesh::Positions normals = mesh::Positions::Zero(n, 3);
-  for (int f = 0; f < garment_faces.rows(); ++f) {
-    const int a = garment_faces(f, 0), b = garment_faces(f, 1), c = garment_faces(f, 2);
-    if (std::min({a, b, c}) < 0 || std::max({a, b, c}) >= n) continue;
-    const Eigen::RowVector3d area_normal =
-        (positions.row(b) - positions.row(a)).cross(positions.row(c) - positions.row(a));
-    normals.row(a) += area_normal;
-    normals.row(b) += area_normal;
-    normals.row(c) += area_normal;
-  }
-  for (int v = 0; v < n; ++v) {
-    const double length = normals.row(v).norm();
-    if (length > 0) normals.row(v) /= length;
-  }
-  return normals;
-}
-
 double GarmentOrientation(const geometry::TriangleIndex& body, const mesh::Positions& positions,
                           const mesh::Positions& normals, double near) {
   const int n = static_cast<int>(positions.rows());
@@ -122,7 +103,7 @@ double GarmentOrientation(const geometry::TriangleIndex& body, const mesh::Posit
 mesh::Positions OutwardGarmentNormals(const geometry::TriangleIndex& body,
                                       const mesh::Triangles& garment_faces,
                                       const mesh::Positions& positions, double near) {
-  mesh::Positions normals = GarmentVertexNormals(garment_faces, positions);
+  mesh::Positions normals = geometry::VertexNormals(positions, garment_faces);
   return GarmentOrientation(body, positions, normals, near) * normals;
 }
 

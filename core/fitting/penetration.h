@@ -48,18 +48,13 @@ struct PenetrationReport {
   double max_displacement = 0;     // longest push
 };
 
-// Area-weighted unit vertex normals of the garment at `positions` as its faces wind them (zero rows
-// for vertices without a face; faces out of range are skipped).
-mesh::Positions GarmentVertexNormals(const mesh::Triangles& garment_faces,
-                                     const mesh::Positions& positions);
-
 // +1 when the garment's winding makes its normals point away from the body, -1 when it is wound
 // the other way: a vote of the vertices within `near` of the body (a few hundred sampled), each
 // comparing its normal with its closest skin face's.
 double GarmentOrientation(const geometry::TriangleIndex& body, const mesh::Positions& positions,
                           const mesh::Positions& normals, double near = 50.0);
 
-// GarmentVertexNormals times GarmentOrientation: normals pointing away from the body.
+// geometry::VertexNormals times GarmentOrientation: normals pointing away from the body.
 mesh::Positions OutwardGarmentNormals(const geometry::TriangleIndex& body,
                                       const mesh::Triangles& garment_faces,
                                       const mesh::Positions& positions, double near = 50.0);

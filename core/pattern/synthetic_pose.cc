@@ -9,6 +9,7 @@
 
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "core/geometry/mesh_normals.h"
 
 namespace tryon::pattern {
 namespace {
@@ -142,14 +143,7 @@ absl::StatusOr<mesh::Positions> SyntheticGarmentPose(const mesh::TriMesh& g,
     if (pivot_n[side] > 0) pivot[side] /= pivot_n[side];
   }
 
-  // Area-weighted vertex normals for the folds.
-  mesh::Positions normals = mesh::Positions::Zero(nv, 3);
-  for (int f = 0; f < nf; ++f) {
-    const Eigen::Vector3d a = g.positions.row(g.faces(f, 0)), b = g.positions.row(g.faces(f, 1)),
-                          c = g.positions.row(g.faces(f, 2));
-    const Eigen::RowVector3d n = (b - a).cross(c - a).transpose();
-    for (int k = 0; k < 3; ++k) normals.row(g.faces(f, k)) += n;
-  }
+  const mesh::Positions normals = geometry::VertexNormals(g.positions, g.faces);  // for the folds
   mesh::Positions out = g.positions;
   const Eigen::Vector3d axis_point(torso_axis.x(), 0, torso_axis.y());
   for (int v = 0; v < nv; ++v) {
@@ -160,12 +154,11 @@ absl::StatusOr<mesh::Positions> SyntheticGarmentPose(const mesh::TriMesh& g,
     if (pv == Part::kTorso && vertex_uv[v] >= 0) {
       const PanelWidth& width = panel_width[vertex_label[v]];
       const double u = width.Normalise(g.uvs.row(vertex_uv[v]).transpose());
-      const double n_len = normals.row(v).norm();
-      if (n_len > 0) {
+      if (normals.row(v).squaredNorm() > 0) {
         const double amplitude = options.wrinkle_amplitude * width.width();
         const double fold = amplitude * std::sin(2 * std::numbers::pi * options.wrinkle_folds * u) *
                             std::sin(std::numbers::pi * u);
-        p += fold * normals.row(v).transpose() / n_len;
+        p += fold * normals.row(v).transpose();
       }
     }
     // Sleeves bend down about the shoulder pivot, around the front axis (+Z).
