@@ -10,6 +10,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/correspondence/triangle_correspondence.h"
+#include "core/geometry/mesh_normals.h"
 #include "core/geometry/point_index.h"
 #include "core/pattern/pattern.h"
 #include "core/pattern/pattern_correspondence.h"
@@ -120,10 +121,9 @@ struct PanelGroups {
   std::vector<int> source_vertex, source_face, target_face;
 };
 
-PanelGroups MakePanelGroups(const mesh::TriMesh& source, const mesh::TriMesh& target,
-                            const pattern::PairingOptions& pairing) {
-  const std::vector<std::string> source_faces = MergedFaceLabels(source, pairing.source_merges);
-  const std::vector<std::string> target_faces = MergedFaceLabels(target, pairing.target_merges);
+PanelGroups MakePanelGroups(const mesh::TriMesh& source,
+                            const std::vector<std::string>& source_faces,
+                            const std::vector<std::string>& target_faces) {
   std::map<std::string, int> in_source, ids;
   for (const std::string& l : source_faces) in_source[l] = 1;
   for (const std::string& l : target_faces) {
@@ -150,34 +150,16 @@ PanelGroups MakePanelGroups(const mesh::TriMesh& source, const mesh::TriMesh& ta
   return groups;
 }
 
-mesh::Positions FaceCentroids(const mesh::Positions& p, const mesh::Triangles& faces) {
-  mesh::Positions c(faces.rows(), 3);
-  for (int f = 0; f < faces.rows(); ++f) {
-    c.row(f) = (p.row(faces(f, 0)) + p.row(faces(f, 1)) + p.row(faces(f, 2))) / 3.0;
-  }
-  return c;
-}
-
-mesh::Positions FaceNormals(const mesh::Positions& p, const mesh::Triangles& faces) {
-  mesh::Positions n(faces.rows(), 3);
-  for (int f = 0; f < faces.rows(); ++f) {
-    const Eigen::RowVector3d a = p.row(faces(f, 0)), b = p.row(faces(f, 1)), c = p.row(faces(f, 2));
-    n.row(f) = (b - a).cross(c - a).normalized();
-  }
-  return n;
-}
-
 // The semantic check of the ICP, independent of the panel-restricted matching the transfer
 // uses: the share of target triangles whose nearest deformed-source triangle (by centroid, with
 // a compatible normal, labels NOT consulted) carries the target triangle's panel label.
 double SameLabelShare(const mesh::TriMesh& source, const mesh::Positions& deformed,
-                      const mesh::TriMesh& target, const pattern::PairingOptions& pairing) {
-  const std::vector<std::string> source_labels = MergedFaceLabels(source, pairing.source_merges);
-  const std::vector<std::string> target_labels = MergedFaceLabels(target, pairing.target_merges);
-  const mesh::Positions sc = FaceCentroids(deformed, source.faces);
-  const mesh::Positions sn = FaceNormals(deformed, source.faces);
-  const mesh::Positions tc = FaceCentroids(target.positions, target.faces);
-  const mesh::Positions tn = FaceNormals(target.positions, target.faces);
+                      const mesh::TriMesh& target, const std::vector<std::string>& source_labels,
+                      const std::vector<std::string>& target_labels) {
+  const mesh::Positions sc = geometry::FaceCentroids(deformed, source.faces);
+  const mesh::Positions sn = geometry::FaceNormals(deformed, source.faces);
+  const mesh::Positions tc = geometry::FaceCentroids(target.positions, target.faces);
+  const mesh::Positions tn = geometry::FaceNormals(target.positions, target.faces);
   const geometry::PointIndex3 index(sc);
   int matched = 0, same = 0;
   for (int t = 0; t < target.num_faces(); ++t) {
@@ -291,8 +273,11 @@ absl::StatusOr<PreparedCorrespondence> BuildCorrespondence(const CorrespondenceI
   // must not slide onto the back it touches at the armpit.
   correspondence::NonRigidIcpOptions icp_options = options.icp;
   correspondence::TriangleCorrespondenceOptions match_options;
+  std::vector<std::string> source_labels, target_labels;  // per face, after the merges
   if (inputs.use_pattern) {
-    PanelGroups groups = MakePanelGroups(source, target, options.pairing);
+    source_labels = MergedFaceLabels(source, options.pairing.source_merges);
+    target_labels = MergedFaceLabels(target, options.pairing.target_merges);
+    PanelGroups groups = MakePanelGroups(source, source_labels, target_labels);
     icp_options.source_vertex_groups = std::move(groups.source_vertex);
     icp_options.target_face_groups = groups.target_face;
     match_options.source_face_groups = std::move(groups.source_face);
@@ -339,8 +324,8 @@ absl::StatusOr<PreparedCorrespondence> BuildCorrespondence(const CorrespondenceI
   prepared.quality.emplace_back("unmatched_target_triangles", tc.unmatched_target_faces);
   prepared.quality.emplace_back("unmatched_source_triangles", tc.unmatched_source_faces);
   if (inputs.use_pattern) {
-    prepared.quality.emplace_back("same_label_share",
-                                  SameLabelShare(source, icp.deformed, target, options.pairing));
+    prepared.quality.emplace_back("same_label_share", SameLabelShare(source, icp.deformed, target,
+                                                                     source_labels, target_labels));
   }
 
   RETURN_IF_ERROR(runner.Run("prepare", [&](StageStats& stats) -> absl::Status {

@@ -115,6 +115,7 @@ absl::StatusOr<FitJobOutput> RunFitJob(const FitJobInput& input, const FitJobOpt
   }));
 
   fitting::TransferredGarment transferred;
+  fitting::FitQuality before;  // right after the transfer, for the "before" figures
   RETURN_IF_ERROR(runner.Run("transfer", [&](StageStats& stats) -> absl::Status {
     fitting::TransferOptions transfer_options;
     transfer_options.matching.mode = options.matching;
@@ -124,13 +125,12 @@ absl::StatusOr<FitJobOutput> RunFitJob(const FitJobInput& input, const FitJobOpt
     stats.Set("valid_vertices", transferred.stats.num_valid);
     stats.Set("normal_check_failures", transferred.stats.normal_check_failures);
     stats.Set("border_vertices", transferred.stats.border_vertices);
+    ASSIGN_OR_RETURN(before, fitting::MeasureFitQuality(garment, transferred.positions,
+                                                        transferred.positions, target_index.get()));
     return absl::OkStatus();
   }));
 
   FitJobOutput output;
-  ASSIGN_OR_RETURN(fitting::FitQuality before,
-                   fitting::MeasureFitQuality(garment, transferred.positions, transferred.positions,
-                                              target_index.get()));
   mesh::Positions positions;
   RETURN_IF_ERROR(runner.Run("smooth_field", [&](StageStats& stats) -> absl::Status {
     ASSIGN_OR_RETURN(fitting::SmoothedField field,

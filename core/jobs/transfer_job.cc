@@ -47,6 +47,14 @@ double MeanDisplacement(const mesh::Positions& a, const mesh::Positions& b) {
   return a.rows() == 0 ? 0.0 : (a - b).rowwise().norm().mean();
 }
 
+// `*storage` becomes `m` with `positions`; returns storage.
+const mesh::TriMesh* WithPositions(const mesh::TriMesh& m, const mesh::Positions& positions,
+                                   mesh::TriMesh* storage) {
+  *storage = m;
+  storage->positions = positions;
+  return storage;
+}
+
 bool SameTopology(const mesh::TriMesh& a, const mesh::TriMesh& b) {
   return a.num_vertices() == b.num_vertices() && a.faces.rows() == b.faces.rows() &&
          a.faces == b.faces;
@@ -149,23 +157,16 @@ absl::StatusOr<PreparedTransfer> PrepareTransfer(const TransferReferences& refer
       return absl::OkStatus();
     }));
   }
-  // The target's rest shape for the factorisation: a copy only when smoothing changed it.
-  mesh::TriMesh smoothed_target;
-  const mesh::TriMesh* target = &target_in;
-  if (smoothing != Smoothing::kNone) {
-    smoothed_target = target_in;
-    smoothed_target.positions = prepared.target_reference;
-    target = &smoothed_target;
-  }
+  // The references as the solves see them: the meshes themselves, or copies with the smoothed
+  // positions when smoothing changed them.
+  const bool smoothed = smoothing != Smoothing::kNone;
+  mesh::TriMesh smoothed_target, smoothed_source;
+  const mesh::TriMesh* target =
+      smoothed ? WithPositions(target_in, prepared.target_reference, &smoothed_target) : &target_in;
 
   if (prepared.mode != TransferMode::kSameTopology) {
-    mesh::TriMesh smoothed_source;
-    const mesh::TriMesh* source_ref = &source;
-    if (smoothing != Smoothing::kNone) {
-      smoothed_source = source;
-      smoothed_source.positions = prepared.source_reference;
-      source_ref = &smoothed_source;
-    }
+    const mesh::TriMesh* source_ref =
+        smoothed ? WithPositions(source, prepared.source_reference, &smoothed_source) : &source;
     CorrespondenceInputs inputs;
     inputs.source_reference = source_ref;
     inputs.target = target;

@@ -56,13 +56,6 @@ v1::JobRequest FitRequest(const FitMeshes& m) {
   return request;
 }
 
-std::vector<std::string> Stages(const std::vector<v1::JobEvent>& events) {
-  std::vector<std::string> names;
-  for (const auto& e : events)
-    if (e.has_stage_finished()) names.push_back(e.stage_finished().name());
-  return names;
-}
-
 TEST(FitServiceTest, TeeOntoAWiderBodyThroughTheRpc) {
   TRYON_REQUIRE_DATA(kBody);
   TRYON_REQUIRE_DATA("garments/korosteleva2021_tees");
@@ -74,7 +67,7 @@ TEST(FitServiceTest, TeeOntoAWiderBodyThroughTheRpc) {
   grpc::Status status =
       client.Run(FitRequest(m), [&](const v1::JobEvent& e) { events.push_back(e); });
   ASSERT_TRUE(status.ok()) << status.error_message();
-  EXPECT_THAT(Stages(events),
+  EXPECT_THAT(testing::FinishedStages(events),
               ::testing::ElementsAre("decode", "validate", "segment", "transfer", "smooth_field",
                                      "push_out", "relax", "quality", "encode"));
   const v1::JobResult& result = events.back().result();
@@ -96,7 +89,7 @@ TEST(FitServiceTest, TeeOntoAWiderBodyThroughTheRpc) {
   events.clear();
   status = client.Run(no_relax, [&](const v1::JobEvent& e) { events.push_back(e); });
   ASSERT_TRUE(status.ok()) << status.error_message();
-  const std::vector<std::string> stages = Stages(events);
+  const std::vector<std::string> stages = testing::FinishedStages(events);
   EXPECT_EQ(std::count(stages.begin(), stages.end(), "relax"), 0);
 
   v1::JobRequest bad = FitRequest(m);

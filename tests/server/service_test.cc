@@ -105,13 +105,6 @@ double MaxErrorToMapped(const mesh::TriMesh& got, const mesh::TriMesh& target,
   return (got.positions - Mapped(target, a, t).positions).rowwise().norm().maxCoeff();
 }
 
-std::vector<std::string> FinishedStages(const std::vector<v1::JobEvent>& events) {
-  std::vector<std::string> stages;
-  for (const auto& e : events)
-    if (e.has_stage_finished()) stages.push_back(e.stage_finished().name());
-  return stages;
-}
-
 // Two tubes of other resolutions (other topology), with UVs and front/back panel labels: the
 // default mode runs the pattern correspondence, and a similarity of the source arrives on the
 // target exactly (its gradient is the same on every triangle) and in place (the first-order

@@ -2,6 +2,8 @@
 // A TryonServer on 127.0.0.1:0 for one test, with a client and helpers to build requests.
 
 #include <memory>
+#include <string>
+#include <vector>
 
 #include "client/tryon_client.h"
 #include "core/mesh/draco_codec.h"
@@ -67,6 +69,14 @@ inline v1::JobRequest TransferRequest(const mesh::TriMesh& source_ref,
   *request.mutable_transfer()->add_source_deformed() = Inline(source_def);
   *request.mutable_transfer()->mutable_target() = Inline(target);
   return request;
+}
+
+// The names of the stages a job's events report finished, in order.
+inline std::vector<std::string> FinishedStages(const std::vector<v1::JobEvent>& events) {
+  std::vector<std::string> stages;
+  for (const auto& e : events)
+    if (e.has_stage_finished()) stages.push_back(e.stage_finished().name());
+  return stages;
 }
 
 }  // namespace tryon::testing

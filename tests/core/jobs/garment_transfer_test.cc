@@ -38,6 +38,23 @@ MeshPtr Posed(const mesh::TriMesh& m, const pattern::SyntheticPoseOptions& optio
   return posed;
 }
 
+// The pattern-mode job on one pose. The ground truths deform the garments as given, so the
+// references are not smoothed here (smoothing would move the result by the smoothing's own
+// ~1 mm and blur the comparison).
+absl::StatusOr<TransferJobOutput> PatternTransfer(const mesh::TriMesh& source,
+                                                  const mesh::TriMesh& target, MeshPtr pose,
+                                                  RecordingObserver* observer) {
+  TransferJobInput input;
+  input.references.source_reference = Share(source);
+  input.references.target = Share(target);
+  input.source_deformed = {std::move(pose)};
+  TransferJobOptions options;
+  options.mode = TransferMode::kPattern;
+  options.smoothing = Smoothing::kNone;
+  StageRunner runner(*observer, NeverCancelled());
+  return RunTransferJob(input, options, {}, runner);
+}
+
 double Quality(const TransferJobOutput& out, const std::string& key) {
   for (const auto& [k, v] : out.quality)
     if (k == key) return v;
@@ -56,18 +73,8 @@ TEST(PatternTransferJobTest, TeeAPoseAndWrinklesArriveOnTeeB) {
   const mesh::TriMesh& b = *SharedTee(kTeeB);
   const MeshPtr truth = Posed(b);
 
-  TransferJobInput input;
-  input.references.source_reference = Share(a);
-  input.references.target = Share(b);
-  input.source_deformed = {Posed(a)};
-  TransferJobOptions options;
-  options.mode = TransferMode::kPattern;
-  // The ground truth deforms tee B as given, so the references are not smoothed here (smoothing
-  // would move the result by the smoothing's own ~1 mm and blur the comparison).
-  options.smoothing = Smoothing::kNone;
   RecordingObserver observer;
-  StageRunner runner(observer, NeverCancelled());
-  auto out = RunTransferJob(input, options, {}, runner);
+  auto out = PatternTransfer(a, b, Posed(a), &observer);
   ASSERT_TRUE(out.ok()) << out.status();
   ASSERT_EQ(out->results.size(), 1u);
   const mesh::Positions& got = out->results[0].positions;
@@ -166,16 +173,8 @@ TEST(PatternTransferJobTest, RemeshedTeeAGivesBackThePosedTee) {
   remeshed.name = "tee_A_subdivided";
   const MeshPtr posed = Posed(a);
 
-  TransferJobInput input;
-  input.references.source_reference = Share(a);
-  input.references.target = Share(remeshed);
-  input.source_deformed = {posed};
-  TransferJobOptions options;
-  options.mode = TransferMode::kPattern;
-  options.smoothing = Smoothing::kNone;
   RecordingObserver observer;
-  StageRunner runner(observer, NeverCancelled());
-  auto out = RunTransferJob(input, options, {}, runner);
+  auto out = PatternTransfer(a, remeshed, posed, &observer);
   ASSERT_TRUE(out.ok()) << out.status();
   mesh::TriMesh result = remeshed;
   result.positions = out->results[0].positions;
