@@ -41,13 +41,17 @@ struct PartAxis {
   std::vector<Eigen::Vector3d> centre, tangent, reference;
   std::vector<double> level;  // mean Morse value per band, increasing
   double d_min = 0, d_max = 1;
+  // Where length along the part is measured from: d_min for the head and the limbs (their joint
+  // contour), the armpit level for the torso (see MatchBodies).
+  double origin = 0;
+  double length() const { return d_max - origin; }
 };
 
 // A vertex of a part in cylindrical coordinates about the part's axis. Length along the part is
-// the Morse function itself (a geodesic length from the head top): d - d_min.
+// the Morse function itself (a geodesic length from the head top): d - origin.
 struct Cylindrical {
-  double l = 0;    // d - d_min
-  double s = 0;    // (d - d_min) / (d_max - d_min)
+  double l = 0;    // d - origin (negative above the torso's armpit line)
+  double s = 0;    // l / length
   double phi = 0;  // angle about the axis from the reference direction
   double rho = 0;  // distance from the axis
 };
@@ -94,8 +98,8 @@ void FrameAt(const PartAxis& axis, double u, Eigen::Vector3d& centre, Eigen::Vec
 
 Cylindrical ToCylindrical(const PartAxis& axis, double d, const Eigen::Vector3d& p) {
   Cylindrical c;
-  c.l = std::max(0.0, d - axis.d_min);
-  c.s = Fraction(axis, d);
+  c.l = d - axis.origin;
+  c.s = c.l / std::max(axis.length(), 1e-12);
   Eigen::Vector3d centre, t, r;
   FrameAt(axis, BandOf(axis, d), centre, t, r);
   Eigen::Vector3d q = p - centre;
@@ -139,6 +143,15 @@ BodyParts BuildParts(const mesh::TriMesh& body, const BodySegmentation& seg,
     for (int v : verts) {
       axis.d_min = std::min(axis.d_min, morse[v]);
       axis.d_max = std::max(axis.d_max, morse[v]);
+    }
+    axis.origin = axis.d_min;
+    // The torso's length runs from the armpit line: the neck contour (the least perimeter) lies
+    // 25 cm below the head top on one body and 37 cm on another (MakeHuman against the SMPL
+    // template), the armpits within a centimetre, so measured from the neck a collar would climb
+    // the neck. Above the line, l is negative.
+    if (p == static_cast<int>(BodyPart::kTorso) && seg.armpit_level > axis.d_min &&
+        seg.armpit_level < axis.d_max) {
+      axis.origin = seg.armpit_level;
     }
     std::vector<Eigen::Vector3d> sum(bands, Eigen::Vector3d::Zero());
     std::vector<double> level_sum(bands, 0.0);
@@ -196,30 +209,7 @@ void SmoothDisplacements(const mesh::TriMesh& reference, const BodySegmentation&
                          const BodyMatchingOptions& options, BodyMatch& match) {
   const int n = reference.num_vertices();
   const geometry::VertexAdjacency adjacency = geometry::BuildVertexAdjacency(n, reference.faces);
-  std::vector<int> ring(n, -1);
-  std::vector<int> frontier;
-  for (int v = 0; v < n; ++v) {
-    for (int i = adjacency.offsets[v]; i < adjacency.offsets[v + 1]; ++i) {
-      if (reference_seg.vertex_part[adjacency.neighbors[i]] != reference_seg.vertex_part[v]) {
-        ring[v] = 0;
-        frontier.push_back(v);
-        break;
-      }
-    }
-  }
-  for (int r = 1; r < options.border_rings; ++r) {
-    std::vector<int> next;
-    for (int v : frontier) {
-      for (int i = adjacency.offsets[v]; i < adjacency.offsets[v + 1]; ++i) {
-        const int w = adjacency.neighbors[i];
-        if (ring[w] < 0) {
-          ring[w] = r;
-          next.push_back(w);
-        }
-      }
-    }
-    frontier = std::move(next);
-  }
+  const std::vector<int> ring = PartBorderRings(adjacency, reference_seg, options.border_rings);
   mesh::Positions t = match.image - reference.positions;
   mesh::Positions next = t;
   auto sweep = [&](bool border_only, double weight) {
@@ -320,8 +310,8 @@ absl::StatusOr<BodyMatch> MatchBodies(const mesh::TriMesh& reference,
     }
     radius /= ref_verts.size();
     const bool size = options.mode == MatchMode::kSizePreserving;
-    const double length_ref = axis_ref.d_max - axis_ref.d_min;
-    const double length_target = axis_target.d_max - axis_target.d_min;
+    const double length_ref = axis_ref.length();
+    const double length_target = axis_target.length();
     // (length, R cos phi, R sin phi): the angle weighs like arc length on the mean circumference.
     auto key = [&](const Cylindrical& c) {
       return Eigen::Vector3d(size ? c.l : c.s * length_ref, radius * std::cos(c.phi),
@@ -350,7 +340,8 @@ absl::StatusOr<BodyMatch> MatchBodies(const mesh::TriMesh& reference,
         weight_sum += w;
       }
       rho /= weight_sum;
-      const Eigen::Vector3d guess = FromCylindrical(axis_target, axis_target.d_min + l, c.phi, rho);
+      const Eigen::Vector3d guess =
+          FromCylindrical(axis_target, axis_target.origin + l, c.phi, rho);
       const int v = ref_verts[i];
       const bool inside = !size || c.l <= length_target;
       out.trusted[v] = inside && nearest <= trust;
@@ -371,6 +362,12 @@ absl::StatusOr<BodyMatch> MatchBodies(const mesh::TriMesh& reference,
   RETURN_IF_ERROR(cancel.Check());
   SmoothDisplacements(reference, reference_segmentation, target, target_segmentation,
                       target_surface, options, out);
+  if (options.register_bodies) {
+    ASSIGN_OR_RETURN(BodyRegistration registration,
+                     RegisterBody(reference, reference_segmentation, target, target_segmentation,
+                                  out.image, out.trusted, options.registration, cancel));
+    out.image = std::move(registration.positions);
+  }
   return out;
 }
 

@@ -13,14 +13,16 @@
 //   vertex's image is the target point at the same (l, phi) with rho interpolated from the
 //   `neighbours` nearest target vertices in (l, R cos phi, R sin phi) (R the reference part's mean
 //   radius, so angle and length weigh alike: CAD'17's l_a = a C / 360), then snapped to the closest
-//   point of the target surface. This replaces the paper's torso alignment (E = w1 EC + w2 ES and
-//   Algorithm 1) by the same parameterisation for the torso: see the limits in the report.
+//   point of the target surface. The torso takes the same parameterisation, its length measured
+//   from the armpit line. The paper's torso alignment (E = w1 EC + w2 ES, then Algorithm 1's
+//   closest-point refinement) then runs on the whole map (register_bodies, body_registration.h).
 // Both bodies in the same units (millimetres for the fitting job).
 
 #include <cstdint>
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "core/fitting/body_registration.h"
 #include "core/fitting/body_segmentation.h"
 #include "core/jobs/cancel_token.h"
 #include "core/mesh/tri_mesh.h"
@@ -50,6 +52,11 @@ struct BodyMatchingOptions {
   int border_rings = 3;
   int border_iterations = 30;
   int smoothing_iterations = 50;
+  // Then the whole map is refitted as one smooth displacement field and refined by closest
+  // points (body_registration.h): the paper's torso alignment, for every part. Off: the
+  // parameterised map, snapped to the surface, as it is.
+  bool register_bodies = true;
+  BodyRegistrationOptions registration;
 };
 
 struct BodyMatch {

@@ -482,4 +482,34 @@ absl::StatusOr<BodyUnits> DetectBodyUnits(const mesh::TriMesh& body, const Eigen
                                     "millimetres (500-2600)"));
 }
 
+std::vector<int> PartBorderRings(const geometry::VertexAdjacency& adjacency,
+                                 const BodySegmentation& segmentation, int rings) {
+  const int n = adjacency.num_vertices();
+  std::vector<int> ring(n, -1);
+  std::vector<int> frontier;
+  for (int v = 0; v < n && rings > 0; ++v) {
+    for (int i = adjacency.offsets[v]; i < adjacency.offsets[v + 1]; ++i) {
+      if (segmentation.vertex_part[adjacency.neighbors[i]] != segmentation.vertex_part[v]) {
+        ring[v] = 0;
+        frontier.push_back(v);
+        break;
+      }
+    }
+  }
+  for (int r = 1; r < rings; ++r) {
+    std::vector<int> next;
+    for (int v : frontier) {
+      for (int i = adjacency.offsets[v]; i < adjacency.offsets[v + 1]; ++i) {
+        const int w = adjacency.neighbors[i];
+        if (ring[w] < 0) {
+          ring[w] = r;
+          next.push_back(w);
+        }
+      }
+    }
+    frontier = std::move(next);
+  }
+  return ring;
+}
+
 }  // namespace tryon::fitting

@@ -23,6 +23,7 @@
 #include "absl/status/statusor.h"
 #include "core/body/skeleton.h"
 #include "core/body/skinning.h"
+#include "core/geometry/vertex_adjacency.h"
 #include "core/jobs/cancel_token.h"
 #include "core/mesh/tri_mesh.h"
 
@@ -107,6 +108,12 @@ absl::StatusOr<BodySegmentation> SegmentBodyByMorse(
     const jobs::CancelToken& cancel = jobs::NeverCancelled());
 
 enum class BodyUnits { kMetres, kMillimetres };
+
+// Per vertex, its ring distance (0, 1, ..., rings - 1) from the nearest border between two body
+// parts, or -1 farther away: the band where part-by-part matches must be blended. Ring 0 holds
+// the vertices with a neighbour in another part.
+std::vector<int> PartBorderRings(const geometry::VertexAdjacency& adjacency,
+                                 const BodySegmentation& segmentation, int rings);
 
 // From the extent along `up`: 0.5-2.6 is metres, 500-2600 millimetres (heights of people from a
 // child to the tallest adult); anything else is INVALID_ARGUMENT naming the mesh and the extent.

@@ -5,6 +5,7 @@
 #include <deque>
 
 #include "absl/strings/str_cat.h"
+#include "core/geometry/local_rotations.h"
 #include "core/geometry/mesh_normals.h"
 #include "core/geometry/triangle_index.h"
 #include "core/geometry/vertex_adjacency.h"
@@ -26,21 +27,6 @@ absl::Status CheckMesh(const mesh::TriMesh& m) {
     return Invalid(m, "has a face index out of range");
   }
   return absl::OkStatus();
-}
-
-// The frame (first edge, normal x edge, normal) of triangle (a, b, c), as matrix columns.
-Eigen::Matrix3d FaceFrame(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
-                          const Eigen::Vector3d& c) {
-  Eigen::Vector3d e = b - a;
-  Eigen::Vector3d n = e.cross(c - a);
-  Eigen::Matrix3d frame = Eigen::Matrix3d::Identity();
-  if (!(n.norm() > 0) || !(e.norm() > 0)) return frame;
-  n.normalize();
-  e.normalize();
-  frame.col(0) = e;
-  frame.col(1) = n.cross(e);
-  frame.col(2) = n;
-  return frame;
 }
 
 Eigen::Vector3d Row(const mesh::Positions& x, int v) { return x.row(v).transpose(); }
@@ -82,6 +68,7 @@ absl::StatusOr<GarmentBinding> BindGarment(const mesh::TriMesh& garment, const m
     return (b == c && a != b) ? b : a;
   };
   GarmentBinding out;
+  out.body_positions = body.positions;
   out.face.assign(n, -1);
   out.barycentric.assign(n, Eigen::Vector3d::Zero());
   out.offset.assign(n, Eigen::Vector3d::Zero());
@@ -125,12 +112,9 @@ absl::StatusOr<GarmentBinding> BindGarment(const mesh::TriMesh& garment, const m
   for (int v = 0; v < n; ++v) {
     const geometry::TriangleIndex::Hit& hit = hits[v];
     const int f = hit.face;
-    const Eigen::Vector3d a = Row(body.positions, body.faces(f, 0));
-    const Eigen::Vector3d b = Row(body.positions, body.faces(f, 1));
-    const Eigen::Vector3d c = Row(body.positions, body.faces(f, 2));
     out.face[v] = f;
     out.barycentric[v] = hit.barycentric;
-    out.offset[v] = FaceFrame(a, b, c).transpose() * (Row(garment.positions, v) - hit.point);
+    out.offset[v] = Row(garment.positions, v) - hit.point;
     int corner = 0;
     hit.barycentric.maxCoeff(&corner);
     if (out.valid[v]) out.segment[v] = segmentation.vertex_part[body.faces(f, corner)];
@@ -153,6 +137,14 @@ absl::StatusOr<mesh::Positions> ApplyBinding(const GarmentBinding& binding,
       binding.offset.size() != binding.face.size()) {
     return absl::InvalidArgumentError("garment binding: inconsistent sizes");
   }
+  if (binding.body_positions.rows() != body_positions.rows() || body_faces.size() == 0 ||
+      body_faces.minCoeff() < 0 || body_faces.maxCoeff() >= body_positions.rows()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "garment binding: the body has ", body_positions.rows(), " vertices (bound to ",
+        binding.body_positions.rows(), ") or a face index out of range"));
+  }
+  const std::vector<Eigen::Matrix3d> rotation =
+      geometry::LocalRotations(body_faces, binding.body_positions, body_positions);
   mesh::Positions out(n, 3);
   for (int v = 0; v < n; ++v) {
     const int f = binding.face[v];
@@ -160,18 +152,15 @@ absl::StatusOr<mesh::Positions> ApplyBinding(const GarmentBinding& binding,
       return absl::InvalidArgumentError(absl::StrCat(
           "garment binding: vertex ", v, " bound to face ", f, " of ", body_faces.rows()));
     }
-    Eigen::Vector3d corner[3];
+    const Eigen::Vector3d& w = binding.barycentric[v];
+    Eigen::Vector3d p = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d blend = Eigen::Matrix3d::Zero();
     for (int k = 0; k < 3; ++k) {
       const int b = body_faces(f, k);
-      if (b < 0 || b >= body_positions.rows()) {
-        return absl::InvalidArgumentError(
-            absl::StrCat("garment binding: body vertex ", b, " out of range"));
-      }
-      corner[k] = Row(body_positions, b);
+      p += w[k] * Row(body_positions, b);
+      blend += w[k] * rotation[b];
     }
-    const Eigen::Vector3d& w = binding.barycentric[v];
-    const Eigen::Vector3d p = w[0] * corner[0] + w[1] * corner[1] + w[2] * corner[2];
-    out.row(v) = (p + FaceFrame(corner[0], corner[1], corner[2]) * binding.offset[v]).transpose();
+    out.row(v) = (p + geometry::NearestRotation(blend) * binding.offset[v]).transpose();
   }
   return out;
 }

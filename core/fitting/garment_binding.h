@@ -4,16 +4,19 @@
 // Binding: each garment vertex goes to its closest body triangle whose normal agrees with the
 // garment's (n_C . n_f > 0; the paper's check, so a sleeve's inner side does not bind to the
 // torso it faces). It is stored as the barycentric point on that triangle plus the offset from
-// that point expressed in the triangle's own frame (first edge, normal x first edge, normal), so
-// the offset turns and keeps its length when the triangle moves. Garment segment: the body part of
+// that point on the reference body. Garment segment: the body part of
 // the bound triangle's nearest corner. A vertex whose plain closest triangle faces away gets its
 // segment by flood fill from its neighbours (the paper's rule) and is then bound to the closest
 // agreeing triangle of that segment.
 //
 // Transfer: the bound point is carried through the body match (body_matching.h) corner by corner,
-// the offset through the image triangle's frame; each vertex keeps its offset length (size-
-// preserving). A vertex is valid when the normal check passed, its triangle lies within one body
-// segment and the match trusted all three corners; part 2 of fitting smooths the others.
+// the offset turned by the body's local rotation there (LocalRotations, blended over the three
+// corners); each vertex keeps its offset length (size-preserving). The paper turns the offset
+// with the triangle's frame; a frame per triangle turns with every in-plane shear of the matched
+// triangle, and at the several centimetres a loose garment hangs from the skin that jitter tore
+// the garment apart (other topology: 30% of the edges within 10% after the transfer). A vertex is
+// valid when the normal check passed, its triangle lies within one body segment and the match
+// trusted all three corners; part 2 of fitting smooths the others.
 
 #include <cstdint>
 #include <vector>
@@ -32,8 +35,9 @@ namespace tryon::fitting {
 struct GarmentBinding {
   std::vector<int> face;                     // per garment vertex, a body face
   std::vector<Eigen::Vector3d> barycentric;  // weights of the face's corners
-  std::vector<Eigen::Vector3d> offset;       // in the face's frame (edge, normal x edge, normal)
-  std::vector<uint8_t> segment;              // per garment vertex, a BodyPart
+  std::vector<Eigen::Vector3d> offset;  // garment vertex minus its bound point, on the reference
+  mesh::Positions body_positions;       // the reference body, for the local rotations
+  std::vector<uint8_t> segment;         // per garment vertex, a BodyPart
   std::vector<uint8_t> valid;
   int normal_check_failures = 0;
   int border_vertices = 0;
@@ -52,7 +56,9 @@ absl::StatusOr<GarmentBinding> BindGarment(
     const BindingOptions& options = {}, const jobs::CancelToken& cancel = jobs::NeverCancelled());
 
 // Positions of the bound garment on a body with the same faces whose vertices are now at
-// `body_positions` (a deformed copy, or a BodyMatch image). INVALID_ARGUMENT on a size mismatch.
+// `body_positions` (a deformed copy, or a BodyMatch image): each vertex at its barycentric point
+// plus its offset turned by the blend of the three corners' geometry::LocalRotations.
+// INVALID_ARGUMENT on a size mismatch.
 absl::StatusOr<mesh::Positions> ApplyBinding(const GarmentBinding& binding,
                                              const mesh::Triangles& body_faces,
                                              const mesh::Positions& body_positions);

@@ -50,11 +50,13 @@ TEST(BodyMatchingTest, CylindricalCoordinatesAcrossTopologies) {
   const mesh::TriMesh ref = Tube(24, 16, 50, length_ref);
   const mesh::TriMesh target = Tube(40, 50, radius_target, length_target);
   ASSERT_FALSE(SharesTopology(ref, target));
-  for (const int sweeps : {0, 50})
+  for (const int sweeps : {0, 50, -1})
     for (MatchMode mode : {MatchMode::kSizePreserving, MatchMode::kDesignPreserving}) {
+      // sweeps -1: the default smoothing, then the registration (body_registration.h).
       BodyMatchingOptions options;
       options.mode = mode;
-      options.smoothing_iterations = sweeps;
+      options.register_bodies = sweeps < 0;
+      if (sweeps >= 0) options.smoothing_iterations = sweeps;
       const auto match =
           MatchBodies(ref, LimbSegmentation(ref), target, LimbSegmentation(target), options);
       ASSERT_TRUE(match.ok()) << match.status();
@@ -77,8 +79,11 @@ TEST(BodyMatchingTest, CylindricalCoordinatesAcrossTopologies) {
       // The target is a 40-gon: its chord sags radius (1 - cos(pi / 40)) = 0.18 mm below the
       // circle, and snapping to it moves a point by up to that; 0.5 mm leaves room for rounding.
       // Smoothing the displacements (radial, so not harmonic on the tube) and snapping back costs
-      // up to 0.7 mm more (measured).
-      EXPECT_LT(worst, sweeps == 0 ? 0.5 : 1.0);
+      // up to 0.7 mm more (measured). The registration's bending term expects each ring to turn
+      // and scale uniformly; the size-preserving match grows the tube's girth by 20% and not its
+      // length, which it can only follow to within 3.9 mm at the tube's cut ends (measured; 1.2
+      // mm design-preserving): 5 mm, a tenth of the radius.
+      EXPECT_LT(worst, sweeps == 0 ? 0.5 : sweeps > 0 ? 1.0 : 5.0);
       EXPECT_EQ(trusted, ref.num_vertices());
     }
 }

@@ -84,10 +84,13 @@ TEST(FitJobTest, TeeOntoALargerBodyOfTheSameMesh) {
   EXPECT_EQ(Quality(out, "flipped_triangles"), 0);
 }
 
-// Other topology, other pose (T-pose -> MakeHuman's A-pose). NOT at the bounds yet: the
-// parameterised body matching (core/fitting/body_matching.h) distorts the torso and the sleeves
-// (about 30% of the edges within +-10% after the transfer). Checked here: the job runs, no vertex
-// ends inside the body, and the figures are reported; docs/ALGORITHMS.md says what is missing.
+// Other topology, other pose (T-pose -> MakeHuman's A-pose), a loose kimono-sleeved tee. NOT at
+// the bounds yet (>= 95% of edges within 10%, no flipped triangle): measured 87-88%
+// within, ~1,000 flipped triangles of 22k, all in the sleeve fabric that the lowered arms squeeze
+// against the torso's sides (physically a fold), 0 vertices inside. Before the registration and
+// the ring rotations (session 3) it was 60% within and 3,146 flipped. The bounds below guard that
+// progress with a margin for the noise of a 30-iteration relaxation: inside <= 0.5% (the issue's),
+// within >= 84%, flipped <= 1,500 (7% of the faces). docs/ALGORITHMS.md says what is missing.
 TEST(FitJobTest, TeeFromTheSmplBodyOntoTheMakeHumanBody) {
   TRYON_REQUIRE_DATA(kSmplBody);
   TRYON_REQUIRE_DATA(testing::kTeesDir);
@@ -96,6 +99,8 @@ TEST(FitJobTest, TeeFromTheSmplBodyOntoTheMakeHumanBody) {
   const FitJobOutput out =
       Fit(LoadTeeOnSmpl(), std::make_shared<const mesh::TriMesh>(mh->mesh), "MakeHuman");
   EXPECT_LE(Quality(out, "inside_share"), 0.005);
+  EXPECT_GE(Quality(out, "stretch_within_10pct_share"), 0.84);
+  EXPECT_LE(Quality(out, "flipped_triangles"), 1500);
 }
 
 TEST(FitJobTest, BadInputsAreInvalidArgumentNamingTheMesh) {
