@@ -1,10 +1,13 @@
 #include "tests/shared_data_fixtures.h"
 
+#include <fstream>
 #include <map>
 #include <memory>
 #include <mutex>
+#include <sstream>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "core/mesh/obj_io.h"
 #include "core/pattern/vertex_labels.h"
@@ -58,6 +61,41 @@ const mesh::TriMesh* SharedTee(const std::string& id) {
     }
   }
   return tees.emplace(id, std::move(loaded)).first->second.get();
+}
+
+const FullBase* SharedFullBase() {
+  static const FullBase* base = [] {
+    const body::BodyTemplate* mh = SharedMakeHumanTemplate();
+    auto obj = mesh::ReadObj(DataPath("makehuman/base.obj"));
+    if (mh == nullptr || !obj.ok()) return static_cast<FullBase*>(nullptr);
+    auto* out = new FullBase;
+    out->mm = 100.0 * obj->positions;  // base.obj is in decimetres
+    std::ifstream in(DataPath("makehuman/default_weights.mhw"));
+    std::stringstream text;
+    text << in.rdbuf();
+    const nlohmann::json json = nlohmann::json::parse(text.str());
+    std::vector<body::VertexInfluences> influences(out->mm.rows());
+    for (const auto& [bone_name, list] : json["weights"].items()) {
+      const int bone = mh->skeleton.FindBone(bone_name);
+      if (bone < 0) continue;
+      for (const auto& pair : list) influences[pair[0].get<int>()].push_back({bone, pair[1]});
+    }
+    auto weights = body::MakeSkinWeights(influences, mh->skeleton.num_bones());
+    if (!weights.ok()) return static_cast<FullBase*>(nullptr);
+    out->weights = *std::move(weights);
+    return out;
+  }();
+  return base;
+}
+
+mesh::TriMesh BodyFrom(const body::BodyTemplate& mh, const mesh::Positions& full,
+                       std::string name) {
+  mesh::TriMesh out = mh.mesh;
+  out.name = std::move(name);
+  for (int v = 0; v < out.num_vertices(); ++v) {
+    out.positions.row(v) = full.row(mh.original_vertex_index[v]);
+  }
+  return out;
 }
 
 }  // namespace tryon::testing

@@ -5,6 +5,7 @@
 
 #include "core/body/anthropometric_survey.h"
 #include "core/body/makehuman_template.h"
+#include "core/body/skinning.h"
 #include "core/mesh/tri_mesh.h"
 
 namespace tryon::testing {
@@ -21,5 +22,17 @@ inline constexpr char kTeeB[] = "tee_0AZKWACRSY";  // 19,988 v / 39,595 tris, lo
 // `<id>_sim.obj` with face labels from `<id>_sim_segmentation.txt` (seam vertices' `stitch`
 // label ignored, see core/pattern/vertex_labels.h).
 const mesh::TriMesh* SharedTee(const std::string& id);
+
+// Every vertex of MakeHuman's base.obj (the body and its helper geometry, which .mhclo files bind
+// to), in millimetres, with the default skeleton's weights for all of them.
+struct FullBase {
+  mesh::Positions mm;
+  body::SkinWeights weights;
+};
+const FullBase* SharedFullBase();
+
+// The template's body mesh with its vertices taken from `full` (base.obj order, e.g. a morphed
+// or posed FullBase::mm).
+mesh::TriMesh BodyFrom(const body::BodyTemplate& mh, const mesh::Positions& full, std::string name);
 
 }  // namespace tryon::testing

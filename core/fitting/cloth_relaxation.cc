@@ -400,16 +400,14 @@ absl::StatusOr<ClothRelaxationResult> ClothRelaxation::Relax(
         } else if (c.signed_distance - moved >= options.clearance) {
           return;  // cannot have reached the clearance band since the last query
         }
-        if (c.crease) {
-          // Across a crease: straight to the chosen skin, and look again next iteration.
-          if (c.signed_distance < options.clearance) {
-            x.row(v) = (c.surface + options.clearance * c.outward).transpose();
-          }
-          c.query = Eigen::Vector3d::Constant(1e300);
-          return;
-        }
+        // Across a crease: look again next iteration (the chosen skin may change).
+        if (c.crease) c.query = Eigen::Vector3d::Constant(1e300);
+        // To the clearance over the contact plane; across a crease onto the chosen skin from
+        // either side (penetration.h's rule). Not to the contact point plus the clearance:
+        // neighbours sharing a contact vertex or edge would land on one point, and their
+        // triangles would collapse.
         const double height = (q - c.surface).dot(c.outward);
-        if (height < options.clearance) {
+        if (c.crease ? c.signed_distance < options.clearance : height < options.clearance) {
           q += (options.clearance - height) * c.outward;
           x.row(v) = q.transpose();
         }

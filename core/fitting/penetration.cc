@@ -74,13 +74,21 @@ bool ProjectOutside(const geometry::TriangleIndex& body, const Eigen::Vector3d& 
   double distance = SkinUnder(body, query, garment_normal, &hit, &outward);
   if (signed_distance != nullptr) *signed_distance = distance;
   if (!(distance < clearance) || hit.face < 0) return false;
-  Eigen::Vector3d p = hit.point + clearance * outward;
+  // To the clearance over the plane through the skin point, normal to the outward direction.
+  // Off a face's interior, or radially off an edge or a vertex, that is the skin point plus the
+  // clearance. Across a crease it keeps what lies along the chosen skin: snapping to the skin
+  // point would put every vertex whose chosen point is one skin vertex or edge on one point, and
+  // the garment's triangles there would collapse.
+  auto lift = [&](const Eigen::Vector3d& q) {
+    return Eigen::Vector3d(q + (clearance - (q - hit.point).dot(outward)) * outward);
+  };
+  Eigen::Vector3d p = lift(query);
   // Re-check only what the push could have spoiled; stop at the first push that is clear
   // (the tolerance absorbs rounding of the exact clearance).
   for (int k = 1; k < kMaxPushes; ++k) {
     distance = SkinUnder(body, p, garment_normal, &hit, &outward);
     if (distance >= clearance * (1 - 1e-9) - 1e-12 || hit.face < 0) break;
-    p = hit.point + clearance * outward;
+    p = lift(p);
   }
   *projected = p;
   return true;

@@ -95,46 +95,6 @@ TEST(GarmentTransferTest, RejectsBodiesInMetres) {
 
 // ---- Real data: MakeHuman suits, reference answer = the .mhclo refit on the target body ----
 
-struct FullBase {
-  mesh::Positions mm;         // all 19,158 base.obj vertices, millimetres
-  body::SkinWeights weights;  // every base.obj vertex (helpers too), default skeleton bones
-};
-
-const FullBase* SharedFullBase() {
-  static const FullBase* base = [] {
-    const body::BodyTemplate* mh = testing::SharedMakeHumanTemplate();
-    auto obj = mesh::ReadObj(testing::DataPath("makehuman/base.obj"));
-    if (mh == nullptr || !obj.ok()) return static_cast<FullBase*>(nullptr);
-    auto* out = new FullBase;
-    out->mm = 100.0 * obj->positions;  // base.obj is in decimetres
-    std::ifstream in(testing::DataPath("makehuman/default_weights.mhw"));
-    std::stringstream text;
-    text << in.rdbuf();
-    const nlohmann::json json = nlohmann::json::parse(text.str());
-    std::vector<body::VertexInfluences> influences(out->mm.rows());
-    for (const auto& [bone_name, list] : json["weights"].items()) {
-      const int bone = mh->skeleton.FindBone(bone_name);
-      if (bone < 0) continue;
-      for (const auto& pair : list) influences[pair[0].get<int>()].push_back({bone, pair[1]});
-    }
-    auto weights = body::MakeSkinWeights(influences, mh->skeleton.num_bones());
-    if (!weights.ok()) return static_cast<FullBase*>(nullptr);
-    out->weights = *std::move(weights);
-    return out;
-  }();
-  return base;
-}
-
-mesh::TriMesh BodyFrom(const body::BodyTemplate& mh, const mesh::Positions& full,
-                       std::string name) {
-  mesh::TriMesh out = mh.mesh;
-  out.name = std::move(name);
-  for (int v = 0; v < out.num_vertices(); ++v) {
-    out.positions.row(v) = full.row(mh.original_vertex_index[v]);
-  }
-  return out;
-}
-
 struct Deviation {
   double mean = 0, max = 0;
   double valid_mean = 0, valid_max = 0;  // over the vertices marked valid
@@ -165,10 +125,10 @@ class MakeHumanTransferTest : public ::testing::Test {
   void SetUp() override {
     TRYON_REQUIRE_DATA("makehuman/clothes/female_casualsuit01/female_casualsuit01.mhclo");
     mh_ = testing::SharedMakeHumanTemplate();
-    base_ = SharedFullBase();
+    base_ = testing::SharedFullBase();
     ASSERT_NE(mh_, nullptr);
     ASSERT_NE(base_, nullptr);
-    reference_ = BodyFrom(*mh_, base_->mm, "makehuman_base");
+    reference_ = testing::BodyFrom(*mh_, base_->mm, "makehuman_base");
     auto seg = SegmentBodyBySkinWeights(reference_, mh_->skeleton, mh_->weights);
     ASSERT_TRUE(seg.ok()) << seg.status();
     reference_seg_ = *seg;
@@ -185,7 +145,7 @@ class MakeHumanTransferTest : public ::testing::Test {
     auto placed = body::RefitMhclo(garment->binding, base_->mm);
     ASSERT_TRUE(placed.ok());
     on_base.positions = *placed;
-    const mesh::TriMesh target = BodyFrom(*mh_, full_target, what);
+    const mesh::TriMesh target = testing::BodyFrom(*mh_, full_target, what);
     TransferOptions options;
     BodySegmentation target_seg;
     if (parameterised) {
@@ -242,7 +202,7 @@ class MakeHumanTransferTest : public ::testing::Test {
   }
 
   const body::BodyTemplate* mh_ = nullptr;
-  const FullBase* base_ = nullptr;
+  const testing::FullBase* base_ = nullptr;
   mesh::TriMesh reference_;
   BodySegmentation reference_seg_;
 };

@@ -95,7 +95,10 @@ TEST(PenetrationTest, CreaseVertexGoesToTheSkinItsGarmentFaces) {
   EXPECT_LT(plain.x(), -2.0);  // plain: out of the left sphere (skin near x = -5), 2 mm off it
   EXPECT_NEAR(index.SignedDistance(plain), 2.0, 1e-6);
   EXPECT_GT(crease.x(), 2.0);  // crease rule: 2 mm off the right sphere's skin (near x = 5)
-  EXPECT_NEAR(index.SignedDistance(crease), 2.0, 1e-6);
+  // Lifted to 2 mm over the chosen face's plane: the sphere (edges ~8 mm, radius 100) falls
+  // away from that plane by at most ~0.1 mm within the face's reach.
+  EXPECT_GE(index.SignedDistance(crease), 2.0 - 1e-6);
+  EXPECT_LT(index.SignedDistance(crease), 2.1);
   // A normal agreeing with the closest skin changes nothing.
   const Eigen::Vector3d agree(1, 0, 0);
   Eigen::Vector3d same;

@@ -9,6 +9,10 @@
 
 #include <gtest/gtest.h>
 
+#include "core/body/bvh.h"
+#include "core/body/mhclo.h"
+#include "core/body/morph_target.h"
+#include "core/body/skinning.h"
 #include "core/mesh/obj_io.h"
 #include "tests/shared_data_fixtures.h"
 #include "tests/test_data.h"
@@ -49,13 +53,14 @@ FitJobOutput Fit(const TeeOnSmpl& on, std::shared_ptr<const mesh::TriMesh> targe
   if (!out.ok()) return {};
   EXPECT_EQ(out->garment.num_vertices(), on.tee->num_vertices());
   std::printf(
-      "tee -> %s: inside %.2f%% (after the transfer %.2f%%), edges within 10%% %.1f%% (after "
+      "%s -> %s: inside %.2f%% (after the transfer %.2f%%), edges within 10%% %.1f%% (after "
       "the transfer %.1f%%), stretch %.2f..%.2f, flipped %g, distance to body %.1f mm (%.1f)\n",
-      what, 100 * Quality(*out, "inside_share"), 100 * Quality(*out, "inside_share_before"),
-      100 * Quality(*out, "stretch_within_10pct_share"),
+      on.tee->name.c_str(), what, 100 * Quality(*out, "inside_share"),
+      100 * Quality(*out, "inside_share_before"), 100 * Quality(*out, "stretch_within_10pct_share"),
       100 * Quality(*out, "stretch_within_10pct_share_before"), Quality(*out, "stretch_min"),
       Quality(*out, "stretch_max"), Quality(*out, "flipped_triangles"),
       Quality(*out, "mean_body_distance_mm"), Quality(*out, "mean_body_distance_before_mm"));
+  std::printf("  degenerate %g\n", Quality(*out, "degenerate_triangles"));
   for (const StageReport& r : observer.reports) {
     std::printf("  %-13s %7.1f ms\n", r.name.c_str(), r.wall_ms);
   }
@@ -84,23 +89,134 @@ TEST(FitJobTest, TeeOntoALargerBodyOfTheSameMesh) {
   EXPECT_EQ(Quality(out, "flipped_triangles"), 0);
 }
 
+double MeanDeviation(const mesh::Positions& a, const mesh::Positions& b) {
+  return (a - b).rowwise().norm().mean();
+}
+
+double GarmentHeight(const mesh::TriMesh& garment) {
+  return garment.positions.col(1).maxCoeff() - garment.positions.col(1).minCoeff();
+}
+
+// The paper's Fig. 12: fit onto a target, then back onto the reference (the fitted garment as the
+// garment, the target as the reference body). The bound: a mean deviation from the
+// original of at most 1% of the garment's height. Same mesh here (the wider body): every stage
+// but the relaxation is invertible, and the relaxation settles the garment at its rest lengths
+// both ways. Measured 0.51 mm, 0.09% of the tee's 569 mm.
+TEST(FitJobTest, RefitBackOntoTheReferenceGivesTheGarmentBack) {
+  TRYON_REQUIRE_DATA(kSmplBody);
+  TRYON_REQUIRE_DATA(testing::kTeesDir);
+  const TeeOnSmpl on = LoadTeeOnSmpl();
+  auto wider = std::make_shared<mesh::TriMesh>(*on.body);
+  wider->name = "f_smpl_template_wider";
+  const Eigen::RowVector3d centre = wider->positions.colwise().mean();
+  wider->positions.col(0) = (wider->positions.col(0).array() - centre.x()) * 1.08 + centre.x();
+  wider->positions.col(2) = (wider->positions.col(2).array() - centre.z()) * 1.08 + centre.z();
+  const FitJobOutput there = Fit(on, wider, "a wider body");
+  const TeeOnSmpl fitted{wider, std::make_shared<const mesh::TriMesh>(there.garment)};
+  const FitJobOutput back = Fit(fitted, on.body, "the reference again");
+  const double height = GarmentHeight(*on.tee);
+  const double deviation = MeanDeviation(back.garment.positions, on.tee->positions);
+  std::printf("refit back: mean deviation %.2f mm = %.2f%% of the garment's height (%.0f mm)\n",
+              deviation, 100 * deviation / height, height);
+  EXPECT_LE(deviation, 0.01 * height);
+}
+
 // Other topology, other pose (T-pose -> MakeHuman's A-pose), a loose kimono-sleeved tee. NOT at
-// the bounds yet (>= 95% of edges within 10%, no flipped triangle): measured 87-88%
-// within, ~1,000 flipped triangles of 22k, all in the sleeve fabric that the lowered arms squeeze
-// against the torso's sides (physically a fold), 0 vertices inside. Before the registration and
-// the ring rotations (session 3) it was 60% within and 3,146 flipped. The bounds below guard that
-// progress with a margin for the noise of a 30-iteration relaxation: inside <= 0.5% (the issue's),
-// within >= 84%, flipped <= 1,500 (7% of the faces). docs/ALGORITHMS.md says what is missing.
-TEST(FitJobTest, TeeFromTheSmplBodyOntoTheMakeHumanBody) {
+// the bounds yet (>= 95% of edges within 10%, no flipped triangle; refit back within 1%
+// of the height): measured 93.2% within, 733 flipped triangles of 22.6k, all in the sleeve
+// fabric that the lowered arms squeeze against the torso's sides (physically a fold), 0 vertices
+// inside, no degenerate triangle; fitted back onto the SMPL body, 3.6% of the tee's height off
+// the original. Before the registration, the ring rotations and the crease-safe push-out
+// (session 3) it was 60% within and 3,146 flipped. The bounds guard that progress with a margin
+// for the noise of a 30-iteration relaxation: inside <= 0.5% (the issue's), within >= 90%,
+// flipped <= 1,000 (4.4% of the faces), no degenerate triangle (the result must be a valid input
+// again), back within 5% of the height. docs/ALGORITHMS.md says what is missing.
+TEST(FitJobTest, TeeFromTheSmplBodyOntoTheMakeHumanBodyAndBack) {
   TRYON_REQUIRE_DATA(kSmplBody);
   TRYON_REQUIRE_DATA(testing::kTeesDir);
   const body::BodyTemplate* mh = testing::SharedMakeHumanTemplate();
   ASSERT_NE(mh, nullptr);
-  const FitJobOutput out =
-      Fit(LoadTeeOnSmpl(), std::make_shared<const mesh::TriMesh>(mh->mesh), "MakeHuman");
+  const TeeOnSmpl on = LoadTeeOnSmpl();
+  auto target = std::make_shared<const mesh::TriMesh>(mh->mesh);
+  const FitJobOutput out = Fit(on, target, "MakeHuman");
   EXPECT_LE(Quality(out, "inside_share"), 0.005);
-  EXPECT_GE(Quality(out, "stretch_within_10pct_share"), 0.84);
-  EXPECT_LE(Quality(out, "flipped_triangles"), 1500);
+  EXPECT_GE(Quality(out, "stretch_within_10pct_share"), 0.90);
+  EXPECT_LE(Quality(out, "flipped_triangles"), 1000);
+  EXPECT_EQ(Quality(out, "degenerate_triangles"), 0);
+  const TeeOnSmpl fitted{target, std::make_shared<const mesh::TriMesh>(out.garment)};
+  const FitJobOutput back = Fit(fitted, on.body, "the SMPL body again");
+  const double height = GarmentHeight(*on.tee);
+  const double deviation = MeanDeviation(back.garment.positions, on.tee->positions);
+  std::printf("refit back across topologies: mean deviation %.1f mm = %.1f%% of the height\n",
+              deviation, 100 * deviation / height);
+  EXPECT_LE(deviation, 0.05 * height);
+}
+
+// MakeHuman's female suit, placed on the base body by its .mhclo, fitted by the whole job onto
+// bodies made from the base (shared topology): compared with the .mhclo refit on each target.
+TEST(FitJobTest, MakeHumanSuitAgainstTheMhcloRefit) {
+  constexpr char kSuit[] = "makehuman/clothes/female_casualsuit01/female_casualsuit01.mhclo";
+  TRYON_REQUIRE_DATA(kSuit);
+  const body::BodyTemplate* mh = testing::SharedMakeHumanTemplate();
+  const testing::FullBase* base = testing::SharedFullBase();
+  ASSERT_NE(mh, nullptr);
+  ASSERT_NE(base, nullptr);
+  const auto suit = body::ReadMhcloGarment(testing::DataPath(kSuit));
+  ASSERT_TRUE(suit.ok()) << suit.status();
+  auto on_base = std::make_shared<mesh::TriMesh>(suit->mesh);
+  on_base->name = "female_casualsuit01";
+  on_base->positions = *body::RefitMhclo(suit->binding, base->mm);
+  const TeeOnSmpl on{
+      std::make_shared<const mesh::TriMesh>(testing::BodyFrom(*mh, base->mm, "makehuman_base")),
+      on_base};
+  auto morphed = [&](const std::string& file) {
+    auto target =
+        body::ReadMorphTarget(testing::DataPath("makehuman/targets/" + file), base->mm.rows());
+    EXPECT_TRUE(target.ok()) << target.status();
+    mesh::Positions out = base->mm;
+    EXPECT_TRUE(body::ApplyMorphTarget(*target, 100.0, out).ok());  // dm offsets -> mm
+    return out;
+  };
+  auto bvh = body::ReadBvh(testing::DataPath("makehuman/poses/walk1.bvh"));
+  ASSERT_TRUE(bvh.ok()) << bvh.status();
+  auto pose = body::PoseFromBvhFrame(*bvh, bvh->num_frames() / 3, mh->skeleton);
+  ASSERT_TRUE(pose.ok()) << pose.status();
+  auto transforms = body::ComputeBoneTransforms(mh->skeleton, pose->pose);
+  ASSERT_TRUE(transforms.ok());
+  auto walk = body::SkinPositions(base->mm, base->weights, *transforms);
+  ASSERT_TRUE(walk.ok()) << walk.status();
+  // Bounds. The .mhclo refit is another model: it scales the suit's offsets with the body's
+  // extents (the suit grows and shrinks with the body), while the fit keeps the suit's size and
+  // the relaxation returns it to its rest lengths. So the two differ by about the size change:
+  // the female macro changes the suit's girth scales by 3-6% (~10-15 mm on a 250 mm torso
+  // radius; measured mean 13.8 mm), the waist target only the waist (measured 3.1 mm), the walk
+  // pose mostly where the skin creases (measured 6.9 mm). Means: those plus a third; max: the
+  // largest clearance of the suit over the skin (45 mm, binding_test) plus the size change.
+  // Inside and flipped: a skin-tight suit on a walking body creases at the hips and the armpits;
+  // measured 0-0.6% inside and 0-28 flipped of 4.3k faces, bounds 1% and 1% of the faces.
+  struct Case {
+    const char* name;
+    mesh::Positions full;
+    double mean_limit, max_limit;
+  };
+  const Case cases[] = {
+      {"female", morphed("macrodetails/caucasian-female-young.target"), 18, 60},
+      {"waist+", morphed("measure/measure-waist-circ-incr.target"), 4, 30},
+      {"walk1", *walk, 9, 50},
+  };
+  for (const Case& c : cases) {
+    const FitJobOutput out = Fit(
+        on, std::make_shared<const mesh::TriMesh>(testing::BodyFrom(*mh, c.full, c.name)), c.name);
+    const auto expected = body::RefitMhclo(suit->binding, c.full);
+    ASSERT_TRUE(expected.ok());
+    const Eigen::VectorXd error = (out.garment.positions - *expected).rowwise().norm();
+    std::printf("suit -> %s: deviation from the mhclo refit mean %.1f mm, max %.1f mm\n", c.name,
+                error.mean(), error.maxCoeff());
+    EXPECT_LT(error.mean(), c.mean_limit) << c.name;
+    EXPECT_LT(error.maxCoeff(), c.max_limit) << c.name;
+    EXPECT_LE(Quality(out, "inside_share"), 0.01) << c.name;
+    EXPECT_LE(Quality(out, "flipped_triangles"), 0.01 * on_base->num_faces()) << c.name;
+  }
 }
 
 TEST(FitJobTest, BadInputsAreInvalidArgumentNamingTheMesh) {
