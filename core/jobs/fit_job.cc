@@ -10,6 +10,7 @@
 #include "core/fitting/garment_binding.h"
 #include "core/fitting/penetration.h"
 #include "core/geometry/triangle_index.h"
+#include "core/geometry/vertex_adjacency.h"
 #include "core/status_macros.h"
 #include "core/util/parallel_for.h"
 
@@ -41,6 +42,14 @@ void AddQuality(const std::string& prefix, const fitting::FitQuality& q,
   out->emplace_back(prefix + "degenerate_triangles", q.degenerate);
 }
 
+// Edges used by one face only: a body with holes (a scan) still fits, but inside/outside is
+// approximate near a hole's rim, so the count goes into the result as a warning.
+int OpenEdges(const mesh::TriMesh& body) {
+  const geometry::VertexAdjacency adjacency =
+      geometry::BuildVertexAdjacency(body.num_vertices(), body.faces);
+  return static_cast<int>(adjacency.boundary_neighbors.size()) / 2;
+}
+
 }  // namespace
 
 absl::StatusOr<FitJobOutput> RunFitJob(const FitJobInput& input, const FitJobOptions& options,
@@ -62,6 +71,7 @@ absl::StatusOr<FitJobOutput> RunFitJob(const FitJobInput& input, const FitJobOpt
   const bool shared_topology = fitting::SharesTopology(reference, target);
 
   std::unique_ptr<geometry::TriangleIndex> target_index;
+  int open_edges[2] = {0, 0};  // reference, target
   RETURN_IF_ERROR(runner.Run("validate", [&](StageStats& stats) -> absl::Status {
     for (const mesh::TriMesh* m : {&reference, &garment, &target}) {
       RETURN_IF_ERROR(mesh::ValidateMesh(*m, options.limits));
@@ -90,6 +100,10 @@ absl::StatusOr<FitJobOutput> RunFitJob(const FitJobInput& input, const FitJobOpt
     stats.Set("target_vertices", target.num_vertices());
     stats.Set("garment_mean_distance_mm", mean);
     stats.Set("shared_topology", shared_topology ? 1 : 0);
+    open_edges[0] = OpenEdges(reference);
+    open_edges[1] = shared_topology ? open_edges[0] : OpenEdges(target);
+    stats.Set("reference_body_open_edges", open_edges[0]);
+    stats.Set("target_body_open_edges", open_edges[1]);
     return absl::OkStatus();
   }));
 
@@ -180,6 +194,8 @@ absl::StatusOr<FitJobOutput> RunFitJob(const FitJobInput& input, const FitJobOpt
     output.quality.emplace_back("inside_share_before", before.inside_share);
     output.quality.emplace_back("stretch_within_10pct_share_before", before.stretch_within_share);
     output.quality.emplace_back("stretch_max_before", before.stretch_max);
+    output.quality.emplace_back("reference_body_open_edges", open_edges[0]);
+    output.quality.emplace_back("target_body_open_edges", open_edges[1]);
     output.quality.emplace_back("valid_share", static_cast<double>(transferred.stats.num_valid) /
                                                    std::max(1, garment.num_vertices()));
     stats.Set("inside_share", after.inside_share);

@@ -10,7 +10,9 @@
 //   "push_out"     vertices inside the target body moved out to the clearance
 //   "relax"        a short projective-dynamics relaxation at the garment's rest lengths with
 //                  collisions against the body (skipped when relaxation_steps < 0)
-//   "quality"      penetration, stretch distribution, flipped triangles, distances
+//   "quality"      penetration, stretch distribution, flipped and degenerate triangles,
+//                  distances; and reference_body_open_edges / target_body_open_edges, a warning:
+//                  a body with holes is fitted, but inside/outside is approximate at a hole's rim
 // The result keeps the garment's vertex order and count.
 
 #include <memory>

@@ -13,6 +13,7 @@
 #include "core/body/mhclo.h"
 #include "core/body/morph_target.h"
 #include "core/body/skinning.h"
+#include "core/geometry/primitives.h"
 #include "core/mesh/obj_io.h"
 #include "tests/shared_data_fixtures.h"
 #include "tests/test_data.h"
@@ -217,6 +218,64 @@ TEST(FitJobTest, MakeHumanSuitAgainstTheMhcloRefit) {
     EXPECT_LE(Quality(out, "inside_share"), 0.01) << c.name;
     EXPECT_LE(Quality(out, "flipped_triangles"), 0.01 * on_base->num_faces()) << c.name;
   }
+}
+
+// A scanned body may have holes and floating pieces. Holes are fitted over, with the open edges
+// reported as a warning (inside/outside is approximate at a hole's rim); a body in several pieces
+// cannot be segmented and is INVALID_ARGUMENT naming it.
+TEST(FitJobTest, BodiesWithAHoleOrSeveralPieces) {
+  TRYON_REQUIRE_DATA(kSmplBody);
+  TRYON_REQUIRE_DATA(testing::kTeesDir);
+  const body::BodyTemplate* mh = testing::SharedMakeHumanTemplate();
+  ASSERT_NE(mh, nullptr);
+  const TeeOnSmpl on = LoadTeeOnSmpl();
+  auto plain = [&](const std::string& name) {
+    auto body = std::make_shared<mesh::TriMesh>(mh->mesh);
+    body->name = name;
+    body->uvs.resize(0, 2);
+    body->uv_faces.resize(0, 3);
+    body->normals.resize(0, 3);
+    body->face_labels.clear();
+    return body;
+  };
+  // A hole in the chest under the tee: the faces within 60 mm of the most forward vertex.
+  auto holed = plain("with_a_hole");
+  int front = 0;
+  holed->positions.col(2).maxCoeff(&front);
+  const Eigen::RowVector3d centre = holed->positions.row(front);
+  std::vector<int> keep;
+  for (int f = 0; f < holed->num_faces(); ++f) {
+    Eigen::RowVector3d mid = Eigen::RowVector3d::Zero();
+    for (int k = 0; k < 3; ++k) mid += holed->positions.row(holed->faces(f, k)) / 3.0;
+    if ((mid - centre).norm() > 60.0) keep.push_back(f);
+  }
+  ASSERT_LT(keep.size(), static_cast<size_t>(holed->num_faces()));
+  mesh::Triangles kept(keep.size(), 3);
+  for (size_t i = 0; i < keep.size(); ++i) kept.row(i) = holed->faces.row(keep[i]);
+  holed->faces = kept;
+  const FitJobOutput out = Fit(on, holed, "a body with a hole");
+  EXPECT_GT(Quality(out, "target_body_open_edges"), 0);
+  EXPECT_EQ(Quality(out, "reference_body_open_edges"), 0);
+  // As without the hole (the previous test's bounds): the push-out and the relaxation see the
+  // skin around the hole, and the hole (~12 cm) is narrower than the tee's clearance over it.
+  EXPECT_LE(Quality(out, "inside_share"), 0.005);
+  EXPECT_GE(Quality(out, "stretch_within_10pct_share"), 0.90);
+  // A floating piece (a 30 mm ball beside the body, scanner debris).
+  auto debris = plain("with_debris");
+  const mesh::TriMesh ball = geometry::MakeSubdividedIcosphere(2, 30.0);
+  const int n0 = debris->num_vertices(), f0 = debris->num_faces();
+  debris->positions.conservativeResize(n0 + ball.num_vertices(), 3);
+  debris->positions.bottomRows(ball.num_vertices()) =
+      ball.positions.rowwise() + Eigen::RowVector3d(400, 100, 0);
+  debris->faces.conservativeResize(f0 + ball.num_faces(), 3);
+  debris->faces.bottomRows(ball.num_faces()) = ball.faces.array() + n0;
+  RecordingObserver observer;
+  StageRunner runner(observer, NeverCancelled());
+  const auto bad = RunFitJob({on.body, on.tee, debris}, {}, runner);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(bad.status().message().find("with_debris"), std::string::npos) << bad.status();
+  EXPECT_NE(bad.status().message().find("connected"), std::string::npos) << bad.status();
 }
 
 TEST(FitJobTest, BadInputsAreInvalidArgumentNamingTheMesh) {
