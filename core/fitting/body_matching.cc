@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 
 #include "absl/strings/str_cat.h"
 #include "core/geometry/point_index.h"
@@ -256,7 +257,8 @@ absl::StatusOr<BodyMatch> MatchBodies(const mesh::TriMesh& reference,
                                       const mesh::TriMesh& target,
                                       const BodySegmentation& target_segmentation,
                                       const BodyMatchingOptions& options,
-                                      const jobs::CancelToken& cancel) {
+                                      const jobs::CancelToken& cancel,
+                                      const geometry::TriangleIndex* target_index) {
   if (static_cast<int>(reference_segmentation.vertex_part.size()) != reference.num_vertices()) {
     return Invalid(reference, "segmentation has another vertex count");
   }
@@ -285,7 +287,12 @@ absl::StatusOr<BodyMatch> MatchBodies(const mesh::TriMesh& reference,
       BuildParts(reference, reference_segmentation, morse_ref, bands, options.front);
   const BodyParts parts_target =
       BuildParts(target, target_segmentation, morse_target, bands, options.front);
-  const geometry::TriangleIndex target_surface(target.positions, target.faces);
+  std::unique_ptr<geometry::TriangleIndex> own_index;
+  if (target_index == nullptr) {
+    own_index = std::make_unique<geometry::TriangleIndex>(target.positions, target.faces);
+    target_index = own_index.get();
+  }
+  const geometry::TriangleIndex& target_surface = *target_index;
   const double trust = options.trust_distance * MeanEdgeLength(target);
   out.image.resize(n, 3);
   out.image = reference.positions;  // vertices no part covers stay (untrusted)
@@ -363,9 +370,10 @@ absl::StatusOr<BodyMatch> MatchBodies(const mesh::TriMesh& reference,
   SmoothDisplacements(reference, reference_segmentation, target, target_segmentation,
                       target_surface, options, out);
   if (options.register_bodies) {
-    ASSIGN_OR_RETURN(BodyRegistration registration,
-                     RegisterBody(reference, reference_segmentation, target, target_segmentation,
-                                  out.image, out.trusted, options.registration, cancel));
+    ASSIGN_OR_RETURN(
+        BodyRegistration registration,
+        RegisterBody(reference, reference_segmentation, target, target_segmentation, out.image,
+                     out.trusted, options.registration, cancel, &target_surface));
     out.image = std::move(registration.positions);
   }
   return out;

@@ -68,6 +68,7 @@ struct BodyMatch {
 // True when the two meshes have the same vertex count and identical face lists.
 bool SharesTopology(const mesh::TriMesh& a, const mesh::TriMesh& b);
 
+// `target_surface`: the target's BVH when the caller has one (built here otherwise).
 // INVALID_ARGUMENT naming the body when a segmentation does not fit its body, a part is missing
 // on one body, or the bodies' heights differ by more than 3x (units mixed up).
 absl::StatusOr<BodyMatch> MatchBodies(const mesh::TriMesh& reference,
@@ -75,6 +76,7 @@ absl::StatusOr<BodyMatch> MatchBodies(const mesh::TriMesh& reference,
                                       const mesh::TriMesh& target,
                                       const BodySegmentation& target_segmentation,
                                       const BodyMatchingOptions& options = {},
-                                      const jobs::CancelToken& cancel = jobs::NeverCancelled());
+                                      const jobs::CancelToken& cancel = jobs::NeverCancelled(),
+                                      const geometry::TriangleIndex* target_surface = nullptr);
 
 }  // namespace tryon::fitting

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 
 #include <Eigen/SparseCholesky>
 
@@ -67,7 +68,8 @@ absl::StatusOr<BodyRegistration> RegisterBody(
     const mesh::TriMesh& reference, const BodySegmentation& reference_segmentation,
     const mesh::TriMesh& target, const BodySegmentation& target_segmentation,
     const mesh::Positions& initial, const std::vector<uint8_t>& trusted,
-    const BodyRegistrationOptions& options, const jobs::CancelToken& cancel) {
+    const BodyRegistrationOptions& options, const jobs::CancelToken& cancel,
+    const geometry::TriangleIndex* target_index) {
   const int n = reference.num_vertices();
   if (static_cast<int>(reference_segmentation.vertex_part.size()) != n || initial.rows() != n ||
       (!trusted.empty() && static_cast<int>(trusted.size()) != n)) {
@@ -95,7 +97,12 @@ absl::StatusOr<BodyRegistration> RegisterBody(
       PartBorderRings(adjacency, reference_segmentation, options.border_rings);
   const SparseMatrix laplacian = UniformLaplacian(adjacency);
   const SparseMatrix bending = laplacian.transpose() * laplacian;
-  const geometry::TriangleIndex target_surface(target.positions, target.faces);
+  std::unique_ptr<geometry::TriangleIndex> own_index;
+  if (target_index == nullptr) {
+    own_index = std::make_unique<geometry::TriangleIndex>(target.positions, target.faces);
+    target_index = own_index.get();
+  }
+  const geometry::TriangleIndex& target_surface = *target_index;
   const std::vector<uint8_t> face_parts = FacePartMasks(target, target_segmentation);
   const double min_cos = std::cos(options.max_normal_angle_degrees * M_PI / 180.0);
 

@@ -385,8 +385,20 @@ absl::StatusOr<ClothRelaxationResult> ClothRelaxation::Relax(
       rhs.row(v) = sum;
     });
     previous = x;
-    // Column-major solution: the sparse triangular solves run column by column.
-    solution = contact_solver ? contact_solver->solve(rhs) : factor_->llt.solve(rhs);
+    // The triangular solves are most of an iteration and run column by column: with two
+    // threads, x on one and y, z on the other (the factor is only read).
+    const Solver& solver = contact_solver ? *contact_solver : factor_->llt;
+    if (threads >= 2) {
+      util::ParallelFor(2, 2, [&](int part) {
+        if (part == 0) {
+          solution.col(0) = solver.solve(rhs.col(0));
+        } else {
+          solution.rightCols(2) = solver.solve(rhs.rightCols(2));
+        }
+      });
+    } else {
+      solution = solver.solve(rhs);
+    }
     x = solution;
     // Collisions against remembered contact planes, re-querying vertices that moved far.
     if (collide) {

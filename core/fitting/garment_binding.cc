@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <deque>
+#include <memory>
 
 #include "absl/strings/str_cat.h"
 #include "core/geometry/local_rotations.h"
@@ -40,14 +41,20 @@ double Seconds(std::chrono::steady_clock::time_point since) {
 absl::StatusOr<GarmentBinding> BindGarment(const mesh::TriMesh& garment, const mesh::TriMesh& body,
                                            const BodySegmentation& segmentation,
                                            const BindingOptions& options,
-                                           const jobs::CancelToken& cancel) {
+                                           const jobs::CancelToken& cancel,
+                                           const geometry::TriangleIndex* index) {
   RETURN_IF_ERROR(CheckMesh(garment));
   RETURN_IF_ERROR(CheckMesh(body));
   if (static_cast<int>(segmentation.vertex_part.size()) != body.num_vertices()) {
     return Invalid(body, "segmentation has another vertex count");
   }
   const int n = garment.num_vertices();
-  const geometry::TriangleIndex surface(body.positions, body.faces);
+  std::unique_ptr<geometry::TriangleIndex> own_index;
+  if (index == nullptr) {
+    own_index = std::make_unique<geometry::TriangleIndex>(body.positions, body.faces);
+    index = own_index.get();
+  }
+  const geometry::TriangleIndex& surface = *index;
   mesh::Positions normals = geometry::VertexNormals(garment.positions, garment.faces);
   std::vector<geometry::TriangleIndex::Hit> hits(n);
   util::ParallelFor(n, 2, [&](int v) { hits[v] = surface.Closest(Row(garment.positions, v)); });
@@ -180,14 +187,14 @@ absl::StatusOr<TransferredGarment> TransferGarment(const mesh::TriMesh& garment,
   }
   TransferredGarment out;
   auto start = std::chrono::steady_clock::now();
-  ASSIGN_OR_RETURN(
-      const GarmentBinding binding,
-      BindGarment(garment, reference, reference_segmentation, options.binding, cancel));
+  ASSIGN_OR_RETURN(const GarmentBinding binding,
+                   BindGarment(garment, reference, reference_segmentation, options.binding, cancel,
+                               options.reference_surface));
   out.stats.seconds_binding = Seconds(start);
   start = std::chrono::steady_clock::now();
   ASSIGN_OR_RETURN(const BodyMatch match,
                    MatchBodies(reference, reference_segmentation, target, target_segmentation,
-                               options.matching, cancel));
+                               options.matching, cancel, options.target_surface));
   out.stats.seconds_matching = Seconds(start);
   start = std::chrono::steady_clock::now();
   ASSIGN_OR_RETURN(out.positions, ApplyBinding(binding, reference.faces, match.image));

@@ -27,6 +27,7 @@
 #include "core/fitting/body_matching.h"
 #include "core/fitting/body_segmentation.h"
 #include "core/fitting/transferred_garment.h"
+#include "core/geometry/triangle_index.h"
 #include "core/jobs/cancel_token.h"
 #include "core/mesh/tri_mesh.h"
 
@@ -51,9 +52,12 @@ struct BindingOptions {
 
 // INVALID_ARGUMENT naming the mesh for an empty or malformed garment or body, or a segmentation of
 // another size.
-absl::StatusOr<GarmentBinding> BindGarment(
-    const mesh::TriMesh& garment, const mesh::TriMesh& body, const BodySegmentation& segmentation,
-    const BindingOptions& options = {}, const jobs::CancelToken& cancel = jobs::NeverCancelled());
+// `surface`: the body's BVH when the caller has one (built here otherwise).
+absl::StatusOr<GarmentBinding> BindGarment(const mesh::TriMesh& garment, const mesh::TriMesh& body,
+                                           const BodySegmentation& segmentation,
+                                           const BindingOptions& options = {},
+                                           const jobs::CancelToken& cancel = jobs::NeverCancelled(),
+                                           const geometry::TriangleIndex* surface = nullptr);
 
 // Positions of the bound garment on a body with the same faces whose vertices are now at
 // `body_positions` (a deformed copy, or a BodyMatch image): each vertex at its barycentric point
@@ -66,6 +70,9 @@ absl::StatusOr<mesh::Positions> ApplyBinding(const GarmentBinding& binding,
 struct TransferOptions {
   BindingOptions binding;
   BodyMatchingOptions matching;
+  // The bodies' BVHs when the caller has them (the fit job does); built here otherwise.
+  const geometry::TriangleIndex* reference_surface = nullptr;
+  const geometry::TriangleIndex* target_surface = nullptr;
 };
 
 // The whole of part 1: binding on the reference, body matching, transfer. The segmentations are

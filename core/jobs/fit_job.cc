@@ -70,7 +70,7 @@ absl::StatusOr<FitJobOutput> RunFitJob(const FitJobInput& input, const FitJobOpt
   const mesh::TriMesh& target = *input.target_body;
   const bool shared_topology = fitting::SharesTopology(reference, target);
 
-  std::unique_ptr<geometry::TriangleIndex> target_index;
+  std::unique_ptr<geometry::TriangleIndex> reference_index, target_index;
   int open_edges[2] = {0, 0};  // reference, target
   RETURN_IF_ERROR(runner.Run("validate", [&](StageStats& stats) -> absl::Status {
     for (const mesh::TriMesh* m : {&reference, &garment, &target}) {
@@ -80,11 +80,12 @@ absl::StatusOr<FitJobOutput> RunFitJob(const FitJobInput& input, const FitJobOpt
     RETURN_IF_ERROR(RequireMillimetres(target));
     // The garment must be draped on the reference body (same frame and units), or every binding
     // is meaningless: measured as the mean distance of its vertices to the body.
-    const geometry::TriangleIndex reference_index(reference.positions, reference.faces);
+    reference_index =
+        std::make_unique<geometry::TriangleIndex>(reference.positions, reference.faces);
     double sum = 0;
     for (int v = 0; v < garment.num_vertices(); ++v) {
-      sum +=
-          std::sqrt(reference_index.Closest(garment.positions.row(v).transpose()).squared_distance);
+      sum += std::sqrt(
+          reference_index->Closest(garment.positions.row(v).transpose()).squared_distance);
     }
     const double mean = sum / std::max(1, garment.num_vertices());
     if (mean > options.max_garment_distance_mm) {
@@ -134,6 +135,8 @@ absl::StatusOr<FitJobOutput> RunFitJob(const FitJobInput& input, const FitJobOpt
   RETURN_IF_ERROR(runner.Run("transfer", [&](StageStats& stats) -> absl::Status {
     fitting::TransferOptions transfer_options;
     transfer_options.matching.mode = options.matching;
+    transfer_options.reference_surface = reference_index.get();
+    transfer_options.target_surface = target_index.get();
     ASSIGN_OR_RETURN(transferred, fitting::TransferGarment(
                                       garment, reference, reference_segmentation, target,
                                       target_segmentation, transfer_options, runner.cancel()));

@@ -1,0 +1,79 @@
+// The whole `fit` job (validate, segment, transfer, smooth_field, push_out, relax, quality) on
+// real data: the Korosteleva tee (11.4k vertices, draped on the SMPL template body, 6.9k
+// vertices) onto
+//  - BM_FitJob/0: the same body 8% wider and deeper (shared topology: the direct vertex match);
+//  - BM_FitJob/1: the MakeHuman body (13.4k vertices; other topology and pose: Morse
+//    segmentation of both, the parameterised match and the body registration).
+// Goal (issue 4): <= 0.5 s for a 10k-vertex garment and 13-20k-vertex bodies; the paper's Table 1
+// gives 8.4-14.8 s. Counters: each stage's wall time in ms (of the last iteration).
+
+#include <cstdio>
+#include <memory>
+#include <string>
+
+#include <benchmark/benchmark.h>
+
+#include "bench/bench_data.h"
+#include "core/body/makehuman_template.h"
+#include "core/jobs/fit_job.h"
+#include "core/jobs/stage_runner.h"
+
+namespace {
+
+using namespace tryon;  // NOLINT: a benchmark's brevity
+
+struct Inputs {
+  std::shared_ptr<const mesh::TriMesh> smpl, tee, wider, makehuman;
+};
+
+const Inputs* Load() {
+  static const Inputs* inputs = []() -> const Inputs* {
+    const std::string data = TRYON_DATA_DIR;
+    auto smpl = mesh::ReadObj(data + "/garments/pattern_generator/bodies/f_smpl_template.obj");
+    auto tee = bench::LoadTee(bench::kTeeA);
+    auto mh = body::LoadMakeHumanTemplate(data + "/makehuman");
+    if (!smpl.ok() || tee == nullptr || !mh.ok()) return nullptr;
+    smpl->name = "f_smpl_template";
+    smpl->positions *= 1000.0;  // metres -> mm
+    tee->positions *= 10.0;     // cm -> mm
+    auto wider = std::make_shared<mesh::TriMesh>(*smpl);
+    const Eigen::RowVector3d centre = wider->positions.colwise().mean();
+    for (int axis : {0, 2}) {
+      wider->positions.col(axis) =
+          (wider->positions.col(axis).array() - centre[axis]) * 1.08 + centre[axis];
+    }
+    auto* out = new Inputs;
+    out->smpl = std::make_shared<const mesh::TriMesh>(*std::move(smpl));
+    out->tee = std::move(tee);
+    out->wider = std::move(wider);
+    out->makehuman = std::make_shared<const mesh::TriMesh>(mh->mesh);
+    return out;
+  }();
+  return inputs;
+}
+
+void BM_FitJob(benchmark::State& state) {
+  const Inputs* in = Load();
+  if (in == nullptr) {
+    state.SkipWithError("shared data missing");
+    return;
+  }
+  const auto target = state.range(0) == 0 ? in->wider : in->makehuman;
+  jobs::RecordingObserver observer;
+  for (auto _ : state) {
+    observer.reports.clear();
+    jobs::StageRunner runner(observer, jobs::NeverCancelled());
+    auto out = jobs::RunFitJob({in->smpl, in->tee, target}, {}, runner);
+    if (!out.ok()) {
+      state.SkipWithError(std::string(out.status().message()).c_str());
+      return;
+    }
+    benchmark::DoNotOptimize(out->garment.positions.data());
+  }
+  for (const jobs::StageReport& r : observer.reports) state.counters[r.name] = r.wall_ms;
+}
+BENCHMARK(BM_FitJob)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+
+}  // namespace
+
+BENCHMARK_MAIN();
