@@ -55,8 +55,12 @@ struct ClothRelaxationOptions {
   // Weight of the as-rigid-as-possible shape term (Sorkine and Alexa 2007, uniform weights): every
   // one-ring should be a ROTATED copy of its rest one-ring. Springs (stretch and cross) do not see
   // orientation, so a fold can turn over at no cost; the ring's proper rotation (never a
-  // reflection) makes turning triangles over cost energy. 0 switches it off.
-  double shape_stiffness = 0.1;
+  // reflection) makes turning triangles over cost energy. 0 switches it off. 3: the SMPL tee
+  // onto the MakeHuman body (other pose) keeps 95.8% of its edges within 10% and turns 429
+  // triangles over, against 93.2% and 733 at 0.1 and 96.3% / 379 at 10; stiffer rings follow the
+  // new body's creases less (the MakeHuman suit on a walking body: 6.1 mm from the skin on
+  // average at 3, 5.2 at 0.1), so the weight stays moderate.
+  double shape_stiffness = 3.0;
   // Weight of the inertial term per vertex, relative to the springs. It anchors the otherwise free
   // translation and limits how far one iteration moves (a small value converges fastest).
   double inertia = 0.05;

@@ -54,7 +54,9 @@ TEST(ClothRelaxationTest, GarmentAtRestStaysAtRest) {
   const mesh::TriMesh rest = geometry::MakeTube(32, 16, 100.0, 300.0);
   auto relaxed = RelaxCloth(rest, rest.positions, nullptr);
   ASSERT_TRUE(relaxed.ok());
-  EXPECT_LT((relaxed->positions - rest.positions).cwiseAbs().maxCoeff(), 1e-9);
+  // A fixed point up to round-off: 2e-9 measured on a 100 mm tube (the shape term's weight,
+  // 60 times the inertia's, scales the solve's rounding).
+  EXPECT_LT((relaxed->positions - rest.positions).cwiseAbs().maxCoeff(), 1e-8);
 }
 
 TEST(ClothRelaxationTest, TooSmallSphereIsStretchedOverTheBody) {

@@ -102,7 +102,7 @@ double GarmentHeight(const mesh::TriMesh& garment) {
 // garment, the target as the reference body). The bound: a mean deviation from the
 // original of at most 1% of the garment's height. Same mesh here (the wider body): every stage
 // but the relaxation is invertible, and the relaxation settles the garment at its rest lengths
-// both ways. Measured 0.51 mm, 0.09% of the tee's 569 mm.
+// both ways. Measured 2.7 mm, 0.48% of the tee's 569 mm.
 TEST(FitJobTest, RefitBackOntoTheReferenceGivesTheGarmentBack) {
   TRYON_REQUIRE_DATA(kSmplBody);
   TRYON_REQUIRE_DATA(testing::kTeesDir);
@@ -122,16 +122,16 @@ TEST(FitJobTest, RefitBackOntoTheReferenceGivesTheGarmentBack) {
   EXPECT_LE(deviation, 0.01 * height);
 }
 
-// Other topology, other pose (T-pose -> MakeHuman's A-pose), a loose kimono-sleeved tee. NOT at
-// the bounds yet (>= 95% of edges within 10%, no flipped triangle; refit back within 1%
-// of the height): measured 93.2% within, 733 flipped triangles of 22.6k, all in the sleeve
-// fabric that the lowered arms squeeze against the torso's sides (physically a fold), 0 vertices
-// inside, no degenerate triangle; fitted back onto the SMPL body, 3.6% of the tee's height off
-// the original. Before the registration, the ring rotations and the crease-safe push-out
-// (session 3) it was 60% within and 3,146 flipped. The bounds guard that progress with a margin
-// for the noise of a 30-iteration relaxation: inside <= 0.5% (the issue's), within >= 90%,
-// flipped <= 1,000 (4.4% of the faces), no degenerate triangle (the result must be a valid input
-// again), back within 5% of the height. docs/ALGORITHMS.md says what is missing.
+// Other topology, other pose (T-pose -> MakeHuman's A-pose), a loose kimono-sleeved tee. The
+// issue's bounds: inside <= 0.5% and >= 95% of the edges within 10% are met (measured 0% and
+// 95.8%; the job is deterministic); no flipped triangle and a refit back within 1% of the height
+// are NOT: measured 429 flipped of 22.6k, all in the sleeve fabric that the lowered arms squeeze
+// against the torso's sides (physically a fold), and 3.9% of the tee's height off the original
+// after fitting it back onto the SMPL body. Before the registration, the ring rotations, the
+// crease-safe push-out and the stiffer shape term (session 3) it was 60% within and 3,146
+// flipped. Guarded here: flipped <= 600 (2.7% of the faces), no degenerate triangle (the result
+// must be a valid input again), back within 5% of the height. docs/ALGORITHMS.md says what is
+// missing.
 TEST(FitJobTest, TeeFromTheSmplBodyOntoTheMakeHumanBodyAndBack) {
   TRYON_REQUIRE_DATA(kSmplBody);
   TRYON_REQUIRE_DATA(testing::kTeesDir);
@@ -141,8 +141,8 @@ TEST(FitJobTest, TeeFromTheSmplBodyOntoTheMakeHumanBodyAndBack) {
   auto target = std::make_shared<const mesh::TriMesh>(mh->mesh);
   const FitJobOutput out = Fit(on, target, "MakeHuman");
   EXPECT_LE(Quality(out, "inside_share"), 0.005);
-  EXPECT_GE(Quality(out, "stretch_within_10pct_share"), 0.90);
-  EXPECT_LE(Quality(out, "flipped_triangles"), 1000);
+  EXPECT_GE(Quality(out, "stretch_within_10pct_share"), 0.95);
+  EXPECT_LE(Quality(out, "flipped_triangles"), 600);
   EXPECT_EQ(Quality(out, "degenerate_triangles"), 0);
   const TeeOnSmpl fitted{target, std::make_shared<const mesh::TriMesh>(out.garment)};
   const FitJobOutput back = Fit(fitted, on.body, "the SMPL body again");
@@ -188,22 +188,23 @@ TEST(FitJobTest, MakeHumanSuitAgainstTheMhcloRefit) {
   ASSERT_TRUE(walk.ok()) << walk.status();
   // Bounds. The .mhclo refit is another model: it scales the suit's offsets with the body's
   // extents (the suit grows and shrinks with the body), while the fit keeps the suit's size and
-  // the relaxation returns it to its rest lengths. So the two differ by about the size change:
-  // the female macro changes the suit's girth scales by 3-6% (~10-15 mm on a 250 mm torso
-  // radius; measured mean 13.8 mm), the waist target only the waist (measured 3.1 mm), the walk
-  // pose mostly where the skin creases (measured 6.9 mm). Means: those plus a third; max: the
-  // largest clearance of the suit over the skin (45 mm, binding_test) plus the size change.
-  // Inside and flipped: a skin-tight suit on a walking body creases at the hips and the armpits;
-  // measured 0-0.6% inside and 0-28 flipped of 4.3k faces, bounds 1% and 1% of the faces.
+  // the relaxation returns it to its rest lengths and, through its shape term, to its rest
+  // shape. So the two differ by about the size change: the female macro changes the suit's girth
+  // scales by 3-6% (~10-15 mm on a 250 mm torso radius; measured mean 18.5 mm), the waist target
+  // only the waist (measured 4.0 mm), the walk pose where the suit's rest shape meets the bent
+  // hips and knees (measured 12.6 mm). Means: those plus a quarter; max: the largest clearance of
+  // the suit over the skin (45 mm, binding_test) plus the size change. Inside and flipped: a
+  // skin-tight suit on a walking body creases at the hips and the armpits; measured 0-0.5% inside
+  // and 0-32 flipped of 4.2k faces, bounds 1% and 1% of the faces.
   struct Case {
     const char* name;
     mesh::Positions full;
     double mean_limit, max_limit;
   };
   const Case cases[] = {
-      {"female", morphed("macrodetails/caucasian-female-young.target"), 18, 60},
-      {"waist+", morphed("measure/measure-waist-circ-incr.target"), 4, 30},
-      {"walk1", *walk, 9, 50},
+      {"female", morphed("macrodetails/caucasian-female-young.target"), 23, 60},
+      {"waist+", morphed("measure/measure-waist-circ-incr.target"), 5, 30},
+      {"walk1", *walk, 16, 50},
   };
   for (const Case& c : cases) {
     const FitJobOutput out = Fit(
