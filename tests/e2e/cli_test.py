@@ -433,6 +433,56 @@ class BenchTest(CliTestCase):
         self.assertEqual(report["concurrency"], 2)
 
 
+class PatternViewTest(CliTestCase):
+    """`--pattern-view`: the pattern correspondence drawn as an OBJ, on the two Korosteleva tees
+    (other meshes, same template). The source "pose" is its reference, which is enough to run the
+    whole pattern-mode job; the view is computed on the client."""
+
+    TEES = os.path.join(DATA_DIR, "garments", "korosteleva2021_tees")
+
+    def tee(self, tee_id):
+        base = os.path.join(self.TEES, tee_id, tee_id)
+        return base + "_sim.obj", base + "_sim_segmentation.txt"
+
+    def setUp(self):
+        if not os.path.isdir(self.TEES):
+            self.skipTest("shared data missing: " + self.TEES)
+
+    def test_pattern_view_of_two_tees(self):
+        source, source_labels = self.tee("tee_0ADQ2LDQJA")
+        target, target_labels = self.tee("tee_0AZKWACRSY")
+        view, out = self.path("tees_view.obj"), self.path("tees_result.obj")
+        proc = self.ok("run", "transfer", *self.server_args(), "--source-ref", source,
+                       "--source-deformed", source, "--target", target,
+                       "--source-labels", source_labels, "--target-labels", target_labels,
+                       "--pattern-view", view, "-o", out)
+        self.assertIn("mode_pattern=1", proc.stdout)
+        self.assertEqual(len(read_obj(out)), len(read_obj(target)))
+        self.assertTrue(os.path.isfile(view), describe(proc))
+        with open(view) as f:
+            lines = f.read().splitlines()
+        vertices = sum(1 for line in lines if line.startswith("v "))
+        segments = sum(1 for line in lines if line.startswith("l "))
+        groups = {line[2:] for line in lines if line.startswith("g ")}
+        # Both patterns are drawn (the tees have 11.4k and 20k vertices; their patterns at least
+        # as many, seams split), with one line per matched pair and corner.
+        self.assertGreater(vertices, 11442 + 19988, "%d vertices in the view" % vertices)
+        self.assertGreater(segments, 100, "%d lines in the view" % segments)
+        for group in ("pairs", "corner_pairs", "corners"):
+            self.assertIn(group, groups)
+        self.assertTrue(any(g.startswith("source_") for g in groups), groups)
+        self.assertTrue(any(g.startswith("target_") for g in groups), groups)
+
+    def test_pattern_view_needs_local_files(self):
+        source, source_labels = self.tee("tee_0ADQ2LDQJA")
+        proc = tryon("run", "transfer", *self.server_args(), "--source-ref",
+                     "asset:" + "0" * 64, "--source-deformed", source, "--target", source,
+                     "--pattern-view", self.path("never.obj"), "-o", self.path("never_out.obj"))
+        self.assertNotEqual(proc.returncode, 0, describe(proc))
+        self.assertIn("--pattern-view", proc.stderr)
+        self.assertFalse(os.path.exists(self.path("never.obj")))
+
+
 class DemoTest(CliTestCase):
     def test_demo(self):
         out = self.path("demo")
