@@ -68,18 +68,25 @@ FitJobOutput Fit(const TeeOnSmpl& on, std::shared_ptr<const mesh::TriMesh> targe
   return *std::move(out);
 }
 
+// The same body 8% wider and deeper (a larger person of the same height).
+std::shared_ptr<const mesh::TriMesh> WiderBody(const mesh::TriMesh& body) {
+  auto wider = std::make_shared<mesh::TriMesh>(body);
+  wider->name = body.name + "_wider";
+  const Eigen::RowVector3d centre = wider->positions.colwise().mean();
+  for (int axis : {0, 2}) {
+    wider->positions.col(axis) =
+        (wider->positions.col(axis).array() - centre[axis]) * 1.08 + centre[axis];
+  }
+  return wider;
+}
+
 TEST(FitJobTest, TeeOntoALargerBodyOfTheSameMesh) {
   TRYON_REQUIRE_DATA(kSmplBody);
   TRYON_REQUIRE_DATA(testing::kTeesDir);
   const TeeOnSmpl on = LoadTeeOnSmpl();
   // The same body 8% wider and deeper (a larger person of the same height): the direct vertex
   // correspondence path. The tee is tight on it, which is the point: it must not be resized.
-  auto larger = std::make_shared<mesh::TriMesh>(*on.body);
-  larger->name = "f_smpl_template_wider";
-  const Eigen::RowVector3d centre = larger->positions.colwise().mean();
-  larger->positions.col(0) = (larger->positions.col(0).array() - centre.x()) * 1.08 + centre.x();
-  larger->positions.col(2) = (larger->positions.col(2).array() - centre.z()) * 1.08 + centre.z();
-  const FitJobOutput out = Fit(on, larger, "a wider body");
+  const FitJobOutput out = Fit(on, WiderBody(*on.body), "a wider body");
   // The bounds. Inside <= 0.5%: the push-out and the relaxation's collisions leave no
   // vertex inside on their own; what may remain are vertices pressed into concave skin (armpits),
   // a handful in 11k. Edges within +-10% >= 95%: an 8% wider body stretches the tee's girth by
@@ -107,11 +114,7 @@ TEST(FitJobTest, RefitBackOntoTheReferenceGivesTheGarmentBack) {
   TRYON_REQUIRE_DATA(kSmplBody);
   TRYON_REQUIRE_DATA(testing::kTeesDir);
   const TeeOnSmpl on = LoadTeeOnSmpl();
-  auto wider = std::make_shared<mesh::TriMesh>(*on.body);
-  wider->name = "f_smpl_template_wider";
-  const Eigen::RowVector3d centre = wider->positions.colwise().mean();
-  wider->positions.col(0) = (wider->positions.col(0).array() - centre.x()) * 1.08 + centre.x();
-  wider->positions.col(2) = (wider->positions.col(2).array() - centre.z()) * 1.08 + centre.z();
+  const auto wider = WiderBody(*on.body);
   const FitJobOutput there = Fit(on, wider, "a wider body");
   const TeeOnSmpl fitted{wider, std::make_shared<const mesh::TriMesh>(there.garment)};
   const FitJobOutput back = Fit(fitted, on.body, "the reference again");
