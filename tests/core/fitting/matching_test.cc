@@ -149,10 +149,12 @@ TEST(BodyMatchingTest, ParameterisedMatchAgainstTheTrueCorrespondenceOnMakeHuman
       std::cout << ", " << BodyPartName(static_cast<BodyPart>(p)) << " " << sum[p] / count[p];
     }
     std::cout << "; trusted " << trusted << " / " << target.num_vertices() << "\n";
-    // Measured (12 bands, 50 smoothing sweeps): design-preserving mean 12.5 mm (arms 4.2, legs
-    // 9.7, torso 20), size-preserving 18.2 mm (legs 28.3: the female legs are shorter and the
-    // size-preserving map keeps lengths, so it departs from the correspondence by design). The
-    // bound is a third above, and far below the ~60 mm a segment or left/right mix-up gives.
+    // Measured (12 bands, 50 smoothing sweeps, the torso from the armpit line, registered):
+    // design-preserving mean 10.2 mm (arms 3.2, legs 9.0, torso 15.4), size-preserving 14.7 mm
+    // (legs 27.1: the female legs are shorter and the size-preserving map keeps lengths, so it
+    // departs from the correspondence by design). Before the armpit origin and the registration:
+    // 12.5 and 18.2 mm. The bounds (set then) stay, far below the ~60 mm a segment or left/right
+    // mix-up gives.
     const bool design = mode == MatchMode::kDesignPreserving;
     EXPECT_LT(all / target.num_vertices(), design ? 16.0 : 23.0);
     if (design) {
