@@ -507,9 +507,13 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
   }
 
   // Closest valid points.
-  const geometry::TriangleIndex target_index(target.positions, target.faces);
   const bool use_groups =
       !options.source_vertex_groups.empty() && !options.target_face_groups.empty();
+  // The panel and normal rules as a FaceFilter: the tree skips whole subtrees of other panels
+  // or facing away, where a predicate would test every such face closer than the answer (at
+  // 90k triangles ~700 rejected faces per query, 96% of the faces visited).
+  const geometry::TriangleIndex target_index(
+      target.positions, target.faces, use_groups ? options.target_face_groups : std::vector<int>{});
   const double cos_limit = std::cos(options.max_normal_angle_degrees * M_PI / 180.0);
   const double max_sq =
       options.max_distance > 0.0 ? options.max_distance * options.max_distance : HUGE_VAL;
@@ -528,17 +532,11 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
       valid[v] = 0;
       if (!(length > 0.0)) return;
       n /= length;
-      const int group = use_groups ? options.source_vertex_groups[v] : -1;
-      const geometry::TriangleIndex::Hit hit = target_index.ClosestIf(
-          q,
-          [&](int face) {
-            if (group >= 0 && options.target_face_groups[face] >= 0 &&
-                options.target_face_groups[face] != group) {
-              return false;
-            }
-            return target_index.face_normal(face).dot(n) > cos_limit;
-          },
-          last_face[v]);
+      geometry::TriangleIndex::FaceFilter filter;
+      filter.facing = n;
+      filter.min_cosine = cos_limit;
+      filter.group = use_groups ? options.source_vertex_groups[v] : -1;
+      const geometry::TriangleIndex::Hit hit = target_index.ClosestIf(q, filter, last_face[v]);
       last_face[v] = hit.face;
       if (hit.face < 0 || !(hit.squared_distance <= max_sq)) return;
       closest.row(v) = hit.point.transpose();

@@ -55,7 +55,8 @@ double BoxSquaredDistance(const Eigen::Vector3d& p, const Eigen::Vector3d& lo,
 
 }  // namespace
 
-TriangleIndex::TriangleIndex(const mesh::Positions& positions, const mesh::Triangles& faces)
+TriangleIndex::TriangleIndex(const mesh::Positions& positions, const mesh::Triangles& faces,
+                             const std::vector<int>& face_groups)
     : positions_(positions) {
   const int nv = static_cast<int>(positions.rows());
   std::vector<int> kept;
@@ -67,6 +68,10 @@ TriangleIndex::TriangleIndex(const mesh::Positions& positions, const mesh::Trian
   }
   faces_.resize(static_cast<int>(kept.size()), 3);
   for (size_t i = 0; i < kept.size(); ++i) faces_.row(i) = faces.row(kept[i]);
+  face_groups_.assign(kept.size(), -1);
+  if (static_cast<Eigen::Index>(face_groups.size()) == faces.rows()) {
+    for (size_t i = 0; i < kept.size(); ++i) face_groups_[i] = std::max(-1, face_groups[kept[i]]);
+  }
 
   const int nf = num_faces();
   face_normals_.assign(nf, Eigen::Vector3d::Zero());
@@ -109,15 +114,29 @@ TriangleIndex::TriangleIndex(const mesh::Positions& positions, const mesh::Trian
   order_.resize(nf);
   std::iota(order_.begin(), order_.end(), 0);
   nodes_.reserve(2 * nf / kLeafSize + 2);
+  node_content_.reserve(2 * nf / kLeafSize + 2);
   Build(0, nf, centroids);
+  slot_corners_.resize(nf);
+  slot_normals_.resize(nf);
+  slot_groups_.resize(nf);
+  for (int i = 0; i < nf; ++i) {
+    const int f = order_[i];
+    slot_corners_[i] = {positions_.row(faces_(f, 0)).transpose(),
+                        positions_.row(faces_(f, 1)).transpose(),
+                        positions_.row(faces_(f, 2)).transpose()};
+    slot_normals_[i] = face_normals_[f];
+    slot_groups_[i] = face_groups_[f];
+  }
 }
 
 int TriangleIndex::Build(int begin, int end, std::vector<Eigen::Vector3d>& centroids) {
   const int id = static_cast<int>(nodes_.size());
   nodes_.push_back(Node{});
+  node_content_.push_back(NodeContent{});
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
   Eigen::Vector3d hi = -lo;
-  Eigen::Vector3d clo = lo, chi = hi;
+  Eigen::Vector3d clo = lo, chi = hi, nlo = lo, nhi = hi;
+  uint64_t groups = 0;
   for (int i = begin; i < end; ++i) {
     const int f = order_[i];
     for (int k = 0; k < 3; ++k) {
@@ -127,9 +146,13 @@ int TriangleIndex::Build(int begin, int end, std::vector<Eigen::Vector3d>& centr
     }
     clo = clo.cwiseMin(centroids[f]);
     chi = chi.cwiseMax(centroids[f]);
+    nlo = nlo.cwiseMin(face_normals_[f]);
+    nhi = nhi.cwiseMax(face_normals_[f]);
+    groups |= GroupBit(face_groups_[f]);
   }
   nodes_[id].lo = lo;
   nodes_[id].hi = hi;
+  node_content_[id] = {nlo, nhi, groups};
   nodes_[id].begin = begin;
   nodes_[id].end = end;
   int axis = 0;
@@ -154,56 +177,109 @@ TriangleIndex::Hit TriangleIndex::FaceHit(const Eigen::Vector3d& query, int f) c
   return Hit{f, p, w, (p - query).squaredNorm()};
 }
 
-TriangleIndex::Hit TriangleIndex::Search(const Eigen::Vector3d& query,
-                                         const std::function<bool(int)>* accept, int hint) const {
+template <typename AdmitNode, typename AdmitFace>
+TriangleIndex::Hit TriangleIndex::Search(const Eigen::Vector3d& query, int hint,
+                                         const AdmitNode& admit_node, const AdmitFace& admit_face,
+                                         bool check_before_distance) const {
   Hit best;
   best.squared_distance = std::numeric_limits<double>::infinity();
   if (nodes_.empty()) return best;
-  if (hint >= 0 && hint < num_faces() && (!accept || (*accept)(hint))) {
+  if (hint >= 0 && hint < num_faces() && admit_face(-1 - hint)) {
     best = FaceHit(query, hint);
     // Strictly below the hint's distance from here on, so ties keep the hint: nudge the bound
     // up by one ulp to still visit faces at exactly that distance (the plain search's answer).
     best.squared_distance =
         std::nextafter(best.squared_distance, std::numeric_limits<double>::infinity());
   }
+  int best_slot = -1;  // the face's slot in order_ once one beats the hint
   // Depth-first with the nearer box first; boxes farther than the best hit are skipped.
   std::pair<int, double> stack[128];
   int top = 0;
-  stack[top++] = {0, BoxSquaredDistance(query, nodes_[0].lo, nodes_[0].hi)};
+  if (admit_node(0)) stack[top++] = {0, BoxSquaredDistance(query, nodes_[0].lo, nodes_[0].hi)};
   while (top > 0) {
     const auto [id, box_d2] = stack[--top];
     if (box_d2 >= best.squared_distance) continue;
     const Node& node = nodes_[id];
     if (node.left < 0) {
       for (int i = node.begin; i < node.end; ++i) {
-        const int f = order_[i];
-        const Hit h = FaceHit(query, f);
-        if (h.squared_distance < best.squared_distance && (!accept || (*accept)(f))) best = h;
+        if (check_before_distance && !admit_face(i)) continue;
+        const Corners& t = slot_corners_[i];
+        // The distance to the face's plane bounds the distance to the face from below.
+        const double plane = slot_normals_[i].dot(query - t.a);
+        if (plane * plane >= best.squared_distance) continue;
+        const Eigen::Vector3d w = ClosestBarycentric(query, t.a, t.b, t.c);
+        const Eigen::Vector3d p = w[0] * t.a + w[1] * t.b + w[2] * t.c;
+        const double d2 = (p - query).squaredNorm();
+        if (d2 < best.squared_distance && (check_before_distance || admit_face(i))) {
+          best.squared_distance = d2;
+          best.point = p;
+          best.barycentric = w;
+          best_slot = i;
+        }
       }
       continue;
     }
-    const double dl = BoxSquaredDistance(query, nodes_[node.left].lo, nodes_[node.left].hi);
-    const double dr = BoxSquaredDistance(query, nodes_[node.right].lo, nodes_[node.right].hi);
-    if (dl < dr) {
-      stack[top++] = {node.right, dr};
-      stack[top++] = {node.left, dl};
-    } else {
-      stack[top++] = {node.left, dl};
-      stack[top++] = {node.right, dr};
+    const bool left_ok = admit_node(node.left), right_ok = admit_node(node.right);
+    const double dl = left_ok
+                          ? BoxSquaredDistance(query, nodes_[node.left].lo, nodes_[node.left].hi)
+                          : std::numeric_limits<double>::infinity();
+    const double dr = right_ok
+                          ? BoxSquaredDistance(query, nodes_[node.right].lo, nodes_[node.right].hi)
+                          : std::numeric_limits<double>::infinity();
+    // The farther child goes on the stack first, so the nearer one is searched first.
+    const bool left_first = dl < dr;
+    if (left_first ? right_ok : left_ok) {
+      stack[top++] = left_first ? std::pair{node.right, dr} : std::pair{node.left, dl};
+    }
+    if (left_first ? left_ok : right_ok) {
+      stack[top++] = left_first ? std::pair{node.left, dl} : std::pair{node.right, dr};
     }
   }
+  if (best_slot >= 0) best.face = order_[best_slot];
   if (best.face >= 0) best.squared_distance = (best.point - query).squaredNorm();
   return best;
 }
 
 TriangleIndex::Hit TriangleIndex::Closest(const Eigen::Vector3d& query) const {
-  return Search(query, nullptr);
+  return Search(
+      query, -1, [](int) { return true; }, [](int) { return true; }, true);
 }
 
 TriangleIndex::Hit TriangleIndex::ClosestIf(const Eigen::Vector3d& query,
                                             const std::function<bool(int)>& accept,
                                             int hint) const {
-  return Search(query, accept ? &accept : nullptr, hint);
+  if (!accept)
+    return Search(
+        query, hint, [](int) { return true; }, [](int) { return true; }, true);
+  // admit_face takes a slot of order_, or -1 - face for the hint.
+  return Search(
+      query, hint, [](int) { return true; },
+      [&](int slot) { return accept(slot < 0 ? -1 - slot : order_[slot]); }, false);
+}
+
+TriangleIndex::Hit TriangleIndex::ClosestIf(const Eigen::Vector3d& query, const FaceFilter& filter,
+                                            int hint) const {
+  const bool facing = !filter.facing.isZero(0.0);
+  const bool grouped = filter.group >= 0;
+  const uint64_t group_bits = GroupBit(-1) | GroupBit(filter.group);
+  const Eigen::Vector3d& d = filter.facing;
+  auto admit_node = [&](int id) {
+    const NodeContent& c = node_content_[id];
+    if (grouped && (c.groups & group_bits) == 0) return false;
+    if (!facing) return true;
+    // The largest n . d over the box of the subtree's normals.
+    const double bound = std::max(d.x() * c.normal_lo.x(), d.x() * c.normal_hi.x()) +
+                         std::max(d.y() * c.normal_lo.y(), d.y() * c.normal_hi.y()) +
+                         std::max(d.z() * c.normal_lo.z(), d.z() * c.normal_hi.z());
+    return bound > filter.min_cosine;
+  };
+  auto admit_face = [&](int slot) {
+    const int group = slot < 0 ? face_groups_[-1 - slot] : slot_groups_[slot];
+    if (grouped && group >= 0 && group != filter.group) return false;
+    const Eigen::Vector3d& n = slot < 0 ? face_normals_[-1 - slot] : slot_normals_[slot];
+    return !facing || n.dot(d) > filter.min_cosine;
+  };
+  return Search(query, hint, admit_node, admit_face, true);
 }
 
 double TriangleIndex::SignedDistance(const Eigen::Vector3d& query, Hit* hit) const {

@@ -90,6 +90,72 @@ TEST(TriangleIndexTest, ClosestIfHonoursThePredicate) {
   EXPECT_EQ(index.ClosestIf({0, 2, 0}, [](int) { return false; }).face, -1);
 }
 
+// The FaceFilter prunes subtrees by their groups and normal ranges; it must give the same face
+// distance as the plain predicate it stands for, hint or not, on a surface where every normal
+// direction and several groups occur (a torus, faces grouped by angular sector, one sector -1).
+TEST(TriangleIndexTest, FaceFilterMatchesTheEquivalentPredicate) {
+  const mesh::TriMesh torus = MakeTorus(32, 16, 3, 1);
+  std::vector<int> groups(torus.num_faces());
+  for (int f = 0; f < torus.num_faces(); ++f) {
+    const Eigen::Vector3d c =
+        (torus.positions.row(torus.faces(f, 0)) + torus.positions.row(torus.faces(f, 1)) +
+         torus.positions.row(torus.faces(f, 2)))
+            .transpose() /
+        3.0;
+    const int sector = static_cast<int>(std::floor((std::atan2(c.y(), c.x()) + M_PI) / (M_PI / 3)));
+    groups[f] = sector == 5 ? -1 : sector;
+  }
+  const TriangleIndex index(torus.positions, torus.faces, groups);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-5, 5);
+  int found = 0, none = 0;
+  for (int i = 0; i < 300; ++i) {
+    const Eigen::Vector3d q(u(rng), u(rng), u(rng));
+    TriangleIndex::FaceFilter filter;
+    filter.facing = Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized();
+    filter.min_cosine = i % 3 == 0 ? 0.9 : i % 3 == 1 ? 0.0 : -0.5;
+    filter.group = i % 7 - 1;  // -1 (any) .. 5 (no face has it: only the group -1 sector)
+    if (i % 11 == 0) filter.facing.setZero();
+    auto accept = [&](int f) {
+      if (filter.group >= 0 && groups[f] >= 0 && groups[f] != filter.group) return false;
+      return filter.facing.isZero() || index.face_normal(f).dot(filter.facing) > filter.min_cosine;
+    };
+    const auto want = index.ClosestIf(q, accept);
+    const int hint = i % 2 == 0 ? want.face : i % torus.num_faces();
+    for (const auto& got : {index.ClosestIf(q, filter), index.ClosestIf(q, filter, hint)}) {
+      ASSERT_EQ(got.face < 0, want.face < 0) << "query " << i;
+      if (want.face < 0) continue;
+      EXPECT_TRUE(accept(got.face));
+      EXPECT_NEAR(got.squared_distance, want.squared_distance, 1e-12) << "query " << i;
+      EXPECT_NEAR((got.point - q).squaredNorm(), got.squared_distance, 1e-9);
+    }
+    (want.face < 0 ? none : found) += 1;
+  }
+  // Both outcomes occur (a narrow normal cone on one sector admits nothing at times).
+  EXPECT_GT(found, 100);
+  EXPECT_GT(none, 0);
+}
+
+// The plain search's answer, unchanged by the plane bound and the per-slot corner copies:
+// against the brute force over single-face indices on a rumpled sphere.
+TEST(TriangleIndexTest, ClosestIfWithPredicateMatchesBruteForce) {
+  mesh::TriMesh sphere = MakeSubdividedIcosphere(2, 1.0);
+  for (int v = 0; v < sphere.num_vertices(); ++v) {
+    sphere.positions.row(v) *= 1.0 + 0.2 * std::sin(7.0 * v);
+  }
+  const TriangleIndex index(sphere.positions, sphere.faces);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-2, 2);
+  for (int i = 0; i < 40; ++i) {
+    const Eigen::Vector3d q(u(rng), u(rng), u(rng));
+    const auto plain = index.Closest(q);
+    EXPECT_NEAR(plain.squared_distance, BruteForceSquaredDistance(sphere, q), 1e-12);
+    const auto all = index.ClosestIf(
+        q, [](int) { return true; }, i);
+    EXPECT_NEAR(all.squared_distance, plain.squared_distance, 1e-12);
+  }
+}
+
 TEST(TriangleIndexTest, EmptyAndOutOfRangeFacesAreHarmless) {
   mesh::Positions p(3, 3);
   p << 0, 0, 0, 1, 0, 0, 0, 1, 0;
