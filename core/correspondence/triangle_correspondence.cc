@@ -55,28 +55,18 @@ std::vector<std::vector<int>> Match(const FaceFrames& from, const FaceFrames& to
       if (group >= 0 && to_groups[g] >= 0 && to_groups[g] != group) return false;
       return to.normals.row(g).dot(normal) > cos_limit;
     };
-    // Candidates within reach only: a radius search bounds the work even where no compatible
-    // triangle is near (a folded region), which an unbounded nearest-if search would not.
-    const std::vector<int> candidates = to_index.WithinRadius(c, distance);
-    int nearest = -1;
-    double nearest_sq = HUGE_VAL;
-    for (int g : candidates) {
-      if (!compatible(g)) continue;
-      if (all) {
-        matches[f].push_back(g);
-        continue;
-      }
-      const double sq = (to.centroids.row(g).transpose() - c).squaredNorm();
-      if (sq < nearest_sq || (sq == nearest_sq && g < nearest)) {
-        nearest_sq = sq;
-        nearest = g;
-      }
+    // Within reach only: the radius bounds the work even where no compatible triangle is near
+    // (a folded region), which an unbounded nearest-if search would not. Nearest: ties go to
+    // the lowest index, as with the full candidate list.
+    if (!all) {
+      const int nearest = to_index.NearestWithinIf(c, distance, compatible);
+      if (nearest >= 0) matches[f].push_back(nearest);
+      return;
     }
-    if (all) {
-      std::sort(matches[f].begin(), matches[f].end());
-    } else if (nearest >= 0) {
-      matches[f].push_back(nearest);
+    for (int g : to_index.WithinRadius(c, distance)) {
+      if (compatible(g)) matches[f].push_back(g);
     }
+    std::sort(matches[f].begin(), matches[f].end());
   });
   return matches;
 }

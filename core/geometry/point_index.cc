@@ -23,6 +23,8 @@ PointIndex<D>::PointIndex(const Points& points) {
     nodes_.reserve(2 * points_.size() / kLeafSize + 2);
     Build(0, size());
   }
+  ordered_points_.resize(points_.size());
+  for (size_t i = 0; i < order_.size(); ++i) ordered_points_[i] = points_[order_[i]];
 }
 
 template <int D>
@@ -53,6 +55,33 @@ int PointIndex<D>::Build(int begin, int end) {
 }
 
 template <int D>
+template <typename Visitor>
+void PointIndex<D>::Traverse(const Point& query, Visitor& visitor) const {
+  if (nodes_.empty()) return;
+  // The stack holds (node, squared distance to its half-space); a far child is reached only if
+  // its splitting plane is within the visitor's bound.
+  std::pair<int, double> stack[128];
+  int top = 0;
+  stack[top++] = {0, 0.0};
+  while (top > 0) {
+    const auto [id, plane_d2] = stack[--top];
+    if (!visitor.Reaches(plane_d2)) continue;
+    const Node& node = nodes_[id];
+    if (node.axis < 0) {
+      for (int i = node.begin; i < node.end; ++i) {
+        visitor.Visit(order_[i], (ordered_points_[i] - query).squaredNorm());
+      }
+      continue;
+    }
+    const double delta = query[node.axis] - node.split;
+    const int near = delta < 0 ? node.left : node.right;
+    const int far = delta < 0 ? node.right : node.left;
+    stack[top++] = {far, std::max(plane_d2, delta * delta)};
+    stack[top++] = {near, plane_d2};
+  }
+}
+
+template <int D>
 int PointIndex<D>::Nearest(const Point& query, double* squared_distance) const {
   return NearestIf(query, nullptr, squared_distance);
 }
@@ -60,109 +89,86 @@ int PointIndex<D>::Nearest(const Point& query, double* squared_distance) const {
 template <int D>
 int PointIndex<D>::NearestIf(const Point& query, const std::function<bool(int)>& accept,
                              double* squared_distance) const {
-  int best = -1;
-  double best_d2 = std::numeric_limits<double>::infinity();
-  if (nodes_.empty()) {
-    if (squared_distance) *squared_distance = best_d2;
-    return best;
-  }
-  // Depth-first, nearer child first; a far child is visited only if the splitting plane is
-  // closer than the best so far. The stack holds (node, squared distance to its half-space).
-  std::pair<int, double> stack[128];
-  int top = 0;
-  stack[top++] = {0, 0.0};
-  while (top > 0) {
-    const auto [id, plane_d2] = stack[--top];
-    if (plane_d2 >= best_d2) continue;
-    const Node& node = nodes_[id];
-    if (node.axis < 0) {
-      for (int i = node.begin; i < node.end; ++i) {
-        const int p = order_[i];
-        const double d2 = (points_[p] - query).squaredNorm();
-        if (d2 < best_d2 && (!accept || accept(p))) {
-          best_d2 = d2;
-          best = p;
-        }
+  struct {
+    const std::function<bool(int)>& accept;
+    int best = -1;
+    double best_d2 = std::numeric_limits<double>::infinity();
+    bool Reaches(double d2) const { return d2 < best_d2; }
+    void Visit(int p, double d2) {
+      if (d2 < best_d2 && (!accept || accept(p))) {
+        best_d2 = d2;
+        best = p;
       }
-      continue;
     }
-    const double delta = query[node.axis] - node.split;
-    const int near = delta < 0 ? node.left : node.right;
-    const int far = delta < 0 ? node.right : node.left;
-    stack[top++] = {far, std::max(plane_d2, delta * delta)};
-    stack[top++] = {near, plane_d2};
-  }
-  if (squared_distance) *squared_distance = best_d2;
-  return best;
+  } visitor{accept};
+  Traverse(query, visitor);
+  if (squared_distance) *squared_distance = visitor.best_d2;
+  return visitor.best;
+}
+
+template <int D>
+int PointIndex<D>::NearestWithinIf(const Point& query, double radius,
+                                   const std::function<bool(int)>& accept,
+                                   double* squared_distance) const {
+  struct {
+    const std::function<bool(int)>& accept;
+    int best = -1;
+    double best_d2;
+    // Inclusive (<=): a subtree or point at exactly the best distance may hold a lower index.
+    bool Reaches(double d2) const { return d2 <= best_d2; }
+    void Visit(int p, double d2) {
+      if (d2 > best_d2 || (d2 == best_d2 && best >= 0 && p > best)) return;
+      if (accept && !accept(p)) return;
+      best_d2 = d2;
+      best = p;
+    }
+  } visitor{accept, -1, radius >= 0 ? radius * radius : -1.0};
+  Traverse(query, visitor);
+  const double d2 = visitor.best < 0 ? std::numeric_limits<double>::infinity() : visitor.best_d2;
+  if (squared_distance) *squared_distance = d2;
+  return visitor.best;
 }
 
 template <int D>
 std::vector<int> PointIndex<D>::KNearest(const Point& query, int k) const {
   std::vector<int> result;
-  if (k <= 0 || nodes_.empty()) return result;
-  std::priority_queue<std::pair<double, int>> heap;  // max-heap of the k best so far
-  auto bound = [&] {
-    return static_cast<int>(heap.size()) < k ? std::numeric_limits<double>::infinity()
-                                             : heap.top().first;
-  };
-  std::pair<int, double> stack[128];
-  int top = 0;
-  stack[top++] = {0, 0.0};
-  while (top > 0) {
-    const auto [id, plane_d2] = stack[--top];
-    if (plane_d2 >= bound()) continue;
-    const Node& node = nodes_[id];
-    if (node.axis < 0) {
-      for (int i = node.begin; i < node.end; ++i) {
-        const int p = order_[i];
-        const double d2 = (points_[p] - query).squaredNorm();
-        if (d2 < bound()) {
-          heap.emplace(d2, p);
-          if (static_cast<int>(heap.size()) > k) heap.pop();
-        }
-      }
-      continue;
+  if (k <= 0) return result;
+  struct {
+    int k;
+    std::priority_queue<std::pair<double, int>> heap;  // max-heap of the k best so far
+    double Bound() const {
+      return static_cast<int>(heap.size()) < k ? std::numeric_limits<double>::infinity()
+                                               : heap.top().first;
     }
-    const double delta = query[node.axis] - node.split;
-    const int near = delta < 0 ? node.left : node.right;
-    const int far = delta < 0 ? node.right : node.left;
-    stack[top++] = {far, std::max(plane_d2, delta * delta)};
-    stack[top++] = {near, plane_d2};
-  }
-  result.resize(heap.size());
+    bool Reaches(double d2) const { return d2 < Bound(); }
+    void Visit(int p, double d2) {
+      if (d2 >= Bound()) return;
+      heap.emplace(d2, p);
+      if (static_cast<int>(heap.size()) > k) heap.pop();
+    }
+  } visitor{k, {}};
+  Traverse(query, visitor);
+  result.resize(visitor.heap.size());
   for (int i = static_cast<int>(result.size()) - 1; i >= 0; --i) {
-    result[i] = heap.top().second;
-    heap.pop();
+    result[i] = visitor.heap.top().second;
+    visitor.heap.pop();
   }
   return result;
 }
 
 template <int D>
 std::vector<int> PointIndex<D>::WithinRadius(const Point& query, double radius) const {
-  std::vector<int> result;
-  if (nodes_.empty() || !(radius >= 0)) return result;
-  const double r2 = radius * radius;
-  std::pair<int, double> stack[128];
-  int top = 0;
-  stack[top++] = {0, 0.0};
-  while (top > 0) {
-    const auto [id, plane_d2] = stack[--top];
-    if (plane_d2 > r2) continue;
-    const Node& node = nodes_[id];
-    if (node.axis < 0) {
-      for (int i = node.begin; i < node.end; ++i) {
-        const int p = order_[i];
-        if ((points_[p] - query).squaredNorm() <= r2) result.push_back(p);
-      }
-      continue;
+  struct {
+    double r2;
+    std::vector<int> found;
+    bool Reaches(double d2) const { return d2 <= r2; }
+    void Visit(int p, double d2) {
+      if (d2 <= r2) found.push_back(p);
     }
-    const double delta = query[node.axis] - node.split;
-    const int near = delta < 0 ? node.left : node.right;
-    const int far = delta < 0 ? node.right : node.left;
-    stack[top++] = {far, std::max(plane_d2, delta * delta)};
-    stack[top++] = {near, plane_d2};
-  }
-  return result;
+  } visitor{radius * radius, {}};
+  if (!(radius >= 0)) return {};
+  Traverse(query, visitor);
+  return std::move(visitor.found);
 }
 
 template class PointIndex<2>;

@@ -30,6 +30,13 @@ class PointIndex {
   // or -1 when none does. The search prunes by distance, so a selective predicate costs more.
   int NearestIf(const Point& query, const std::function<bool(int)>& accept,
                 double* squared_distance = nullptr) const;
+  // The nearest point within `radius` (inclusive) whose index `accept` admits (null: any), or -1.
+  // Ties go to the lowest index, so the answer does not depend on the tree's layout. The radius
+  // bounds the search from the start: the cost is that of the points within reach, however
+  // selective the predicate (NearestIf's unbounded search visits every rejected point closer
+  // than the answer).
+  int NearestWithinIf(const Point& query, double radius, const std::function<bool(int)>& accept,
+                      double* squared_distance = nullptr) const;
   // Up to k nearest indices, closest first.
   std::vector<int> KNearest(const Point& query, int k) const;
   // Every index within `radius` (inclusive) of the query, in no particular order.
@@ -43,9 +50,15 @@ class PointIndex {
     double split = 0;
   };
   int Build(int begin, int end);
+  // The one traversal behind every query: depth-first, nearer child first. The visitor says
+  // whether a subtree whose half-space lies at squared distance d2 can still matter
+  // (`Reaches(d2)`) and sees each point of the leaves reached (`Visit(index, d2)`).
+  template <typename Visitor>
+  void Traverse(const Point& query, Visitor& visitor) const;
 
   std::vector<Point> points_;
   std::vector<int> order_;  // point indices, permuted so each node owns a contiguous range
+  std::vector<Point> ordered_points_;  // points_[order_[i]]: a leaf reads contiguous memory
   std::vector<Node> nodes_;
 };
 

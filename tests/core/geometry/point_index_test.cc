@@ -88,6 +88,43 @@ TEST(PointIndexTest, NearestIfSkipsRejectedPoints) {
   EXPECT_EQ(index.NearestIf(query, [](int) { return false; }), -1);
 }
 
+// Against the brute force "nearest admitted point within r, ties to the lowest index", on an
+// integer grid with every point given twice, so that exact ties are everywhere.
+TEST(PointIndexTest, NearestWithinIfBreaksTiesByLowestIndex) {
+  PointIndex3::Points points(2 * 6 * 6 * 6, 3);
+  int n = 0;
+  for (int copy = 0; copy < 2; ++copy)
+    for (int x = 0; x < 6; ++x)
+      for (int y = 0; y < 6; ++y)
+        for (int z = 0; z < 6; ++z) points.row(n++) << z, y, x;  // copies: i and i + 216
+  const PointIndex3 index(points);
+  std::mt19937 rng(5);
+  std::uniform_int_distribution<int> half(-2, 12);  // half-integer coordinates: many ties
+  int found = 0;
+  for (int q = 0; q < 300; ++q) {
+    const Eigen::Vector3d query(0.5 * half(rng), 0.5 * half(rng), 0.5 * half(rng));
+    const double radius = q % 4 == 0 ? 0.0 : 0.5 * (q % 5);
+    auto accept = [&](int i) { return q % 3 != 0 || (i / 3) % 2 == 0; };
+    const auto d = SquaredDistances<3>(points, query);
+    int want = -1;
+    for (int i = 0; i < points.rows(); ++i) {
+      if (d[i] <= radius * radius && accept(i) && (want < 0 || d[i] < d[want])) want = i;
+    }
+    double d2 = -1;
+    EXPECT_EQ(index.NearestWithinIf(query, radius, accept, &d2), want) << "query " << q;
+    if (want >= 0) {
+      EXPECT_EQ(d2, d[want]);
+      ++found;
+    } else {
+      EXPECT_EQ(d2, std::numeric_limits<double>::infinity());
+    }
+  }
+  EXPECT_GT(found, 100);
+  EXPECT_EQ(index.NearestWithinIf(Eigen::Vector3d::Zero(), -1.0, nullptr), -1);
+  EXPECT_EQ(index.NearestWithinIf(Eigen::Vector3d::Zero(), 0.0, nullptr), 0);
+  EXPECT_EQ(PointIndex3().NearestWithinIf(Eigen::Vector3d::Zero(), 1.0, nullptr), -1);
+}
+
 TEST(PointIndexTest, CoincidentPointsDoNotRecurseForever) {
   PointIndex3::Points points = PointIndex3::Points::Ones(100, 3);
   const PointIndex3 index(points);
