@@ -7,6 +7,7 @@
 // uncached <= 4 s, next pose <= 150 ms; 400k uncached <= 30 s. The paper (Table 1, i7-7700K):
 // trousers 116.9k / 86k faces 60.5 s; gowns 403.8k / 364.5k faces 507 s.
 
+#include <chrono>
 #include <cstdio>
 #include <map>
 #include <memory>
@@ -52,14 +53,19 @@ jobs::TransferJobOptions Options() {
   return options;  // the mode's default smoothing (HC), as the service runs it
 }
 
-void PrintStages(const char* what, const jobs::RecordingObserver& observer, const Case& c) {
+// `total_ms`: the job's wall time; what the stages do not cover (the quality figures computed
+// between them, copies) is printed as "outside".
+void PrintStages(const char* what, const jobs::RecordingObserver& observer, const Case& c,
+                 double total_ms) {
   std::printf("%s: %d -> %d triangles:", what, c.source->num_faces(), c.target->num_faces());
+  double staged = 0;
   for (const jobs::StageReport& r : observer.reports) {
     std::printf(" %s %.0f ms", r.name.c_str(), r.wall_ms);
+    staged += r.wall_ms;
   }
-  std::printf("\n");
+  std::printf(" | total %.0f ms, outside the stages %.0f ms\n", total_ms, total_ms - staged);
   for (const jobs::StageReport& r : observer.reports) {
-    if (r.name != "icp" && r.name != "pattern") continue;
+    if (r.name != "icp" && r.name != "pattern" && r.name != "match_triangles") continue;
     std::printf("  %s:", r.name.c_str());
     for (const auto& [k, v] : r.stats) std::printf(" %s=%g", k.c_str(), v);
     std::printf("\n");
@@ -80,12 +86,15 @@ void BM_GarmentTransferUncached(benchmark::State& state) {
   for (auto _ : state) {
     jobs::RecordingObserver observer;
     jobs::StageRunner runner(observer, jobs::NeverCancelled());
+    const auto start = std::chrono::steady_clock::now();
     auto out = jobs::RunTransferJob(input, Options(), {}, runner);
+    const double total_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     if (!out.ok()) {
       state.SkipWithError(std::string(out.status().message()).c_str());
       return;
     }
-    if (!printed) PrintStages("uncached", observer, *c);
+    if (!printed) PrintStages("uncached", observer, *c, total_ms);
     printed = true;
   }
   state.counters["source_tris"] = c->source->num_faces();

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <set>
 #include <string>
 #include <utility>
@@ -154,6 +155,40 @@ std::vector<std::pair<int, int>> AdjacentFacePairs(const mesh::Triangles& faces)
   std::sort(pairs.begin(), pairs.end());
   pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
   return pairs;
+}
+
+// `vertices` sorted along a Z-order curve of their positions (10 bits per axis over their
+// bounding box).
+std::vector<int> MortonOrder(const mesh::Positions& positions, const std::vector<int>& vertices) {
+  Eigen::RowVector3d lo = Eigen::RowVector3d::Constant(HUGE_VAL), hi = -lo;
+  for (int v : vertices) {
+    lo = lo.cwiseMin(positions.row(v));
+    hi = hi.cwiseMax(positions.row(v));
+  }
+  const Eigen::RowVector3d extent = (hi - lo).cwiseMax(1e-300);
+  auto spread = [](uint64_t x) {  // 10 bits -> every third of 30 bits
+    x &= 0x3ff;
+    x = (x | (x << 16)) & 0x30000ff;
+    x = (x | (x << 8)) & 0x300f00f;
+    x = (x | (x << 4)) & 0x30c30c3;
+    x = (x | (x << 2)) & 0x9249249;
+    return x;
+  };
+  std::vector<std::pair<uint64_t, int>> keyed;
+  keyed.reserve(vertices.size());
+  for (int v : vertices) {
+    uint64_t code = 0;
+    for (int k = 0; k < 3; ++k) {
+      const double t = (positions(v, k) - lo[k]) / extent[k];
+      code |= spread(static_cast<uint64_t>(std::clamp(t, 0.0, 1.0) * 1023.0)) << k;
+    }
+    keyed.emplace_back(code, v);
+  }
+  std::sort(keyed.begin(), keyed.end());
+  std::vector<int> order;
+  order.reserve(keyed.size());
+  for (const auto& [code, v] : keyed) order.push_back(v);
+  return order;
 }
 
 // The assembled problem: unknowns are free vertices then fourth vertices.
@@ -522,10 +557,14 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
   // Each vertex's previous closest face: vertices move little between iterations, so it bounds
   // the next search from the start (the same answer, a fraction of the tree visited).
   std::vector<int> last_face(num_vertices, -1);
+  // The queries run in the spatial (Morton) order of the vertices after the markers-only solve:
+  // consecutive queries then walk the same part of the tree, which at 600k target triangles no
+  // longer fits the cache (vertex order, e.g. after a subdivision, jumps across the garment).
+  const std::vector<int> query_order = MortonOrder(current, sys.free_vertices);
   auto find_closest = [&]() -> double {
     const mesh::Positions normals = geometry::VertexNormals(current, faces);
-    util::ParallelFor(num_free, kMaxThreads, [&](int u) {
-      const int v = sys.free_vertices[u];
+    util::ParallelFor(num_free, kMaxThreads, [&](int i) {
+      const int v = query_order[i];
       const Eigen::Vector3d q = current.row(v).transpose();
       Eigen::Vector3d n = normals.row(v).transpose();
       const double length = n.norm();

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <memory>
+#include <mutex>
 #include <numeric>
 #include <unordered_map>
 #include <utility>
@@ -75,34 +77,15 @@ TriangleIndex::TriangleIndex(const mesh::Positions& positions, const mesh::Trian
 
   const int nf = num_faces();
   face_normals_.assign(nf, Eigen::Vector3d::Zero());
-  vertex_pseudo_normals_.assign(nv, Eigen::Vector3d::Zero());
-  edge_pseudo_normals_.assign(3 * nf, Eigen::Vector3d::Zero());
-  std::unordered_map<uint64_t, Eigen::Vector3d> edge_sum;
-  edge_sum.reserve(3 * nf);
-  auto edge_key = [](int a, int b) {
-    return (static_cast<uint64_t>(std::min(a, b)) << 32) | static_cast<uint32_t>(std::max(a, b));
-  };
   for (int f = 0; f < nf; ++f) {
-    Eigen::Vector3d corner[3];
-    for (int k = 0; k < 3; ++k) corner[k] = positions_.row(faces_(f, k)).transpose();
-    const Eigen::Vector3d n = (corner[1] - corner[0]).cross(corner[2] - corner[0]);
+    const Eigen::Vector3d a = positions_.row(faces_(f, 0)).transpose();
+    const Eigen::Vector3d n =
+        (Eigen::Vector3d(positions_.row(faces_(f, 1)).transpose()) - a)
+            .cross(Eigen::Vector3d(positions_.row(faces_(f, 2)).transpose()) - a);
     const double len = n.norm();
     if (len > 0) face_normals_[f] = n / len;
-    for (int k = 0; k < 3; ++k) {
-      const Eigen::Vector3d e1 = corner[(k + 1) % 3] - corner[k];
-      const Eigen::Vector3d e2 = corner[(k + 2) % 3] - corner[k];
-      const double denom = e1.norm() * e2.norm();
-      const double angle = denom > 0 ? std::acos(std::clamp(e1.dot(e2) / denom, -1.0, 1.0)) : 0;
-      vertex_pseudo_normals_[faces_(f, k)] += angle * face_normals_[f];
-      // try_emplace: Eigen's default constructor leaves a vector uninitialised.
-      auto [it, inserted] = edge_sum.try_emplace(edge_key(faces_(f, k), faces_(f, (k + 1) % 3)),
-                                                 Eigen::Vector3d::Zero());
-      it->second += face_normals_[f];
-    }
   }
-  for (int f = 0; f < nf; ++f)
-    for (int k = 0; k < 3; ++k)
-      edge_pseudo_normals_[3 * f + k] = edge_sum.at(edge_key(faces_(f, k), faces_(f, (k + 1) % 3)));
+  pseudo_normals_ = std::make_shared<PseudoNormals>();
 
   if (nf == 0) return;
   std::vector<Eigen::Vector3d> centroids(nf);
@@ -127,6 +110,39 @@ TriangleIndex::TriangleIndex(const mesh::Positions& positions, const mesh::Trian
     slot_normals_[i] = face_normals_[f];
     slot_groups_[i] = face_groups_[f];
   }
+}
+
+const TriangleIndex::PseudoNormals& TriangleIndex::pseudo_normals() const {
+  std::call_once(pseudo_normals_->once, [&] {
+    PseudoNormals& out = *pseudo_normals_;
+    const int nf = num_faces();
+    out.vertex.assign(positions_.rows(), Eigen::Vector3d::Zero());
+    out.edge.assign(3 * nf, Eigen::Vector3d::Zero());
+    std::unordered_map<uint64_t, Eigen::Vector3d> edge_sum;
+    edge_sum.reserve(3 * nf);
+    auto edge_key = [](int a, int b) {
+      return (static_cast<uint64_t>(std::min(a, b)) << 32) | static_cast<uint32_t>(std::max(a, b));
+    };
+    for (int f = 0; f < nf; ++f) {
+      Eigen::Vector3d corner[3];
+      for (int k = 0; k < 3; ++k) corner[k] = positions_.row(faces_(f, k)).transpose();
+      for (int k = 0; k < 3; ++k) {
+        const Eigen::Vector3d e1 = corner[(k + 1) % 3] - corner[k];
+        const Eigen::Vector3d e2 = corner[(k + 2) % 3] - corner[k];
+        const double denom = e1.norm() * e2.norm();
+        const double angle = denom > 0 ? std::acos(std::clamp(e1.dot(e2) / denom, -1.0, 1.0)) : 0;
+        out.vertex[faces_(f, k)] += angle * face_normals_[f];
+        // try_emplace: Eigen's default constructor leaves a vector uninitialised.
+        auto [it, inserted] = edge_sum.try_emplace(edge_key(faces_(f, k), faces_(f, (k + 1) % 3)),
+                                                   Eigen::Vector3d::Zero());
+        it->second += face_normals_[f];
+      }
+    }
+    for (int f = 0; f < nf; ++f)
+      for (int k = 0; k < 3; ++k)
+        out.edge[3 * f + k] = edge_sum.at(edge_key(faces_(f, k), faces_(f, (k + 1) % 3)));
+  });
+  return *pseudo_normals_;
 }
 
 int TriangleIndex::Build(int begin, int end, std::vector<Eigen::Vector3d>& centroids) {
@@ -298,10 +314,10 @@ double TriangleIndex::SignedDistance(const Eigen::Vector3d& query, Hit* hit) con
   if (zeros >= 2) {
     int corner = 0;
     h.barycentric.maxCoeff(&corner);
-    normal = vertex_pseudo_normals_[faces_(h.face, corner)];
+    normal = pseudo_normals().vertex[faces_(h.face, corner)];
   } else if (zeros == 1) {
     // The edge opposite corner zero_k runs from corner (zero_k + 1) to (zero_k + 2).
-    normal = edge_pseudo_normals_[3 * h.face + (zero_k + 1) % 3];
+    normal = pseudo_normals().edge[3 * h.face + (zero_k + 1) % 3];
   }
   const double distance = std::sqrt(h.squared_distance);
   return (query - h.point).dot(normal) < 0 ? -distance : distance;

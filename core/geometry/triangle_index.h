@@ -10,6 +10,8 @@
 
 #include <cstdint>
 #include <functional>
+#include <memory>
+#include <mutex>
 #include <vector>
 
 #include <Eigen/Core>
@@ -101,10 +103,18 @@ class TriangleIndex {
   std::vector<int> slot_groups_;
   std::vector<int> face_groups_;  // per face, -1 when none were given
   std::vector<Eigen::Vector3d> face_normals_;
-  std::vector<Eigen::Vector3d> vertex_pseudo_normals_;  // angle-weighted
-  // edge_pseudo_normals_[3 f + k]: edge from corner k to corner (k + 1) % 3 of face f, the sum
-  // of the unit normals of the faces sharing it.
-  std::vector<Eigen::Vector3d> edge_pseudo_normals_;
+  // The pseudo-normals serve SignedDistance only: computed on its first call (an edge map over
+  // the whole mesh, a third of the construction's time that closest-point users never need).
+  // Shared by copies, which hold the same geometry.
+  struct PseudoNormals {
+    std::once_flag once;
+    std::vector<Eigen::Vector3d> vertex;  // angle-weighted
+    // edge[3 f + k]: edge from corner k to corner (k + 1) % 3 of face f, the sum of the unit
+    // normals of the faces sharing it.
+    std::vector<Eigen::Vector3d> edge;
+  };
+  const PseudoNormals& pseudo_normals() const;
+  std::shared_ptr<PseudoNormals> pseudo_normals_;
 };
 
 }  // namespace tryon::geometry
