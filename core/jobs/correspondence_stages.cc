@@ -15,6 +15,7 @@
 #include "core/pattern/pattern.h"
 #include "core/pattern/pattern_correspondence.h"
 #include "core/status_macros.h"
+#include "core/util/parallel_for.h"
 
 namespace tryon::jobs {
 namespace {
@@ -155,19 +156,23 @@ PanelGroups MakePanelGroups(const mesh::TriMesh& source,
 // a compatible normal, labels NOT consulted) carries the target triangle's panel label.
 double SameLabelShare(const mesh::TriMesh& source, const mesh::Positions& deformed,
                       const mesh::TriMesh& target, const std::vector<std::string>& source_labels,
-                      const std::vector<std::string>& target_labels) {
+                      const std::vector<std::string>& target_labels, int max_threads) {
   const mesh::Positions sc = geometry::FaceCentroids(deformed, source.faces);
   const mesh::Positions sn = geometry::FaceNormals(deformed, source.faces);
   const mesh::Positions tc = geometry::FaceCentroids(target.positions, target.faces);
   const mesh::Positions tn = geometry::FaceNormals(target.positions, target.faces);
   const geometry::PointIndex3 index(sc);
-  int matched = 0, same = 0;
-  for (int t = 0; t < target.num_faces(); ++t) {
+  // Per target face: -1 no compatible source face, 0 another label, 1 the same label.
+  std::vector<signed char> outcome(target.num_faces(), -1);
+  util::ParallelFor(target.num_faces(), max_threads, [&](int t) {
     const int s =
         index.NearestIf(tc.row(t).transpose(), [&](int f) { return sn.row(f).dot(tn.row(t)) > 0; });
-    if (s < 0) continue;
-    ++matched;
-    same += source_labels[s] == target_labels[t] ? 1 : 0;
+    if (s >= 0) outcome[t] = source_labels[s] == target_labels[t] ? 1 : 0;
+  });
+  int matched = 0, same = 0;
+  for (signed char o : outcome) {
+    matched += o >= 0 ? 1 : 0;
+    same += o == 1 ? 1 : 0;
   }
   return matched == 0 ? 0.0 : static_cast<double>(same) / matched;
 }
@@ -324,8 +329,9 @@ absl::StatusOr<PreparedCorrespondence> BuildCorrespondence(const CorrespondenceI
   prepared.quality.emplace_back("unmatched_target_triangles", tc.unmatched_target_faces);
   prepared.quality.emplace_back("unmatched_source_triangles", tc.unmatched_source_faces);
   if (inputs.use_pattern) {
-    prepared.quality.emplace_back("same_label_share", SameLabelShare(source, icp.deformed, target,
-                                                                     source_labels, target_labels));
+    prepared.quality.emplace_back("same_label_share",
+                                  SameLabelShare(source, icp.deformed, target, source_labels,
+                                                 target_labels, options.max_threads));
   }
 
   RETURN_IF_ERROR(runner.Run("prepare", [&](StageStats& stats) -> absl::Status {
