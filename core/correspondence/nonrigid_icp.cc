@@ -202,43 +202,70 @@ struct System {
   Rows3 rhs;                      // constant part: identity term minus the fixed columns
 };
 
+// y = A x for a symmetric matrix in full storage: column j is also row j, so each output row is
+// one column's dot product with x and the rows split across threads without write conflicts.
+// (Eigen's product scatters column by column, single-threaded: CG's main cost.)
+void MultiplySymmetric(const SparseMatrix& a, const Rows3& x, Rows3& y) {
+  const int n = static_cast<int>(a.cols());
+  const int* outer = a.outerIndexPtr();
+  const int* inner = a.innerIndexPtr();
+  const double* values = a.valuePtr();
+  const int chunks = n >= 4096 ? kMaxThreads : 1;
+  util::ParallelFor(chunks, chunks, [&](int chunk) {
+    const int end = static_cast<int>(static_cast<int64_t>(n) * (chunk + 1) / chunks);
+    for (int j = static_cast<int>(static_cast<int64_t>(n) * chunk / chunks); j < end; ++j) {
+      double s0 = 0.0, s1 = 0.0, s2 = 0.0;
+      for (int k = outer[j]; k < outer[j + 1]; ++k) {
+        const double* xi = x.data() + 3 * static_cast<int64_t>(inner[k]);
+        s0 += values[k] * xi[0];
+        s1 += values[k] * xi[1];
+        s2 += values[k] * xi[2];
+      }
+      y(j, 0) = s0;
+      y(j, 1) = s1;
+      y(j, 2) = s2;
+    }
+  });
+}
+
+Eigen::Array3d ColumnDots(const Rows3& a, const Rows3& b) {
+  return (a.array() * b.array()).colwise().sum().transpose();
+}
+
 // Conjugate gradients on `matrix` (symmetric, full storage) for the three columns of `rhs` at
 // once, from `x`, preconditioned by Jacobi on the first vertex_jacobi.size() unknowns and by
-// `fourth_block` (an exact factor) on the rest. True when every column reaches kCgTolerance.
+// `fourth_block` (an exact factor) on the rest. True when every column reaches kCgTolerance;
+// x is then the solution (otherwise a partial iterate, which the callers replace by a direct
+// solve).
 bool Pcg(const SparseMatrix& matrix, const Eigen::VectorXd& vertex_jacobi,
          const Solver* fourth_block, const Rows3& rhs, int max_iterations, Rows3& x,
          int* iterations) {
   const Eigen::Index nv = vertex_jacobi.size();
   const Eigen::Index n = rhs.rows();
-  auto precondition = [&](const Eigen::MatrixX3d& r) {
-    Eigen::MatrixX3d z(n, 3);
+  Rows3 r(n, 3), z(n, 3), p(n, 3), ap(n, 3);
+  auto precondition = [&]() {
     z.topRows(nv) = vertex_jacobi.asDiagonal() * r.topRows(nv);
     if (n > nv) z.bottomRows(n - nv) = fourth_block->solve(r.bottomRows(n - nv));
-    return z;
   };
-  Eigen::MatrixX3d xs = x;
-  Eigen::MatrixX3d r = rhs - matrix * xs;
-  const Eigen::Array3d limit =
-      kCgTolerance * Eigen::MatrixX3d(rhs).colwise().norm().transpose().array();
-  Eigen::MatrixX3d z = precondition(r);
-  Eigen::MatrixX3d p = z;
-  Eigen::Array3d rz = (r.array() * z.array()).colwise().sum().transpose();
+  MultiplySymmetric(matrix, x, ap);
+  r = rhs - ap;
+  const Eigen::Array3d limit = kCgTolerance * rhs.colwise().norm().transpose().array();
+  precondition();
+  p = z;
+  Eigen::Array3d rz = ColumnDots(r, z);
   for (int k = 0; k < max_iterations; ++k) {
-    if ((r.colwise().norm().transpose().array() <= limit).all()) {
-      x = xs;
-      return xs.allFinite();
-    }
+    if ((r.colwise().norm().transpose().array() <= limit).all()) return x.allFinite();
     ++*iterations;
-    const Eigen::MatrixX3d ap = matrix * p;
-    const Eigen::Array3d pap = (p.array() * ap.array()).colwise().sum().transpose();
+    MultiplySymmetric(matrix, p, ap);
+    const Eigen::Array3d pap = ColumnDots(p, ap);
     // A column whose residual is exactly zero has p = 0: leave it (alpha = 0). A negative
     // curvature means the matrix is not positive definite: give up (the caller factors).
     if ((pap < 0.0).any() || !pap.allFinite()) break;
     const Eigen::Array3d alpha = (pap > 0.0).select(rz / pap, 0.0);
-    xs += p * alpha.matrix().asDiagonal();
+    x += p * alpha.matrix().asDiagonal();
     r -= ap * alpha.matrix().asDiagonal();
-    z = precondition(r);
-    const Eigen::Array3d rz_next = (r.array() * z.array()).colwise().sum().transpose();
+    precondition();
+    const Eigen::Array3d rz_next = ColumnDots(r, z);
     const Eigen::Array3d beta = (rz > 0.0).select(rz_next / rz, 0.0);
     rz = rz_next;
     p = z + p * beta.matrix().asDiagonal();
