@@ -33,7 +33,20 @@ constexpr int kCgMaxIterations = 1000;
 constexpr int kMarkersOnlyCgIterations = 300;
 
 using SparseMatrix = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
-using Solver = Eigen::SimplicialLDLT<SparseMatrix, Eigen::Lower, Eigen::AMDOrdering<int>>;
+using Ldlt = Eigen::SimplicialLDLT<SparseMatrix, Eigen::Lower, Eigen::AMDOrdering<int>>;
+// The factor, with the cost of a factorisation known after the symbolic analysis: the sum over
+// the columns of L of their squared nonzero counts (the multiply-adds of a left-looking LDLT).
+class Solver : public Ldlt {
+ public:
+  double FactorFlops() const {
+    double flops = 0.0;
+    for (Eigen::Index j = 0; j < m_nonZerosPerCol.size(); ++j) {
+      const double column = 1.0 + m_nonZerosPerCol[j];  // with the diagonal
+      flops += column * column;
+    }
+    return flops;
+  }
+};
 using Rows3 = Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>;
 using Triplet = Eigen::Triplet<double, int>;
 
@@ -537,11 +550,22 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
     return fourth_block_ok;
   };
 
-  // Markers-only solve (with lagged fourth vertices, repeated so that they follow). Tried first
-  // by CG with a small iteration budget: with dense markers (a garment's pattern correspondence)
-  // the system is well conditioned and CG costs a fraction of the factorisation; with sparse
-  // markers it does not converge in the budget and the system is factored.
+  // Markers-only solve (with lagged fourth vertices, repeated so that they follow): factored or
+  // by CG, whichever the symbolic analysis predicts to be cheaper. With dense markers (a
+  // garment's pattern correspondence) the free vertices form small islands and the factor has
+  // almost no fill: a factorisation costs a fraction of one CG solve, which at wc = 0 (no
+  // closest-point diagonal) needs hundreds of iterations (90k tees: 22 ms against 290-430 ms;
+  // at 361k CG did not converge in its budget and the system was factored after all). With
+  // sparse markers the factor fills in and CG wins (100k torus, 5k markers: 0.56 s against
+  // 1.4 s). Rule: factor when its multiply-adds are fewer than those of one CG solve's budget.
+  // The analysis is kept for any later factorisation.
   bool iterative = options.iterative_solves && setup_iterative(0.0);
+  if (iterative) {
+    solver.analyzePattern(sys.matrix);
+    analysed = true;
+    const double cg_flops = 6.0 * static_cast<double>(full.nonZeros()) * kMarkersOnlyCgIterations;
+    if (solver.FactorFlops() < cg_flops) iterative = false;
+  }
   if (iterative) {
     last_solution.resize(sys.num_unknowns, 3);
     for (int u = 0; u < num_free; ++u) last_solution.row(u) = current.row(sys.free_vertices[u]);

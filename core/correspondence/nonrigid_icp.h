@@ -30,9 +30,10 @@
 // with Sumner's fourth-vertex unknowns, an exact factor (computed once) of the fourth-vertex
 // block, which wc does not touch. For wc > 0 the closest-point diagonal wc / L^2 makes the vertex
 // block well conditioned: tens of iterations where a new factorisation costs seconds at 100k
-// triangles. The markers-only solve (wc = 0) is tried by CG with a budget of 300 iterations
-// (enough with dense markers, and on the 20k benchmark) and otherwise factored (sparse LDLT,
-// AMD, analysed once). CG runs to a 1e-10 relative residual: the final positions agree with the
+// triangles. The markers-only solve (wc = 0) is factored (sparse LDLT, AMD, analysed once) when
+// the symbolic analysis predicts fewer multiply-adds than 300 CG iterations (dense markers: the
+// free vertices form islands without fill), else tried by CG with that budget and factored if
+// it does not converge. CG runs to a 1e-10 relative residual: the final positions agree with the
 // direct solves' to 1e-7 (relative to a radius-1 tube, tested); a solve that does not converge
 // falls back to the factorisation.
 // `iterative_solves = false` factors once per step instead (the reference). Figures in
