@@ -97,8 +97,18 @@ absl::StatusOr<TriangleCorrespondence> BuildTriangleCorrespondence(
                      options.target_face_groups.size(), " target face groups for ",
                      deformed_source.num_faces(), " and ", target.num_faces(), " faces"));
   }
-  const FaceFrames source = ComputeFrames(deformed_source);
-  const FaceFrames target_frames = ComputeFrames(target);
+  // The two meshes' frames and indices are independent: built side by side.
+  FaceFrames source, target_frames;
+  geometry::PointIndex3 source_index, target_index;
+  util::ParallelFor(2, kMaxThreads, [&](int side) {
+    if (side == 0) {
+      source = ComputeFrames(deformed_source);
+      source_index = geometry::PointIndex3(source.centroids);
+    } else {
+      target_frames = ComputeFrames(target);
+      target_index = geometry::PointIndex3(target_frames.centroids);
+    }
+  });
   TriangleCorrespondence result;
   result.num_source_faces = deformed_source.num_faces();
   result.num_target_faces = target.num_faces();
@@ -107,8 +117,6 @@ absl::StatusOr<TriangleCorrespondence> BuildTriangleCorrespondence(
                                      : 2.0 * std::max(source.mean_edge, target_frames.mean_edge);
   const double cos_limit = std::cos(options.max_normal_angle_degrees * M_PI / 180.0);
 
-  const geometry::PointIndex3 source_index(source.centroids);
-  const geometry::PointIndex3 target_index(target_frames.centroids);
   if (absl::Status s = cancel.Check(); !s.ok()) return s;
   const std::vector<std::vector<int>> forward =
       Match(source, target_frames, target_index, result.max_centroid_distance, cos_limit,
