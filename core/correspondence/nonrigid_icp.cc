@@ -405,9 +405,15 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
     const int v = faces(f, k);
     return {sys.unknown_of_vertex[v], v};
   };
-  auto add_element = [&](const Slot* slots, const Eigen::Matrix<double, Eigen::Dynamic, 3>& d,
-                         int n, double weight) {
-    const Eigen::MatrixXd block = weight * d.topRows(n) * d.topRows(n).transpose();
+  // At most 8 slots (two triangles with their fourth vertices): fixed-capacity blocks, no heap.
+  using Rows8 = Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::ColMajor, 8, 3>;
+  using Block8 = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor, 8, 8>;
+  auto add_element = [&](const Slot* slots, const Rows8& d, int n, double weight) {
+    // Elements on fixed vertices only (most of them with dense markers) add nothing.
+    bool any_unknown = false;
+    for (int a = 0; a < n; ++a) any_unknown = any_unknown || slots[a].unknown >= 0;
+    if (!any_unknown) return;
+    const Block8 block = weight * d.topRows(n) * d.topRows(n).transpose();
     for (int a = 0; a < n; ++a) {
       const int ua = slots[a].unknown;
       if (ua < 0) continue;
@@ -423,7 +429,7 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
       }
     }
   };
-  Eigen::Matrix<double, Eigen::Dynamic, 3> d(8, 3);
+  Rows8 d(8, 3);
   Slot slots[8];
   for (int f = 0; f < num_faces; ++f) {
     if (f % kCancelStride == 0) {
