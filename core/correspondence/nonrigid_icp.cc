@@ -3,8 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <optional>
 #include <set>
 #include <string>
+#include <thread>
 #include <utility>
 
 #include <Eigen/Dense>
@@ -307,6 +309,20 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
   }
   if (absl::Status s = CheckMarkers(source_reference, target, markers); !s.ok()) return s;
 
+  // The target's tree for the closest points. The panel and normal rules go in as a FaceFilter:
+  // the tree skips whole subtrees of other panels or facing away, where a predicate would test
+  // every such face closer than the answer (at 90k triangles ~700 rejected faces per query, 96%
+  // of the faces visited). It does not depend on the solves, so a second thread builds it while
+  // this one assembles and runs the markers-only solve (single-threaded work); declared before
+  // the thread, it outlives it on every return path.
+  const bool use_groups =
+      !options.source_vertex_groups.empty() && !options.target_face_groups.empty();
+  std::optional<geometry::TriangleIndex> target_tree;
+  std::jthread tree_builder([&] {
+    target_tree.emplace(target.positions, target.faces,
+                        use_groups ? options.target_face_groups : std::vector<int>{});
+  });
+
   const mesh::Positions& ref = source_reference.positions;
   const mesh::Triangles& faces = source_reference.faces;
   const int num_vertices = source_reference.num_vertices();
@@ -599,13 +615,8 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
   }
 
   // Closest valid points.
-  const bool use_groups =
-      !options.source_vertex_groups.empty() && !options.target_face_groups.empty();
-  // The panel and normal rules as a FaceFilter: the tree skips whole subtrees of other panels
-  // or facing away, where a predicate would test every such face closer than the answer (at
-  // 90k triangles ~700 rejected faces per query, 96% of the faces visited).
-  const geometry::TriangleIndex target_index(
-      target.positions, target.faces, use_groups ? options.target_face_groups : std::vector<int>{});
+  tree_builder.join();
+  const geometry::TriangleIndex& target_index = *target_tree;
   const double cos_limit = std::cos(options.max_normal_angle_degrees * M_PI / 180.0);
   const double max_sq =
       options.max_distance > 0.0 ? options.max_distance * options.max_distance : HUGE_VAL;
