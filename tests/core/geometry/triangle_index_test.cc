@@ -3,10 +3,12 @@
 #include <cmath>
 #include <limits>
 #include <random>
+#include <vector>
 
 #include <gtest/gtest.h>
 
 #include "core/geometry/primitives.h"
+#include "core/util/parallel_for.h"
 
 namespace tryon::geometry {
 namespace {
@@ -153,6 +155,25 @@ TEST(TriangleIndexTest, ClosestIfWithPredicateMatchesBruteForce) {
     const auto all = index.ClosestIf(
         q, [](int) { return true; }, i);
     EXPECT_NEAR(all.squared_distance, plain.squared_distance, 1e-12);
+  }
+}
+
+// The pseudo-normals are computed on the first SignedDistance: from several threads at once,
+// and through a copy made before any call, the signs are those of the original.
+TEST(TriangleIndexTest, LazyPseudoNormalsAreSharedAndThreadSafe) {
+  const mesh::TriMesh sphere = MakeSubdividedIcosphere(3, 1.0);
+  const TriangleIndex index(sphere.positions, sphere.faces);
+  const TriangleIndex copy = index;
+  std::vector<double> inside(64), outside(64);
+  util::ParallelFor(64, 4, [&](int i) {
+    const Eigen::Vector3d dir = sphere.positions.row(i % sphere.num_vertices()).transpose();
+    const TriangleIndex& which = i % 2 == 0 ? index : copy;
+    inside[i] = which.SignedDistance(0.9 * dir);
+    outside[i] = which.SignedDistance(1.1 * dir);
+  });
+  for (int i = 0; i < 64; ++i) {
+    EXPECT_LT(inside[i], 0) << i;
+    EXPECT_GT(outside[i], 0) << i;
   }
 }
 
