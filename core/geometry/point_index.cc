@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <limits>
-#include <numeric>
 #include <queue>
 #include <utility>
 
@@ -17,35 +16,42 @@ template <int D>
 PointIndex<D>::PointIndex(const Points& points) {
   points_.resize(points.rows());
   for (int i = 0; i < points.rows(); ++i) points_[i] = points.row(i).transpose();
-  order_.resize(points_.size());
-  std::iota(order_.begin(), order_.end(), 0);
+  // The build permutes (point, index) entries rather than indices into points_: the selection
+  // then compares contiguous keys instead of chasing an index per comparison (the same
+  // comparisons, so the same tree).
+  std::vector<Entry> entries(points_.size());
+  for (size_t i = 0; i < points_.size(); ++i) entries[i] = {points_[i], static_cast<int>(i)};
   if (!points_.empty()) {
     nodes_.reserve(2 * points_.size() / kLeafSize + 2);
-    Build(0, size());
+    Build(0, size(), entries);
   }
+  order_.resize(points_.size());
   ordered_points_.resize(points_.size());
-  for (size_t i = 0; i < order_.size(); ++i) ordered_points_[i] = points_[order_[i]];
+  for (size_t i = 0; i < entries.size(); ++i) {
+    order_[i] = entries[i].index;
+    ordered_points_[i] = entries[i].point;
+  }
 }
 
 template <int D>
-int PointIndex<D>::Build(int begin, int end) {
+int PointIndex<D>::Build(int begin, int end, std::vector<Entry>& entries) {
   const int id = static_cast<int>(nodes_.size());
   nodes_.push_back(Node{begin, end});
   if (end - begin <= kLeafSize) return id;
-  Point lo = points_[order_[begin]], hi = lo;
+  Point lo = entries[begin].point, hi = lo;
   for (int i = begin + 1; i < end; ++i) {
-    lo = lo.cwiseMin(points_[order_[i]]);
-    hi = hi.cwiseMax(points_[order_[i]]);
+    lo = lo.cwiseMin(entries[i].point);
+    hi = hi.cwiseMax(entries[i].point);
   }
   int axis = 0;
   (hi - lo).maxCoeff(&axis);
   if (hi[axis] == lo[axis]) return id;  // all points coincide: keep one leaf
   const int mid = begin + (end - begin) / 2;
-  std::nth_element(order_.begin() + begin, order_.begin() + mid, order_.begin() + end,
-                   [&](int a, int b) { return points_[a][axis] < points_[b][axis]; });
-  const double split = points_[order_[mid]][axis];
-  const int left = Build(begin, mid);
-  const int right = Build(mid, end);
+  std::nth_element(entries.begin() + begin, entries.begin() + mid, entries.begin() + end,
+                   [&](const Entry& a, const Entry& b) { return a.point[axis] < b.point[axis]; });
+  const double split = entries[mid].point[axis];
+  const int left = Build(begin, mid, entries);
+  const int right = Build(mid, end, entries);
   Node& node = nodes_[id];
   node.axis = axis;
   node.split = split;

@@ -49,7 +49,11 @@ class PointIndex {
     int axis = -1;  // -1 for a leaf
     double split = 0;
   };
-  int Build(int begin, int end);
+  struct Entry {
+    Point point;
+    int index;
+  };
+  int Build(int begin, int end, std::vector<Entry>& entries);
   // The one traversal behind every query: depth-first, nearer child first. The visitor says
   // whether a subtree whose half-space lies at squared distance d2 can still matter
   // (`Reaches(d2)`) and sees each point of the leaves reached (`Visit(index, d2)`).
