@@ -218,29 +218,26 @@ struct System {
 };
 
 // y = A x for a symmetric matrix in full storage: column j is also row j, so each output row is
-// one column's dot product with x and the rows split across threads without write conflicts.
-// (Eigen's product scatters column by column, single-threaded: CG's main cost.)
+// one column's dot product with x, with the three coordinates together (row-major x). Serial:
+// splitting it over threads spawned per product (util::ParallelFor) cost more than it saved at
+// 10k-40k unknowns (bench_nicp 20k: ICP 0.60-0.69 s against 0.41-0.43 s).
 void MultiplySymmetric(const SparseMatrix& a, const Rows3& x, Rows3& y) {
   const int n = static_cast<int>(a.cols());
   const int* outer = a.outerIndexPtr();
   const int* inner = a.innerIndexPtr();
   const double* values = a.valuePtr();
-  const int chunks = n >= 4096 ? kMaxThreads : 1;
-  util::ParallelFor(chunks, chunks, [&](int chunk) {
-    const int end = static_cast<int>(static_cast<int64_t>(n) * (chunk + 1) / chunks);
-    for (int j = static_cast<int>(static_cast<int64_t>(n) * chunk / chunks); j < end; ++j) {
-      double s0 = 0.0, s1 = 0.0, s2 = 0.0;
-      for (int k = outer[j]; k < outer[j + 1]; ++k) {
-        const double* xi = x.data() + 3 * static_cast<int64_t>(inner[k]);
-        s0 += values[k] * xi[0];
-        s1 += values[k] * xi[1];
-        s2 += values[k] * xi[2];
-      }
-      y(j, 0) = s0;
-      y(j, 1) = s1;
-      y(j, 2) = s2;
+  for (int j = 0; j < n; ++j) {
+    double s0 = 0.0, s1 = 0.0, s2 = 0.0;
+    for (int k = outer[j]; k < outer[j + 1]; ++k) {
+      const double* xi = x.data() + 3 * static_cast<int64_t>(inner[k]);
+      s0 += values[k] * xi[0];
+      s1 += values[k] * xi[1];
+      s2 += values[k] * xi[2];
     }
-  });
+    y(j, 0) = s0;
+    y(j, 1) = s1;
+    y(j, 2) = s2;
+  }
 }
 
 Eigen::Array3d ColumnDots(const Rows3& a, const Rows3& b) {
