@@ -107,6 +107,44 @@ TEST(NonRigidIcpTest, IterativeStepsMatchDirectSolves) {
   }
 }
 
+// The markers-only solve is factored or solved by CG, whichever the symbolic analysis predicts
+// to be cheaper. Dense markers (every other vertex of a tube): the free vertices have almost no
+// fill, the factor wins. 100 markers on a 10k-vertex torus (a grid closed both ways, so the
+// factor fills in; predicted 1.7x the multiply-adds of the CG budget): CG, nothing factored.
+// Either way the result is that of one factorisation per step.
+TEST(NonRigidIcpTest, MarkersOnlySolveFactorsOrIteratesByPredictedCost) {
+  {
+    const mesh::TriMesh source = geometry::MakeTube(16, 24, 1.0, 10.0);
+    const mesh::TriMesh target = geometry::MakeTube(16, 24, 1.3, 10.0);
+    std::vector<Marker> markers;
+    for (int v = 0; v < source.num_vertices(); v += 2) markers.push_back({v, v});
+    NonRigidIcpOptions options;
+    absl::StatusOr<NonRigidIcpResult> iterative = NonRigidIcp(source, target, markers, options);
+    options.iterative_solves = false;
+    absl::StatusOr<NonRigidIcpResult> direct = NonRigidIcp(source, target, markers, options);
+    ASSERT_TRUE(iterative.ok() && direct.ok());
+    EXPECT_EQ(iterative->factorizations, 1);
+    EXPECT_LT((iterative->deformed - direct->deformed).rowwise().norm().maxCoeff(), 1e-7);
+  }
+  {
+    const mesh::TriMesh source = geometry::MakeTorus(140, 70, 3.0, 1.0);
+    mesh::TriMesh target = source;
+    target.positions.col(2) *= 1.2;  // a thicker torus, the same vertex order
+    std::vector<Marker> markers;
+    for (int v = 0; v < source.num_vertices(); v += 97) markers.push_back({v, v});
+    NonRigidIcpOptions options;
+    options.closest_weight_steps = 2;  // enough to exercise the CG steps; keeps the test short
+    options.iterations_per_step = 2;
+    absl::StatusOr<NonRigidIcpResult> iterative = NonRigidIcp(source, target, markers, options);
+    options.iterative_solves = false;
+    absl::StatusOr<NonRigidIcpResult> direct = NonRigidIcp(source, target, markers, options);
+    ASSERT_TRUE(iterative.ok() && direct.ok());
+    EXPECT_EQ(iterative->factorizations, 0);
+    // Relative to the torus' minor radius 1, as the tube test above.
+    EXPECT_LT((iterative->deformed - direct->deformed).rowwise().norm().maxCoeff(), 1e-7);
+  }
+}
+
 // A bent thin tube onto a bent thicker tube of another resolution, markers at both end rings.
 TEST(NonRigidIcpTest, BentTubeLandsOnThickerTube) {
   mesh::TriMesh source = geometry::MakeTube(16, 24, 1.0, 10.0);
