@@ -2,8 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <optional>
 #include <set>
 #include <string>
+#include <thread>
 #include <utility>
 
 #include <Eigen/Dense>
@@ -32,7 +35,20 @@ constexpr int kCgMaxIterations = 1000;
 constexpr int kMarkersOnlyCgIterations = 300;
 
 using SparseMatrix = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
-using Solver = Eigen::SimplicialLDLT<SparseMatrix, Eigen::Lower, Eigen::AMDOrdering<int>>;
+using Ldlt = Eigen::SimplicialLDLT<SparseMatrix, Eigen::Lower, Eigen::AMDOrdering<int>>;
+// The factor, with the cost of a factorisation known after the symbolic analysis: the sum over
+// the columns of L of their squared nonzero counts (the multiply-adds of a left-looking LDLT).
+class Solver : public Ldlt {
+ public:
+  double FactorFlops() const {
+    double flops = 0.0;
+    for (Eigen::Index j = 0; j < m_nonZerosPerCol.size(); ++j) {
+      const double column = 1.0 + m_nonZerosPerCol[j];  // with the diagonal
+      flops += column * column;
+    }
+    return flops;
+  }
+};
 using Rows3 = Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>;
 using Triplet = Eigen::Triplet<double, int>;
 
@@ -156,6 +172,40 @@ std::vector<std::pair<int, int>> AdjacentFacePairs(const mesh::Triangles& faces)
   return pairs;
 }
 
+// `vertices` sorted along a Z-order curve of their positions (10 bits per axis over their
+// bounding box).
+std::vector<int> MortonOrder(const mesh::Positions& positions, const std::vector<int>& vertices) {
+  Eigen::RowVector3d lo = Eigen::RowVector3d::Constant(HUGE_VAL), hi = -lo;
+  for (int v : vertices) {
+    lo = lo.cwiseMin(positions.row(v));
+    hi = hi.cwiseMax(positions.row(v));
+  }
+  const Eigen::RowVector3d extent = (hi - lo).cwiseMax(1e-300);
+  auto spread = [](uint64_t x) {  // 10 bits -> every third of 30 bits
+    x &= 0x3ff;
+    x = (x | (x << 16)) & 0x30000ff;
+    x = (x | (x << 8)) & 0x300f00f;
+    x = (x | (x << 4)) & 0x30c30c3;
+    x = (x | (x << 2)) & 0x9249249;
+    return x;
+  };
+  std::vector<std::pair<uint64_t, int>> keyed;
+  keyed.reserve(vertices.size());
+  for (int v : vertices) {
+    uint64_t code = 0;
+    for (int k = 0; k < 3; ++k) {
+      const double t = (positions(v, k) - lo[k]) / extent[k];
+      code |= spread(static_cast<uint64_t>(std::clamp(t, 0.0, 1.0) * 1023.0)) << k;
+    }
+    keyed.emplace_back(code, v);
+  }
+  std::sort(keyed.begin(), keyed.end());
+  std::vector<int> order;
+  order.reserve(keyed.size());
+  for (const auto& [code, v] : keyed) order.push_back(v);
+  return order;
+}
+
 // The assembled problem: unknowns are free vertices then fourth vertices.
 struct System {
   std::vector<int> unknown_of_vertex;  // -1 fixed by a marker, -2 used by no face
@@ -167,43 +217,67 @@ struct System {
   Rows3 rhs;                      // constant part: identity term minus the fixed columns
 };
 
+// y = A x for a symmetric matrix in full storage: column j is also row j, so each output row is
+// one column's dot product with x, with the three coordinates together (row-major x). Serial:
+// splitting it over threads spawned per product (util::ParallelFor) cost more than it saved at
+// 10k-40k unknowns (bench_nicp 20k: ICP 0.60-0.69 s against 0.41-0.43 s).
+void MultiplySymmetric(const SparseMatrix& a, const Rows3& x, Rows3& y) {
+  const int n = static_cast<int>(a.cols());
+  const int* outer = a.outerIndexPtr();
+  const int* inner = a.innerIndexPtr();
+  const double* values = a.valuePtr();
+  for (int j = 0; j < n; ++j) {
+    double s0 = 0.0, s1 = 0.0, s2 = 0.0;
+    for (int k = outer[j]; k < outer[j + 1]; ++k) {
+      const double* xi = x.data() + 3 * static_cast<int64_t>(inner[k]);
+      s0 += values[k] * xi[0];
+      s1 += values[k] * xi[1];
+      s2 += values[k] * xi[2];
+    }
+    y(j, 0) = s0;
+    y(j, 1) = s1;
+    y(j, 2) = s2;
+  }
+}
+
+Eigen::Array3d ColumnDots(const Rows3& a, const Rows3& b) {
+  return (a.array() * b.array()).colwise().sum().transpose();
+}
+
 // Conjugate gradients on `matrix` (symmetric, full storage) for the three columns of `rhs` at
 // once, from `x`, preconditioned by Jacobi on the first vertex_jacobi.size() unknowns and by
-// `fourth_block` (an exact factor) on the rest. True when every column reaches kCgTolerance.
+// `fourth_block` (an exact factor) on the rest. True when every column reaches kCgTolerance;
+// x is then the solution (otherwise a partial iterate, which the callers replace by a direct
+// solve).
 bool Pcg(const SparseMatrix& matrix, const Eigen::VectorXd& vertex_jacobi,
          const Solver* fourth_block, const Rows3& rhs, int max_iterations, Rows3& x,
          int* iterations) {
   const Eigen::Index nv = vertex_jacobi.size();
   const Eigen::Index n = rhs.rows();
-  auto precondition = [&](const Eigen::MatrixX3d& r) {
-    Eigen::MatrixX3d z(n, 3);
+  Rows3 r(n, 3), z(n, 3), p(n, 3), ap(n, 3);
+  auto precondition = [&]() {
     z.topRows(nv) = vertex_jacobi.asDiagonal() * r.topRows(nv);
     if (n > nv) z.bottomRows(n - nv) = fourth_block->solve(r.bottomRows(n - nv));
-    return z;
   };
-  Eigen::MatrixX3d xs = x;
-  Eigen::MatrixX3d r = rhs - matrix * xs;
-  const Eigen::Array3d limit =
-      kCgTolerance * Eigen::MatrixX3d(rhs).colwise().norm().transpose().array();
-  Eigen::MatrixX3d z = precondition(r);
-  Eigen::MatrixX3d p = z;
-  Eigen::Array3d rz = (r.array() * z.array()).colwise().sum().transpose();
+  MultiplySymmetric(matrix, x, ap);
+  r = rhs - ap;
+  const Eigen::Array3d limit = kCgTolerance * rhs.colwise().norm().transpose().array();
+  precondition();
+  p = z;
+  Eigen::Array3d rz = ColumnDots(r, z);
   for (int k = 0; k < max_iterations; ++k) {
-    if ((r.colwise().norm().transpose().array() <= limit).all()) {
-      x = xs;
-      return xs.allFinite();
-    }
+    if ((r.colwise().norm().transpose().array() <= limit).all()) return x.allFinite();
     ++*iterations;
-    const Eigen::MatrixX3d ap = matrix * p;
-    const Eigen::Array3d pap = (p.array() * ap.array()).colwise().sum().transpose();
+    MultiplySymmetric(matrix, p, ap);
+    const Eigen::Array3d pap = ColumnDots(p, ap);
     // A column whose residual is exactly zero has p = 0: leave it (alpha = 0). A negative
     // curvature means the matrix is not positive definite: give up (the caller factors).
     if ((pap < 0.0).any() || !pap.allFinite()) break;
     const Eigen::Array3d alpha = (pap > 0.0).select(rz / pap, 0.0);
-    xs += p * alpha.matrix().asDiagonal();
+    x += p * alpha.matrix().asDiagonal();
     r -= ap * alpha.matrix().asDiagonal();
-    z = precondition(r);
-    const Eigen::Array3d rz_next = (r.array() * z.array()).colwise().sum().transpose();
+    precondition();
+    const Eigen::Array3d rz_next = ColumnDots(r, z);
     const Eigen::Array3d beta = (rz > 0.0).select(rz_next / rz, 0.0);
     rz = rz_next;
     p = z + p * beta.matrix().asDiagonal();
@@ -231,6 +305,20 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
                      " source vertices and ", target.num_faces(), " target faces"));
   }
   if (absl::Status s = CheckMarkers(source_reference, target, markers); !s.ok()) return s;
+
+  // The target's tree for the closest points. The panel and normal rules go in as a FaceFilter:
+  // the tree skips whole subtrees of other panels or facing away, where a predicate would test
+  // every such face closer than the answer (at 90k triangles ~700 rejected faces per query, 96%
+  // of the faces visited). It does not depend on the solves, so a second thread builds it while
+  // this one assembles and runs the markers-only solve (single-threaded work); declared before
+  // the thread, it outlives it on every return path.
+  const bool use_groups =
+      !options.source_vertex_groups.empty() && !options.target_face_groups.empty();
+  std::optional<geometry::TriangleIndex> target_tree;
+  std::jthread tree_builder([&] {
+    target_tree.emplace(target.positions, target.faces,
+                        use_groups ? options.target_face_groups : std::vector<int>{});
+  });
 
   const mesh::Positions& ref = source_reference.positions;
   const mesh::Triangles& faces = source_reference.faces;
@@ -330,9 +418,15 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
     const int v = faces(f, k);
     return {sys.unknown_of_vertex[v], v};
   };
-  auto add_element = [&](const Slot* slots, const Eigen::Matrix<double, Eigen::Dynamic, 3>& d,
-                         int n, double weight) {
-    const Eigen::MatrixXd block = weight * d.topRows(n) * d.topRows(n).transpose();
+  // At most 8 slots (two triangles with their fourth vertices): fixed-capacity blocks, no heap.
+  using Rows8 = Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::ColMajor, 8, 3>;
+  using Block8 = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor, 8, 8>;
+  auto add_element = [&](const Slot* slots, const Rows8& d, int n, double weight) {
+    // Elements on fixed vertices only (most of them with dense markers) add nothing.
+    bool any_unknown = false;
+    for (int a = 0; a < n; ++a) any_unknown = any_unknown || slots[a].unknown >= 0;
+    if (!any_unknown) return;
+    const Block8 block = weight * d.topRows(n) * d.topRows(n).transpose();
     for (int a = 0; a < n; ++a) {
       const int ua = slots[a].unknown;
       if (ua < 0) continue;
@@ -348,7 +442,7 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
       }
     }
   };
-  Eigen::Matrix<double, Eigen::Dynamic, 3> d(8, 3);
+  Rows8 d(8, 3);
   Slot slots[8];
   for (int f = 0; f < num_faces; ++f) {
     if (f % kCancelStride == 0) {
@@ -475,11 +569,22 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
     return fourth_block_ok;
   };
 
-  // Markers-only solve (with lagged fourth vertices, repeated so that they follow). Tried first
-  // by CG with a small iteration budget: with dense markers (a garment's pattern correspondence)
-  // the system is well conditioned and CG costs a fraction of the factorisation; with sparse
-  // markers it does not converge in the budget and the system is factored.
+  // Markers-only solve (with lagged fourth vertices, repeated so that they follow): factored or
+  // by CG, whichever the symbolic analysis predicts to be cheaper. With dense markers (a
+  // garment's pattern correspondence) the free vertices form small islands and the factor has
+  // almost no fill: a factorisation costs a fraction of one CG solve, which at wc = 0 (no
+  // closest-point diagonal) needs hundreds of iterations (90k tees: 22 ms against 290-430 ms;
+  // at 361k CG did not converge in its budget and the system was factored after all). With
+  // sparse markers the factor fills in and CG wins (100k torus, 5k markers: 0.56 s against
+  // 1.4 s). Rule: factor when its multiply-adds are fewer than those of one CG solve's budget.
+  // The analysis is kept for any later factorisation.
   bool iterative = options.iterative_solves && setup_iterative(0.0);
+  if (iterative) {
+    solver.analyzePattern(sys.matrix);
+    analysed = true;
+    const double cg_flops = 6.0 * static_cast<double>(full.nonZeros()) * kMarkersOnlyCgIterations;
+    if (solver.FactorFlops() < cg_flops) iterative = false;
+  }
   if (iterative) {
     last_solution.resize(sys.num_unknowns, 3);
     for (int u = 0; u < num_free; ++u) last_solution.row(u) = current.row(sys.free_vertices[u]);
@@ -507,9 +612,8 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
   }
 
   // Closest valid points.
-  const geometry::TriangleIndex target_index(target.positions, target.faces);
-  const bool use_groups =
-      !options.source_vertex_groups.empty() && !options.target_face_groups.empty();
+  tree_builder.join();
+  const geometry::TriangleIndex& target_index = *target_tree;
   const double cos_limit = std::cos(options.max_normal_angle_degrees * M_PI / 180.0);
   const double max_sq =
       options.max_distance > 0.0 ? options.max_distance * options.max_distance : HUGE_VAL;
@@ -518,27 +622,25 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
   // Each vertex's previous closest face: vertices move little between iterations, so it bounds
   // the next search from the start (the same answer, a fraction of the tree visited).
   std::vector<int> last_face(num_vertices, -1);
+  // The queries run in the spatial (Morton) order of the vertices after the markers-only solve:
+  // consecutive queries then walk the same part of the tree, which at 600k target triangles no
+  // longer fits the cache (vertex order, e.g. after a subdivision, jumps across the garment).
+  const std::vector<int> query_order = MortonOrder(current, sys.free_vertices);
   auto find_closest = [&]() -> double {
     const mesh::Positions normals = geometry::VertexNormals(current, faces);
-    util::ParallelFor(num_free, kMaxThreads, [&](int u) {
-      const int v = sys.free_vertices[u];
+    util::ParallelFor(num_free, kMaxThreads, [&](int i) {
+      const int v = query_order[i];
       const Eigen::Vector3d q = current.row(v).transpose();
       Eigen::Vector3d n = normals.row(v).transpose();
       const double length = n.norm();
       valid[v] = 0;
       if (!(length > 0.0)) return;
       n /= length;
-      const int group = use_groups ? options.source_vertex_groups[v] : -1;
-      const geometry::TriangleIndex::Hit hit = target_index.ClosestIf(
-          q,
-          [&](int face) {
-            if (group >= 0 && options.target_face_groups[face] >= 0 &&
-                options.target_face_groups[face] != group) {
-              return false;
-            }
-            return target_index.face_normal(face).dot(n) > cos_limit;
-          },
-          last_face[v]);
+      geometry::TriangleIndex::FaceFilter filter;
+      filter.facing = n;
+      filter.min_cosine = cos_limit;
+      filter.group = use_groups ? options.source_vertex_groups[v] : -1;
+      const geometry::TriangleIndex::Hit hit = target_index.ClosestIf(q, filter, last_face[v]);
       last_face[v] = hit.face;
       if (hit.face < 0 || !(hit.squared_distance <= max_sq)) return;
       closest.row(v) = hit.point.transpose();

@@ -55,28 +55,18 @@ std::vector<std::vector<int>> Match(const FaceFrames& from, const FaceFrames& to
       if (group >= 0 && to_groups[g] >= 0 && to_groups[g] != group) return false;
       return to.normals.row(g).dot(normal) > cos_limit;
     };
-    // Candidates within reach only: a radius search bounds the work even where no compatible
-    // triangle is near (a folded region), which an unbounded nearest-if search would not.
-    const std::vector<int> candidates = to_index.WithinRadius(c, distance);
-    int nearest = -1;
-    double nearest_sq = HUGE_VAL;
-    for (int g : candidates) {
-      if (!compatible(g)) continue;
-      if (all) {
-        matches[f].push_back(g);
-        continue;
-      }
-      const double sq = (to.centroids.row(g).transpose() - c).squaredNorm();
-      if (sq < nearest_sq || (sq == nearest_sq && g < nearest)) {
-        nearest_sq = sq;
-        nearest = g;
-      }
+    // Within reach only: the radius bounds the work even where no compatible triangle is near
+    // (a folded region), which an unbounded nearest-if search would not. Nearest: ties go to
+    // the lowest index, as with the full candidate list.
+    if (!all) {
+      const int nearest = to_index.NearestWithinIf(c, distance, compatible);
+      if (nearest >= 0) matches[f].push_back(nearest);
+      return;
     }
-    if (all) {
-      std::sort(matches[f].begin(), matches[f].end());
-    } else if (nearest >= 0) {
-      matches[f].push_back(nearest);
+    for (int g : to_index.WithinRadius(c, distance)) {
+      if (compatible(g)) matches[f].push_back(g);
     }
+    std::sort(matches[f].begin(), matches[f].end());
   });
   return matches;
 }
@@ -107,8 +97,18 @@ absl::StatusOr<TriangleCorrespondence> BuildTriangleCorrespondence(
                      options.target_face_groups.size(), " target face groups for ",
                      deformed_source.num_faces(), " and ", target.num_faces(), " faces"));
   }
-  const FaceFrames source = ComputeFrames(deformed_source);
-  const FaceFrames target_frames = ComputeFrames(target);
+  // The two meshes' frames and indices are independent: built side by side.
+  FaceFrames source, target_frames;
+  geometry::PointIndex3 source_index, target_index;
+  util::ParallelFor(2, kMaxThreads, [&](int side) {
+    if (side == 0) {
+      source = ComputeFrames(deformed_source);
+      source_index = geometry::PointIndex3(source.centroids);
+    } else {
+      target_frames = ComputeFrames(target);
+      target_index = geometry::PointIndex3(target_frames.centroids);
+    }
+  });
   TriangleCorrespondence result;
   result.num_source_faces = deformed_source.num_faces();
   result.num_target_faces = target.num_faces();
@@ -117,8 +117,6 @@ absl::StatusOr<TriangleCorrespondence> BuildTriangleCorrespondence(
                                      : 2.0 * std::max(source.mean_edge, target_frames.mean_edge);
   const double cos_limit = std::cos(options.max_normal_angle_degrees * M_PI / 180.0);
 
-  const geometry::PointIndex3 source_index(source.centroids);
-  const geometry::PointIndex3 target_index(target_frames.centroids);
   if (absl::Status s = cancel.Check(); !s.ok()) return s;
   const std::vector<std::vector<int>> forward =
       Match(source, target_frames, target_index, result.max_centroid_distance, cos_limit,
