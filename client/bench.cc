@@ -20,7 +20,13 @@ struct Sample {
   std::vector<std::pair<std::string, double>> stages;
   double queue_ms = -1;
   double run_ms = -1;
+  double request_ms = -1;
+  double response_ms = -1;
 };
+
+double UnixMs(std::chrono::system_clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(t.time_since_epoch()).count();
+}
 
 std::string CodeName(grpc::StatusCode code) {
   return absl::StatusCodeToString(static_cast<absl::StatusCode>(code));
@@ -107,16 +113,24 @@ absl::StatusOr<BenchReport> RunBench(const BenchOptions& options, const v1::JobR
       if (Clock::now() >= stop_at) return;
       Sample sample;
       const Clock::time_point t0 = Clock::now();
+      const double t0_unix_ms = UnixMs(std::chrono::system_clock::now());
+      double result_unix_ms = -1;
       grpc::Status status = client.Run(request, [&](const v1::JobEvent& event) {
-        if (event.has_stage_finished()) {
+        if (event.has_accepted()) {
+          sample.request_ms = static_cast<double>(event.time_unix_ms()) - t0_unix_ms;
+        } else if (event.has_stage_finished()) {
           sample.stages.emplace_back(event.stage_finished().name(),
                                      event.stage_finished().wall_ms());
         } else if (event.has_result()) {
           sample.queue_ms = event.result().queue_ms();
           sample.run_ms = event.result().run_ms();
+          result_unix_ms = static_cast<double>(event.time_unix_ms());
         }
       });
       sample.latency_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+      if (result_unix_ms >= 0) {
+        sample.response_ms = UnixMs(std::chrono::system_clock::now()) - result_unix_ms;
+      }
       sample.code = status.error_code();
       sample.message = status.error_message();
       std::lock_guard<std::mutex> lock(mu);
@@ -131,7 +145,7 @@ absl::StatusOr<BenchReport> RunBench(const BenchOptions& options, const v1::JobR
   report.concurrency = concurrency;
   report.connections = options.connections;
   report.total_ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-  std::vector<double> latencies, queue, run;
+  std::vector<double> latencies, queue, run, request_ms, response_ms;
   std::map<std::string, std::vector<double>> stages;
   for (const Sample& s : samples) {
     latencies.push_back(s.latency_ms);
@@ -143,6 +157,8 @@ absl::StatusOr<BenchReport> RunBench(const BenchOptions& options, const v1::JobR
     for (const auto& [name, ms] : s.stages) stages[name].push_back(ms);
     if (s.queue_ms >= 0) queue.push_back(s.queue_ms);
     if (s.run_ms >= 0) run.push_back(s.run_ms);
+    if (s.request_ms >= 0) request_ms.push_back(s.request_ms);
+    if (s.response_ms >= 0) response_ms.push_back(s.response_ms);
   }
   report.latency_ms = Summarize(latencies);
   report.requests_per_second =
@@ -150,6 +166,8 @@ absl::StatusOr<BenchReport> RunBench(const BenchOptions& options, const v1::JobR
   for (auto& [name, values] : stages) report.stage_wall_ms[name] = Summarize(std::move(values));
   report.queue_ms = Summarize(std::move(queue));
   report.server_run_ms = Summarize(std::move(run));
+  report.request_ms = Summarize(std::move(request_ms));
+  report.response_ms = Summarize(std::move(response_ms));
   return report;
 }
 
@@ -185,6 +203,11 @@ std::string FormatBenchSummary(const BenchReport& r) {
                           PercentileLine(r.queue_ms));
     absl::StrAppendFormat(&out, "  %-10s avg %.2f  %s\n", "server", r.server_run_ms.average,
                           PercentileLine(r.server_run_ms));
+    out += "\nOutside the job (ms, from server timestamps: whole ms, same host only):\n";
+    absl::StrAppendFormat(&out, "  %-10s avg %.2f  %s\n", "request", r.request_ms.average,
+                          PercentileLine(r.request_ms));
+    absl::StrAppendFormat(&out, "  %-10s avg %.2f  %s\n", "response", r.response_ms.average,
+                          PercentileLine(r.response_ms));
   }
   return out;
 }
@@ -201,10 +224,12 @@ std::string FormatBenchJson(const BenchReport& r) {
   return absl::StrFormat(
       "{\"count\": %d, \"concurrency\": %d, \"connections\": %d, \"total_ms\": %.3f, "
       "\"requests_per_second\": %.3f, \"latency_ms\": %s, \"status_codes\": {%s}, "
-      "\"errors\": {%s}, \"stages_ms\": {%s}, \"queue_ms\": %s, \"server_run_ms\": %s}\n",
+      "\"errors\": {%s}, \"stages_ms\": {%s}, \"queue_ms\": %s, \"server_run_ms\": %s, "
+      "\"request_ms\": %s, \"response_ms\": %s}\n",
       r.latency_ms.count, r.concurrency, r.connections, r.total_ms, r.requests_per_second,
       SummaryJson(r.latency_ms), absl::StrJoin(codes, ", "), absl::StrJoin(errors, ", "),
-      absl::StrJoin(stages, ", "), SummaryJson(r.queue_ms), SummaryJson(r.server_run_ms));
+      absl::StrJoin(stages, ", "), SummaryJson(r.queue_ms), SummaryJson(r.server_run_ms),
+      SummaryJson(r.request_ms), SummaryJson(r.response_ms));
 }
 
 }  // namespace tryon::client

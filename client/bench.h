@@ -34,6 +34,12 @@ struct BenchReport {
   std::map<std::string, LatencySummary> stage_wall_ms;
   LatencySummary queue_ms;
   LatencySummary server_run_ms;
+  // Where the time outside the job goes, from the events' server timestamps (whole ms, the
+  // machine's wall clock: meaningful when client and server share a host). request: the Run
+  // call until the server accepted the job (serialise, send, receive, parse, admit); response:
+  // the result event until the stream ended on the client (send, receive, parse the result).
+  LatencySummary request_ms;
+  LatencySummary response_ms;
 };
 
 absl::StatusOr<BenchReport> RunBench(const BenchOptions& options, const v1::JobRequest& request);

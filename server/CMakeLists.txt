@@ -12,6 +12,7 @@ add_library(tryon_server_lib STATIC
   status_convert.cc
   tryon_server.cc
   tryon_service.cc
+  warm_start.cc
   worker_pool.cc)
 find_package(OpenSSL REQUIRED)
 target_link_libraries(tryon_server_lib

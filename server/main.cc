@@ -9,6 +9,7 @@
 #include <spdlog/spdlog.h>
 
 #include "server/tryon_server.h"
+#include "server/warm_start.h"
 
 namespace {
 
@@ -53,6 +54,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   spdlog::set_pattern("%Y-%m-%dT%H:%M:%S.%e %^%l%$ %v");
+  tryon::server::WarmStart(config->warm_heap_mb);  // before any thread exists
 
   tryon::server::TryonServer server(*config);
   if (absl::Status s = server.Start(); !s.ok()) {

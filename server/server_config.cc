@@ -40,6 +40,10 @@ void Register(util::FlagParser& p, ServerConfig& c) {
            "TRYON_JOB_RETENTION_SECONDS");
   p.AddInt("shutdown-grace-seconds", &c.shutdown_grace_seconds, "time running jobs get on SIGTERM",
            "TRYON_SHUTDOWN_GRACE_SECONDS");
+  p.AddInt64("warm-heap-mb", &c.warm_heap_mb,
+             "heap touched at start and kept by malloc (one arena, no trimming), MiB: the first "
+             "jobs run on warm memory; 0 = glibc's defaults",
+             "TRYON_WARM_HEAP_MB");
   p.AddString("log-level", &c.log_level, "trace, debug, info, warn, error", "TRYON_LOG_LEVEL");
   p.AddString("ansur-dir", &c.ansur_dir,
               "directory of ANSUR_II_{FEMALE,MALE}_train.csv: enables Predict and the prediction "
@@ -67,6 +71,7 @@ std::vector<std::string> ServerConfig::Describe() const {
       absl::StrCat("job_retention_seconds=", job_retention_seconds),
       absl::StrCat("shutdown_grace_seconds=", shutdown_grace_seconds),
       absl::StrCat("log_level=", log_level),
+      absl::StrCat("warm_heap_mb=", warm_heap_mb),
       absl::StrCat("ansur_dir=", ansur_dir.empty() ? "(none)" : ansur_dir),
       absl::StrCat("templates=", templates_dir.empty() ? "(none)" : templates_dir),
   };
@@ -87,6 +92,9 @@ absl::StatusOr<ServerConfig> ParseServerFlags(int argc, char** argv) {
   }
   if (!positive(config.max_vertices)) {
     return absl::InvalidArgumentError("--max-vertices must be > 0");
+  }
+  if (config.warm_heap_mb < 0 || config.warm_heap_mb > 65536) {
+    return absl::InvalidArgumentError("--warm-heap-mb must be in 0..65536");
   }
   if (config.shutdown_grace_seconds < 0) {
     return absl::InvalidArgumentError("--shutdown-grace-seconds must be >= 0");

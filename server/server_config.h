@@ -22,6 +22,7 @@ struct ServerConfig {
   int job_retention_seconds = 600;              // TRYON_JOB_RETENTION_SECONDS
   int shutdown_grace_seconds = 30;              // TRYON_SHUTDOWN_GRACE_SECONDS
   std::string log_level = "info";               // TRYON_LOG_LEVEL
+  int64_t warm_heap_mb = 256;                   // TRYON_WARM_HEAP_MB (0 = glibc malloc defaults)
   std::string ansur_dir;      // TRYON_ANSUR_DIR ("" = no Predict, no prediction in adapt_body)
   std::string templates_dir;  // TRYON_TEMPLATES ("" = no adapt_body)
 
