@@ -29,7 +29,7 @@ void Job::Publish(v1::JobEvent event) {
     std::lock_guard<std::mutex> lock(mu_);
     if (state_ != v1::JOB_STATE_QUEUED && state_ != v1::JOB_STATE_RUNNING) return;
     if (event.has_stage_finished()) stages_.push_back(event.stage_finished());
-    events_.push_back(std::move(event));
+    events_.push_back(std::make_shared<const v1::JobEvent>(std::move(event)));
   }
   NotifyListeners();
 }
@@ -45,18 +45,18 @@ bool Job::Finish(const grpc::Status& status, v1::JobResult result) {
   {
     std::lock_guard<std::mutex> lock(mu_);
     if (state_ != v1::JOB_STATE_QUEUED && state_ != v1::JOB_STATE_RUNNING) return false;
-    v1::JobEvent event;
-    event.set_job_id(id_);
-    event.set_time_unix_ms(NowUnixMs());
+    auto event = std::make_shared<v1::JobEvent>();
+    event->set_job_id(id_);
+    event->set_time_unix_ms(NowUnixMs());
     if (status.ok()) {
       state_ = v1::JOB_STATE_SUCCEEDED;
       *result.mutable_stages() = {stages_.begin(), stages_.end()};
-      result_ = result;
-      *event.mutable_result() = std::move(result);
+      *event->mutable_result() = std::move(result);  // moved, not copied: it holds the meshes
+      result_event_ = event;
     } else {
       state_ = status.error_code() == grpc::StatusCode::CANCELLED ? v1::JOB_STATE_CANCELLED
                                                                   : v1::JOB_STATE_FAILED;
-      *event.mutable_error() = ToJobError(status);
+      *event->mutable_error() = ToJobError(status);
     }
     events_.push_back(std::move(event));
     final_status_ = status;
@@ -76,7 +76,7 @@ void Job::Cancel() {
   if (queued) Finish(grpc::Status(grpc::StatusCode::CANCELLED, "job was cancelled while queued"));
 }
 
-bool Job::EventsSince(size_t from, std::vector<v1::JobEvent>* out, grpc::Status* status) const {
+bool Job::EventsSince(size_t from, std::vector<EventPtr>* out, grpc::Status* status) const {
   std::lock_guard<std::mutex> lock(mu_);
   for (size_t i = from; i < events_.size(); ++i) out->push_back(events_[i]);
   const bool done = state_ != v1::JOB_STATE_QUEUED && state_ != v1::JOB_STATE_RUNNING;
@@ -91,8 +91,8 @@ v1::JobStatus Job::Snapshot(bool include_meshes) const {
   status.set_state(state_);
   status.set_job_type(type_);
   *status.mutable_stages() = {stages_.begin(), stages_.end()};
-  if (state_ == v1::JOB_STATE_SUCCEEDED) {
-    *status.mutable_result() = result_;
+  if (state_ == v1::JOB_STATE_SUCCEEDED && result_event_ != nullptr) {
+    *status.mutable_result() = result_event_->result();
     if (!include_meshes) {
       for (v1::MeshOutput& mesh : *status.mutable_result()->mutable_meshes()) mesh.clear_draco();
     }

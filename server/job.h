@@ -56,9 +56,11 @@ class Job {
   // Requests cancellation. A queued job finishes at once; a running one at its next check.
   void Cancel();
 
-  // Copies events [from, end) into `out`. Returns true once the job is finished and `from` is
-  // past the last event, with the final status in `status`.
-  bool EventsSince(size_t from, std::vector<v1::JobEvent>* out, grpc::Status* status) const;
+  // Appends events [from, end) to `out`, shared with the job's history (the result event holds
+  // the encoded meshes: streams write it without copying). Returns true once the job is finished
+  // and `from` is past the last event, with the final status in `status`.
+  using EventPtr = std::shared_ptr<const v1::JobEvent>;
+  bool EventsSince(size_t from, std::vector<EventPtr>* out, grpc::Status* status) const;
 
   v1::JobStatus Snapshot(bool include_meshes) const;
   v1::JobState state() const;
@@ -80,9 +82,9 @@ class Job {
 
   mutable std::mutex mu_;
   v1::JobState state_ = v1::JOB_STATE_QUEUED;
-  std::vector<v1::JobEvent> events_;
+  std::vector<EventPtr> events_;
   std::vector<v1::StageTiming> stages_;
-  v1::JobResult result_;
+  EventPtr result_event_;  // the final event of a successful job; Snapshot reads its result
   grpc::Status final_status_;
   Clock::time_point finished_at_{};
 

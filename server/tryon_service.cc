@@ -294,10 +294,10 @@ class EventStreamReactor : public grpc::ServerWriteReactor<v1::JobEvent> {
     grpc::Status final_status;
     bool done = false;
     if (pending_.empty()) {
-      std::vector<v1::JobEvent> fresh;
+      std::vector<Job::EventPtr> fresh;
       done = job_->EventsSince(next_, &fresh, &final_status);
       next_ += fresh.size();
-      for (v1::JobEvent& e : fresh) pending_.push_back(std::move(e));
+      for (Job::EventPtr& e : fresh) pending_.push_back(std::move(e));
     }
     if (pending_.empty()) {
       if (!done) return;
@@ -309,16 +309,17 @@ class EventStreamReactor : public grpc::ServerWriteReactor<v1::JobEvent> {
     current_ = std::move(pending_.front());
     pending_.pop_front();
     writing_ = true;
+    const v1::JobEvent* event = current_.get();  // shared with the job's history, not copied
     lock.unlock();
-    StartWrite(&current_);
+    StartWrite(event);
   }
 
   const std::shared_ptr<Job> job_;
   const bool owns_job_;
   const std::shared_ptr<Link> link_;
   std::mutex mu_;
-  std::deque<v1::JobEvent> pending_;
-  v1::JobEvent current_;
+  std::deque<Job::EventPtr> pending_;
+  Job::EventPtr current_;  // the event in flight, kept alive until its write is done
   size_t next_ = 0;
   bool writing_ = false;
   bool finishing_ = false;
@@ -432,8 +433,13 @@ grpc::Status TryonService::Admit(grpc::CallbackServerContext* context,
   if (request.timeout_ms() < 0) return Invalid("timeout_ms must be >= 0");
   if (request.client_tag().size() > 128) return Invalid("client_tag is over 128 bytes");
 
-  auto job =
-      std::make_shared<Job>(NewJobId(), type, request, Deadline(context, request.timeout_ms()));
+  const Job::Clock::time_point deadline = Deadline(context, request.timeout_ms());
+  // gRPC allocates the request it hands over as const (mutable underneath) and owns it until the
+  // RPC ends; the job may outlive the RPC, so it takes the request's contents by swap: no copy of
+  // the megabytes of mesh bytes. Nothing reads `request` after this.
+  v1::JobRequest owned;
+  owned.Swap(const_cast<v1::JobRequest*>(&request));
+  auto job = std::make_shared<Job>(NewJobId(), type, std::move(owned), deadline);
   job->PinAssets(std::move(pinned));
   grpc::Status admitted = pool_.TrySubmit(job, [&](int position) {
     *position_out = position;
@@ -445,7 +451,9 @@ grpc::Status TryonService::Admit(grpc::CallbackServerContext* context,
   registry_.Add(job);
   spdlog::info("job {} accepted: {} from {} at queue position {}{}", job->id(), type,
                context->peer(), *position_out,
-               request.client_tag().empty() ? "" : absl::StrCat(" tag=", request.client_tag()));
+               job->request().client_tag().empty()
+                   ? ""
+                   : absl::StrCat(" tag=", job->request().client_tag()));
   *job_out = std::move(job);
   return grpc::Status::OK;
 }
