@@ -338,6 +338,9 @@ absl::StatusOr<std::string> EncodeDraco(const TriMesh& mesh, const DracoEncodeOp
   if (normal_id >= 0 && options.normal_quantization_bits > 0) {
     encoder.SetAttributeQuantization(normal_id, options.normal_quantization_bits);
   }
+  if (!options.compress_attributes) {
+    encoder.options().SetGlobalBool("use_built_in_attribute_compression", false);
+  }
   draco::EncoderBuffer buffer;
   const draco::Status status = encoder.EncodeToBuffer(&buffer);
   if (!status.ok()) {

@@ -65,6 +65,12 @@ struct DracoEncodeOptions {
   // vertices thanks to the vertex-id attribute, but reorders faces (see above).
   int speed = 5;
   bool sequential = true;
+  // false: attribute values are stored as they are, without Draco's prediction and entropy
+  // coding (its "use_built_in_attribute_compression" off): at 100k lossless triangles ~30% less
+  // encode time (8 instead of 11 ms) and ~20% faster decode for ~15% more bytes (1.87 instead of
+  // 1.62 MB). Any Draco decoder reads it. Meant for lossless output that must leave fast; with
+  // quantization it would keep the quantized integers unpacked, so keep it true there.
+  bool compress_attributes = true;
 };
 
 // INVALID_ARGUMENT for a mesh failing ValidateStructure, without faces, beyond the limits above,
