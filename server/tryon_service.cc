@@ -229,11 +229,12 @@ Job::Clock::time_point Deadline(grpc::CallbackServerContext* context, int64_t ti
 
 // Streams a job's events to one client. Both Run (the client's cancel cancels the job) and
 // Watch (it only stops watching) use it. The job wakes it through a Link that OnDone detaches,
-// so the job never calls into a destroyed reactor.
+// so the job never calls into a destroyed reactor; the Link hands the wake-up to the notifier's
+// thread, so the job's worker never calls into gRPC.
 class EventStreamReactor : public grpc::ServerWriteReactor<v1::JobEvent> {
  public:
-  EventStreamReactor(std::shared_ptr<Job> job, bool owns_job)
-      : job_(std::move(job)), owns_job_(owns_job), link_(std::make_shared<Link>(this)) {
+  EventStreamReactor(std::shared_ptr<Job> job, bool owns_job, StreamNotifier& notifier)
+      : job_(std::move(job)), owns_job_(owns_job), link_(std::make_shared<Link>(this, notifier)) {
     job_->AddListener(link_);
   }
 
@@ -262,12 +263,18 @@ class EventStreamReactor : public grpc::ServerWriteReactor<v1::JobEvent> {
   }
 
  private:
-  class Link : public JobListener {
+  class Link : public JobListener, public std::enable_shared_from_this<Link> {
    public:
-    explicit Link(EventStreamReactor* reactor) : reactor_(reactor) {}
+    Link(EventStreamReactor* reactor, StreamNotifier& notifier)
+        : reactor_(reactor), notifier_(notifier) {}
+    // On the job's thread: one wake-up in flight at a time; it reads every event published
+    // until it runs, and one published after it started posts the next.
     void OnJobUpdated() override {
-      std::lock_guard<std::recursive_mutex> lock(mu_);
-      if (reactor_ != nullptr) reactor_->Pump();
+      if (pump_posted_.exchange(true)) return;
+      notifier_.Post([self = shared_from_this()] {
+        self->pump_posted_ = false;
+        self->Pump();
+      });
     }
     void Detach() {
       std::lock_guard<std::recursive_mutex> lock(mu_);
@@ -275,8 +282,15 @@ class EventStreamReactor : public grpc::ServerWriteReactor<v1::JobEvent> {
     }
 
    private:
+    void Pump() {
+      std::lock_guard<std::recursive_mutex> lock(mu_);
+      if (reactor_ != nullptr) reactor_->Pump();
+    }
+
     std::recursive_mutex mu_;
     EventStreamReactor* reactor_;
+    StreamNotifier& notifier_;
+    std::atomic<bool> pump_posted_{false};
   };
 
   // Writes the next event, or finishes once the job has ended and every event went out. At
@@ -468,7 +482,7 @@ grpc::ServerWriteReactor<v1::JobEvent>* TryonService::Run(grpc::CallbackServerCo
     spdlog::warn("Run refused {}: {}", StatusCodeName(status.error_code()), status.error_message());
     return new FailedStreamReactor(status);
   }
-  return new EventStreamReactor(std::move(job), /*owns_job=*/true);
+  return new EventStreamReactor(std::move(job), /*owns_job=*/true, notifier_);
 }
 
 grpc::ServerUnaryReactor* TryonService::Submit(grpc::CallbackServerContext* context,
@@ -503,7 +517,7 @@ grpc::ServerWriteReactor<v1::JobEvent>* TryonService::Watch(grpc::CallbackServer
   if (grpc::Status found = FindJob(request->job_id(), &job); !found.ok()) {
     return new FailedStreamReactor(found);
   }
-  return new EventStreamReactor(std::move(job), /*owns_job=*/false);
+  return new EventStreamReactor(std::move(job), /*owns_job=*/false, notifier_);
 }
 
 grpc::ServerUnaryReactor* TryonService::Get(grpc::CallbackServerContext* context,

@@ -10,6 +10,7 @@
 #include "server/body_models.h"
 #include "server/job_registry.h"
 #include "server/metrics.h"
+#include "server/stream_notifier.h"
 #include "server/worker_pool.h"
 #include "tryon/v1/tryon.grpc.pb.h"
 
@@ -64,6 +65,7 @@ class TryonService final : public v1::Tryon::CallbackService {
   Metrics& metrics_;
   BodyModels& body_models_;
   std::atomic<uint64_t> next_job_{1};
+  StreamNotifier notifier_;  // wakes Run/Watch streams for the workers
 };
 
 }  // namespace tryon::server
