@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <iostream>
 
@@ -154,14 +155,45 @@ void PrintEvent(const v1::JobEvent& event) {
   std::cout.flush();
 }
 
-absl::Status WriteResults(const v1::JobResult& result, const std::string& output) {
+// A result sent as raw positions (OutputOptions.raw_positions) rebuilt on `base`, the target.
+absl::StatusOr<mesh::TriMesh> FromRawPositions(const v1::MeshOutput& out,
+                                               const mesh::TriMesh& base) {
+  const std::string& bytes = out.positions_f32();
+  const size_t n = static_cast<size_t>(base.num_vertices());
+  if (bytes.size() != n * 3 * sizeof(float)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "result '", out.name(), "': ", bytes.size(), " bytes of raw positions, expected ",
+        n * 3 * sizeof(float), " for the target's ", n, " vertices"));
+  }
+  mesh::TriMesh m = base;
+  m.name = out.name();
+  m.normals.resize(0, 3);  // the server drops them too: stale after the deformation
+  for (size_t i = 0; i < n * 3; ++i) {
+    float value;
+    std::memcpy(&value, bytes.data() + i * sizeof(float), sizeof(float));
+    m.positions(static_cast<Eigen::Index>(i / 3), static_cast<Eigen::Index>(i % 3)) = value;
+  }
+  return m;
+}
+
+absl::Status WriteResults(const v1::JobResult& result, const std::string& output,
+                          const mesh::TriMesh* raw_base = nullptr) {
   if (output.empty()) return absl::OkStatus();
   for (int i = 0; i < result.meshes_size(); ++i) {
     const v1::MeshOutput& out = result.meshes(i);
-    if (out.draco().empty()) {
+    absl::StatusOr<mesh::TriMesh> mesh;
+    if (!out.positions_f32().empty()) {
+      if (raw_base == nullptr) {
+        return absl::FailedPreconditionError(
+            "the result carries raw positions only (output.raw_positions): they are written by "
+            "`tryon run transfer --raw-result -o OUT`, which has the target to rebuild them on");
+      }
+      mesh = FromRawPositions(out, *raw_base);
+    } else if (out.draco().empty()) {
       return absl::FailedPreconditionError("the result carries no mesh bytes");
+    } else {
+      mesh = mesh::DecodeDraco(out.draco(), out.name());
     }
-    auto mesh = mesh::DecodeDraco(out.draco(), out.name());
     if (!mesh.ok()) return mesh.status();
     const std::string path = result.meshes_size() == 1 ? output : IndexedPath(output, i);
     if (absl::Status s = SaveMesh(*mesh, path); !s.ok()) return s;
@@ -209,7 +241,9 @@ int RunCommand(const Args& args) {
     if (event.has_result()) result = event.result();
   });
   if (!status.ok()) return FailJob(status, job);
-  if (absl::Status s = WriteResults(result, job.output); !s.ok()) return Fail(s);
+  if (absl::Status s = WriteResults(result, job.output, job.raw_base.get()); !s.ok()) {
+    return Fail(s);
+  }
   return kOk;
 }
 
@@ -290,7 +324,10 @@ int GetCommand(const Args& args) {
     google::protobuf::util::JsonPrintOptions options;
     options.always_print_primitive_fields = true;
     v1::JobStatus printable = job;
-    for (auto& m : *printable.mutable_result()->mutable_meshes()) m.clear_draco();
+    for (auto& m : *printable.mutable_result()->mutable_meshes()) {
+      m.clear_draco();
+      m.clear_positions_f32();
+    }
     (void)google::protobuf::util::MessageToJsonString(printable, &json, options);
     std::cout << json << "\n";
   } else {

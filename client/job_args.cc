@@ -255,6 +255,10 @@ absl::StatusOr<JobArgs> ParseTransfer(const std::vector<std::string>& rest) {
   p.AddString("smoothing", &smoothing,
               "default (none; humphrey in pattern mode), none, taubin or humphrey");
   p.AddInt("smoothing-iterations", &iterations, "smoothing iterations (0 = default 10)");
+  bool raw_result = false;
+  p.AddBool("raw-result", &raw_result,
+            "results as raw float32 positions, rebuilt here on --target's topology (no Draco "
+            "encode on the server, fewer bytes; lossless; --target must be a file)");
   AddCommon(p, args, &bits, &timeout_ms, &tag);
   if (absl::Status s = p.Parse(rest); !s.ok()) return s;
   if (p.help_requested()) return absl::NotFoundError(p.Help());
@@ -278,6 +282,18 @@ absl::StatusOr<JobArgs> ParseTransfer(const std::vector<std::string>& rest) {
   }
   if (absl::Status s = SetInput(*target_spec, job->mutable_target()); !s.ok()) return s;
   args.inputs.emplace_back("target", target);
+  if (raw_result) {
+    if (target_spec->is_asset) {
+      return absl::InvalidArgumentError(
+          "--raw-result rebuilds the results on --target: give it as a file, not an asset");
+    }
+    if (bits != 0) {
+      return absl::InvalidArgumentError(
+          "--raw-result is lossless float32: drop --quantization-bits");
+    }
+    args.request.mutable_output()->set_raw_positions(true);
+    args.raw_base = std::make_shared<const mesh::TriMesh>(std::move(target_spec->mesh));
+  }
   if (!source_pattern.empty()) {
     if (absl::Status s = SetMesh(source_pattern, "source-pattern", job->mutable_source_pattern());
         !s.ok())

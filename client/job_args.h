@@ -3,10 +3,12 @@
 // Mesh flags take a .obj/.drc file (encoded here, lossless, order-preserving) or `asset:SHA256`
 // for an asset uploaded before with `tryon put`.
 
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "core/mesh/tri_mesh.h"
 #include "tryon/v1/tryon.pb.h"
 
 namespace tryon::client {
@@ -16,6 +18,9 @@ struct JobArgs {
   std::string output;  // -o: where results go ("" = do not write)
   // Role as the server names it ("source_reference", "target", ...) -> the file given.
   std::vector<std::pair<std::string, std::string>> inputs;
+  // transfer --raw-result: the target as loaded here; the results' raw positions go into copies
+  // of it (a transfer result has the target's topology).
+  std::shared_ptr<const mesh::TriMesh> raw_base;
 };
 
 // args[0] names the job (transfer, adapt-body, fit). NOT_FOUND carries the help text (--help).

@@ -94,7 +94,10 @@ v1::JobStatus Job::Snapshot(bool include_meshes) const {
   if (state_ == v1::JOB_STATE_SUCCEEDED && result_event_ != nullptr) {
     *status.mutable_result() = result_event_->result();
     if (!include_meshes) {
-      for (v1::MeshOutput& mesh : *status.mutable_result()->mutable_meshes()) mesh.clear_draco();
+      for (v1::MeshOutput& mesh : *status.mutable_result()->mutable_meshes()) {
+        mesh.clear_draco();
+        mesh.clear_positions_f32();
+      }
     }
   }
   if (state_ == v1::JOB_STATE_FAILED || state_ == v1::JOB_STATE_CANCELLED) {

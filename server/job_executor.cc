@@ -1,5 +1,7 @@
 #include "server/job_executor.h"
 
+#include <bit>
+#include <cstring>
 #include <future>
 #include <string>
 #include <vector>
@@ -97,6 +99,20 @@ absl::StatusOr<pattern::PairingOptions> PairingFromProto(const v1::PatternOption
     }
   }
   return pairing;
+}
+
+// OutputOptions.raw_positions: x y z float32 little-endian per vertex, in vertex order.
+std::string RawPositions(const mesh::Positions& positions) {
+  static_assert(std::endian::native == std::endian::little, "raw_positions is little-endian");
+  std::string bytes(static_cast<size_t>(positions.rows()) * 3 * sizeof(float), '\0');
+  char* out = bytes.data();
+  for (Eigen::Index v = 0; v < positions.rows(); ++v) {
+    for (int k = 0; k < 3; ++k, out += sizeof(float)) {
+      const float value = static_cast<float>(positions(v, k));
+      std::memcpy(out, &value, sizeof(float));
+    }
+  }
+  return bytes;
 }
 
 }  // namespace
@@ -284,6 +300,22 @@ absl::Status JobExecutor::EncodeResults(const std::vector<mesh::TriMesh>& meshes
   // Lossless results (the default) skip Draco's entropy coding: 3 ms less on the critical path
   // of a 100k-triangle job for 15% more bytes on the wire. Quantized results asked for size.
   encode_options.compress_attributes = encode_options.position_quantization_bits != 0;
+  if (job.request().output().raw_positions()) {
+    return runner.Run("encode", [&](jobs::StageStats& stats) -> absl::Status {
+      int64_t bytes = 0;
+      for (const mesh::TriMesh& m : meshes) {
+        v1::MeshOutput* out = result->add_meshes();
+        out->set_name(m.name);
+        out->set_num_vertices(m.num_vertices());
+        out->set_num_faces(m.num_faces());
+        *out->mutable_positions_f32() = RawPositions(m.positions);
+        bytes += static_cast<int64_t>(out->positions_f32().size());
+      }
+      stats.Set("bytes", static_cast<double>(bytes));
+      stats.Set("raw", 1);
+      return absl::OkStatus();
+    });
+  }
   return runner.Run("encode", [&](jobs::StageStats& stats) -> absl::Status {
     // One encode per result, side by side: Draco's encoder is single-threaded.
     std::vector<absl::StatusOr<std::string>> encoded(meshes.size(), std::string());

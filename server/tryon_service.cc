@@ -444,6 +444,17 @@ grpc::Status TryonService::Admit(grpc::CallbackServerContext* context,
                      "got ",
                      bits));
   }
+  if (request.output().raw_positions()) {
+    if (request.job_case() != v1::JobRequest::kTransfer) {
+      return Invalid(absl::StrCat("output.raw_positions is for transfer jobs only (their results ",
+                                  "have the target's topology), not ", type));
+    }
+    if (bits != 0) {
+      return Invalid(
+          "output.raw_positions sends lossless float32: leave "
+          "output.position_quantization_bits 0");
+    }
+  }
   if (request.timeout_ms() < 0) return Invalid("timeout_ms must be >= 0");
   if (request.client_tag().size() > 128) return Invalid("client_tag is over 128 bytes");
 

@@ -223,6 +223,25 @@ class RunTest(CliTestCase):
         self.assertIn("wrote " + out, proc.stdout)
         self.assertResultObj(out)
 
+    def test_run_raw_result(self):
+        # --raw-result: raw float32 positions rebuilt on the target here; the same vertices as
+        # the Draco result (both are the solve rounded to float32), the target's faces.
+        raw = self.path("raw.obj")
+        proc = self.ok("run", *self.transfer_args(), "--raw-result", "-o", raw,
+                       *self.server_args())
+        self.assertIn("wrote " + raw, proc.stdout)
+        self.assertRegex(proc.stdout, r"(?m)^\s*stage encode\s+[\d.]+ ms.*raw=1")
+        self.assertResultObj(raw)
+        draco = self.path("raw_vs_draco.obj")
+        self.ok("run", *self.transfer_args(), "-o", draco, *self.server_args())
+        self.assertEqual(read_obj(raw), read_obj(draco))
+
+    def test_raw_result_refuses_quantization(self):
+        proc = tryon("run", *self.transfer_args(), "--raw-result", "--quantization-bits", "12",
+                     *self.server_args())
+        self.assertEqual(proc.returncode, 2, describe(proc))
+        self.assertIn("--raw-result", proc.stderr)
+
     def test_run_drc_round_trip(self):
         out = self.path("out.drc")
         self.ok("run", *self.transfer_args(), "-o", out, *self.server_args())

@@ -16,6 +16,7 @@ import math
 import os
 import shutil
 import signal
+import struct
 import subprocess
 import sys
 import tempfile
@@ -504,6 +505,31 @@ class InteropTest(unittest.TestCase):
         request = inline_transfer(target=obj_to_drc("target_15", v, f))
         _, error = self.assertRunFails(request, grpc.StatusCode.INVALID_ARGUMENT)
         self.assertIn("target", error.details())
+
+    def test_run_raw_positions(self):
+        # Opt-in: the result as little-endian float32 x y z per vertex, no Draco bytes; the
+        # target's faces stay the client's.
+        F = Fixture
+        request = inline_transfer()
+        request.output.raw_positions = True
+        events, error = run_events(self.stub, request)
+        self.assertIsNone(error, "Run failed: %s" % (error and error.details()))
+        mesh = events[-1].result.meshes[0]
+        self.assertEqual(mesh.draco, b"")
+        n = len(F.tgt_v)
+        self.assertEqual(mesh.num_vertices, n)
+        self.assertEqual(len(mesh.positions_f32), 12 * n)
+        values = struct.unpack("<%df" % (3 * n), mesh.positions_f32)
+        verts = [values[3 * i:3 * i + 3] for i in range(n)]
+        dev = max_deviation(verts, F.expected)
+        self.assertLess(dev, F.tolerance, "raw positions off by %g" % dev)
+
+    def test_raw_positions_with_quantization_invalid_argument(self):
+        request = inline_transfer()
+        request.output.raw_positions = True
+        request.output.position_quantization_bits = 12
+        _, error = self.assertRunFails(request, grpc.StatusCode.INVALID_ARGUMENT)
+        self.assertIn("raw_positions", error.details())
 
     def test_bad_quantization_invalid_argument(self):
         request = inline_transfer()
