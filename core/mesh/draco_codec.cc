@@ -4,6 +4,7 @@
 #include <cctype>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 #include <map>
 #include <memory>
 #include <string>
@@ -383,6 +384,20 @@ bool ReadPoint(const draco::PointAttribute& att, uint32_t p, int n, T* out) {
   return att.ConvertValue<T>(avi, static_cast<int8_t>(n), out);
 }
 
+// The one-component int32 value of every point of `att`; kNoValue where the attribute has none
+// (or more than one component). Read once per point, then looked up per face corner: a mesh has
+// ~6 corners per point, and the lookups were a fifth of decoding a 100k-triangle mesh.
+constexpr int32_t kNoValue = std::numeric_limits<int32_t>::min();
+std::vector<int32_t> PointInts(const draco::PointAttribute& att, uint32_t num_points) {
+  std::vector<int32_t> values(num_points, kNoValue);
+  if (att.num_components() != 1) return values;
+  for (uint32_t p = 0; p < num_points; ++p) {
+    int32_t v;
+    if (ReadPoint(att, p, 1, &v)) values[p] = v;
+  }
+  return values;
+}
+
 // Splits a list of '\0'-terminated strings; false when the last one lacks its terminator.
 bool SplitTerminated(const std::vector<uint8_t>& bytes, std::vector<std::string>* out) {
   if (bytes.empty() || bytes.back() != 0) return false;
@@ -587,7 +602,7 @@ absl::StatusOr<TriMesh> DecodeTryon(const draco::Mesh& dm, int vertex_id_att, Tr
         unused.size() % 2 != 0) {
       return Invalid(name, "Draco file has TEX_COORD but no valid uv ids or ", kNumUvs);
     }
-    const draco::PointAttribute& rows = *dm.attribute(uv_row_att);
+    const std::vector<int32_t> point_uv = PointInts(*dm.attribute(uv_row_att), np);
     mesh.uvs.resize(num_uvs, 2);
     mesh.uv_faces.resize(nf, 3);
     std::vector<char> filled(num_uvs, 0);
@@ -595,8 +610,8 @@ absl::StatusOr<TriMesh> DecodeTryon(const draco::Mesh& dm, int vertex_id_att, Tr
       const draco::Mesh::Face& face = dm.face(draco::FaceIndex(f));
       for (int k = 0; k < 3; ++k) {
         const uint32_t p = face[k].value();
-        int32_t t;
-        if (rows.num_components() != 1 || !ReadPoint(rows, p, 1, &t) || t < 0 || t >= num_uvs) {
+        const int32_t t = point_uv[p];
+        if (t < 0 || t >= num_uvs) {  // kNoValue included
           return Invalid(name, "face ", f, " has no valid uv id in the Draco file (", num_uvs,
                          " uvs)");
         }
@@ -634,14 +649,14 @@ absl::StatusOr<TriMesh> DecodeTryon(const draco::Mesh& dm, int vertex_id_att, Tr
       return Invalid(name, "Draco file has face labels but no valid ", kLabelNames);
     }
     const int64_t num_labels = static_cast<int64_t>(mesh.label_names.size());
-    const draco::PointAttribute& labels = *dm.attribute(label_att);
+    const std::vector<int32_t> point_label = PointInts(*dm.attribute(label_att), np);
     mesh.face_labels.resize(nf);
     for (uint32_t f = 0; f < nf; ++f) {
       const draco::Mesh::Face& face = dm.face(draco::FaceIndex(f));
       int32_t label[3];
       for (int k = 0; k < 3; ++k) {
-        if (labels.num_components() != 1 || !ReadPoint(labels, face[k].value(), 1, &label[k]) ||
-            label[k] < 0 || label[k] >= num_labels) {
+        label[k] = point_label[face[k].value()];
+        if (label[k] < 0 || label[k] >= num_labels) {  // kNoValue included
           return Invalid(name, "face ", f, " has no valid label in the Draco file (", num_labels,
                          " labels)");
         }
