@@ -101,6 +101,15 @@ absl::StatusOr<pattern::PairingOptions> PairingFromProto(const v1::PatternOption
   return pairing;
 }
 
+// How results are encoded: lossless (the default) skips Draco's entropy coding, 3 ms less on
+// the critical path of a 100k-triangle job for 15% more bytes; quantized results asked for size.
+mesh::DracoEncodeOptions ResultEncodeOptions(const Job& job) {
+  mesh::DracoEncodeOptions options;
+  options.position_quantization_bits = job.request().output().position_quantization_bits();
+  options.compress_attributes = options.position_quantization_bits != 0;
+  return options;
+}
+
 // OutputOptions.raw_positions: x y z float32 little-endian per vertex, in vertex order.
 std::string RawPositions(const mesh::Positions& positions) {
   static_assert(std::endian::native == std::endian::little, "raw_positions is little-endian");
@@ -240,6 +249,10 @@ grpc::Status JobExecutor::RunTransfer(Job& job, jobs::StageRunner& runner, v1::J
     absl::StatusOr<std::vector<jobs::MeshPtr>> meshes;
     DecodeStats stats;
     double wall_ms = 0;
+    // The first result's Draco layout: the target as ApplyTransfer leaves it but for the
+    // positions. Made here, beside the factorisation, it leaves the encode stage only the
+    // positions and Draco's coder (2-3 ms less at 100k triangles).
+    std::unique_ptr<mesh::DracoResultEncoder> result_encoder;
   };
   std::future<DecodedPoses> poses_future = std::async(std::launch::async, [&] {
     const auto start = Job::Clock::now();
@@ -254,6 +267,15 @@ grpc::Status JobExecutor::RunTransfer(Job& job, jobs::StageRunner& runner, v1::J
     out.meshes =
         DecodeRequestMeshes(inputs, job.assets(), decoded_cache_, job.cancel_token(), &out.stats);
     out.wall_ms = MsSince(start);
+    if (out.meshes.ok() && !job.request().output().raw_positions() &&
+        job.cancel_token().Check().ok()) {
+      mesh::TriMesh topology = *references.target;
+      topology.normals.resize(0, 3);  // ApplyTransfer drops them from the results
+      if (auto encoder = mesh::DracoResultEncoder::Create(topology, ResultEncodeOptions(job));
+          encoder.ok()) {
+        out.result_encoder = *std::move(encoder);
+      }  // else the encode stage reports the error from EncodeDraco
+    }
     return out;
   });
   // Joins the decode thread on every path out (std::future from std::async waits on destruction,
@@ -271,11 +293,13 @@ grpc::Status JobExecutor::RunTransfer(Job& job, jobs::StageRunner& runner, v1::J
   if (!prepared.ok()) return ToGrpcStatus(prepared.status());
 
   std::vector<jobs::MeshPtr> poses;
+  std::unique_ptr<mesh::DracoResultEncoder> result_encoder;
   absl::Status poses_decoded =
       runner.Run("decode_poses", [&](jobs::StageStats& stats) -> absl::Status {
         DecodedPoses decoded_poses = poses_future.get();
         if (!decoded_poses.meshes.ok()) return decoded_poses.meshes.status();
         poses = *std::move(decoded_poses.meshes);
+        result_encoder = std::move(decoded_poses.result_encoder);
         stats.Set("bytes", static_cast<double>(decoded_poses.stats.bytes_decoded));
         stats.Set("meshes", static_cast<double>(poses.size()));
         stats.Set("cache_hits", decoded_poses.stats.cache_hits);
@@ -286,7 +310,8 @@ grpc::Status JobExecutor::RunTransfer(Job& job, jobs::StageRunner& runner, v1::J
 
   auto output = jobs::ApplyTransfer(*prepared, poses, options, runner);
   if (!output.ok()) return ToGrpcStatus(output.status());
-  if (absl::Status s = EncodeResults(output->results, job, runner, result); !s.ok()) {
+  if (absl::Status s = EncodeResults(output->results, job, runner, result, result_encoder.get());
+      !s.ok()) {
     return ToGrpcStatus(s);
   }
   for (const auto& [key, value] : output->quality) (*result->mutable_quality())[key] = value;
@@ -294,12 +319,9 @@ grpc::Status JobExecutor::RunTransfer(Job& job, jobs::StageRunner& runner, v1::J
 }
 
 absl::Status JobExecutor::EncodeResults(const std::vector<mesh::TriMesh>& meshes, const Job& job,
-                                        jobs::StageRunner& runner, v1::JobResult* result) {
-  mesh::DracoEncodeOptions encode_options;
-  encode_options.position_quantization_bits = job.request().output().position_quantization_bits();
-  // Lossless results (the default) skip Draco's entropy coding: 3 ms less on the critical path
-  // of a 100k-triangle job for 15% more bytes on the wire. Quantized results asked for size.
-  encode_options.compress_attributes = encode_options.position_quantization_bits != 0;
+                                        jobs::StageRunner& runner, v1::JobResult* result,
+                                        mesh::DracoResultEncoder* prepared) {
+  const mesh::DracoEncodeOptions encode_options = ResultEncodeOptions(job);
   if (job.request().output().raw_positions()) {
     return runner.Run("encode", [&](jobs::StageStats& stats) -> absl::Status {
       int64_t bytes = 0;
@@ -319,8 +341,13 @@ absl::Status JobExecutor::EncodeResults(const std::vector<mesh::TriMesh>& meshes
   return runner.Run("encode", [&](jobs::StageStats& stats) -> absl::Status {
     // One encode per result, side by side: Draco's encoder is single-threaded.
     std::vector<absl::StatusOr<std::string>> encoded(meshes.size(), std::string());
-    util::ParallelFor(static_cast<int>(meshes.size()), util::HardwareThreads(),
-                      [&](int i) { encoded[i] = mesh::EncodeDraco(meshes[i], encode_options); });
+    const bool use_prepared =
+        prepared != nullptr && !meshes.empty() && prepared->Matches(meshes[0]);
+    util::ParallelFor(static_cast<int>(meshes.size()), util::HardwareThreads(), [&](int i) {
+      encoded[i] = i == 0 && use_prepared ? prepared->Encode(meshes[0])
+                                          : mesh::EncodeDraco(meshes[i], encode_options);
+    });
+    stats.Set("prepared_layout", use_prepared ? 1 : 0);
     int64_t bytes = 0;
     for (size_t i = 0; i < meshes.size(); ++i) {
       if (!encoded[i].ok()) return encoded[i].status();

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "core/jobs/transfer_job.h"
+#include "core/mesh/draco_codec.h"
 #include "core/mesh/tri_mesh.h"
 #include "core/mesh/validate.h"
 #include "core/util/lru_cache.h"
@@ -37,8 +38,10 @@ class JobExecutor {
   grpc::Status RunAdaptBody(Job& job, jobs::StageRunner& runner, v1::JobResult* result);
   grpc::Status RunFit(Job& job, jobs::StageRunner& runner, v1::JobResult* result);
   // The "encode" stage: every result mesh to Draco (side by side), appended to `result`.
+  // `prepared`: the first result's Draco layout made ahead (may be null; used when it matches).
   absl::Status EncodeResults(const std::vector<mesh::TriMesh>& meshes, const Job& job,
-                             jobs::StageRunner& runner, v1::JobResult* result);
+                             jobs::StageRunner& runner, v1::JobResult* result,
+                             mesh::DracoResultEncoder* prepared = nullptr);
 
   const mesh::MeshLimits limits_;
   Metrics& metrics_;

@@ -137,9 +137,25 @@ absl::Status CheckEncodable(const TriMesh& mesh, const DracoEncodeOptions& optio
   return absl::OkStatus();
 }
 
-}  // namespace
+// A tryon mesh laid out as a Draco mesh, ready for Draco's coder.
+struct DracoLayout {
+  std::unique_ptr<draco::Mesh> dm = std::make_unique<draco::Mesh>();
+  int position_id = -1;
+  int uv_id = -1;
+  int normal_id = -1;
+};
 
-absl::StatusOr<std::string> EncodeDraco(const TriMesh& mesh, const DracoEncodeOptions& options) {
+void WritePositions(const Positions& positions, DracoLayout& layout) {
+  draco::PointAttribute* att = layout.dm->attribute(layout.position_id);
+  for (int v = 0; v < static_cast<int>(positions.rows()); ++v) {
+    const float xyz[3] = {static_cast<float>(positions(v, 0)), static_cast<float>(positions(v, 1)),
+                          static_cast<float>(positions(v, 2))};
+    att->SetAttributeValue(draco::AttributeValueIndex(v), xyz);
+  }
+}
+
+absl::Status BuildLayout(const TriMesh& mesh, const DracoEncodeOptions& options,
+                         DracoLayout* layout) {
   RETURN_IF_ERROR(CheckEncodable(mesh, options));
   const int nv = mesh.num_vertices();
   const int nf = mesh.num_faces();
@@ -182,7 +198,7 @@ absl::StatusOr<std::string> EncodeDraco(const TriMesh& mesh, const DracoEncodeOp
   }
   const size_t num_points = point_vertex.size();
 
-  draco::Mesh dm;
+  draco::Mesh& dm = *layout->dm;
   dm.set_num_points(static_cast<draco::PointIndex::ValueType>(num_points));
   dm.SetNumFaces(nf);
   for (int f = 0; f < nf; ++f) {
@@ -236,12 +252,8 @@ absl::StatusOr<std::string> EncodeDraco(const TriMesh& mesh, const DracoEncodeOp
   int position_id;
   draco::PointAttribute* att = AddAttribute<float>(dm, draco::GeometryAttribute::POSITION,
                                                    draco::DT_FLOAT32, 3, nv, &position_id);
-  for (int v = 0; v < nv; ++v) {
-    const float xyz[3] = {static_cast<float>(mesh.positions(v, 0)),
-                          static_cast<float>(mesh.positions(v, 1)),
-                          static_cast<float>(mesh.positions(v, 2))};
-    att->SetAttributeValue(draco::AttributeValueIndex(v), xyz);
-  }
+  layout->position_id = position_id;
+  WritePositions(mesh.positions, *layout);
   MapPoints(att, point_vertex);
 
   // The tryon vertex of every point.
@@ -326,7 +338,16 @@ absl::StatusOr<std::string> EncodeDraco(const TriMesh& mesh, const DracoEncodeOp
     }
   }
 
-  draco::ExpertEncoder encoder(dm);
+  layout->uv_id = uv_id;
+  layout->normal_id = normal_id;
+  return absl::OkStatus();
+}
+
+// Runs Draco's coder on a layout.
+absl::StatusOr<std::string> Code(const DracoLayout& layout, const DracoEncodeOptions& options,
+                                 const std::string& name) {
+  const int position_id = layout.position_id, uv_id = layout.uv_id, normal_id = layout.normal_id;
+  draco::ExpertEncoder encoder(*layout.dm);
   encoder.SetSpeedOptions(options.speed, options.speed);
   encoder.SetEncodingMethod(options.sequential ? draco::MESH_SEQUENTIAL_ENCODING
                                                : draco::MESH_EDGEBREAKER_ENCODING);
@@ -345,9 +366,55 @@ absl::StatusOr<std::string> EncodeDraco(const TriMesh& mesh, const DracoEncodeOp
   draco::EncoderBuffer buffer;
   const draco::Status status = encoder.EncodeToBuffer(&buffer);
   if (!status.ok()) {
-    return Invalid(mesh.name, "Draco encoding failed: ", status.error_msg_string());
+    return Invalid(name, "Draco encoding failed: ", status.error_msg_string());
   }
   return std::string(buffer.data(), buffer.size());
+}
+
+}  // namespace
+
+absl::StatusOr<std::string> EncodeDraco(const TriMesh& mesh, const DracoEncodeOptions& options) {
+  DracoLayout layout;
+  RETURN_IF_ERROR(BuildLayout(mesh, options, &layout));
+  return Code(layout, options, mesh.name);
+}
+
+struct DracoResultEncoder::Impl {
+  TriMesh topology;
+  DracoEncodeOptions options;
+  DracoLayout layout;
+  bool used = false;
+};
+
+absl::StatusOr<std::unique_ptr<DracoResultEncoder>> DracoResultEncoder::Create(
+    const TriMesh& topology, const DracoEncodeOptions& options) {
+  auto impl = std::make_unique<Impl>();
+  impl->topology = topology;
+  impl->options = options;
+  RETURN_IF_ERROR(BuildLayout(topology, options, &impl->layout));
+  return std::unique_ptr<DracoResultEncoder>(new DracoResultEncoder(std::move(impl)));
+}
+
+DracoResultEncoder::DracoResultEncoder(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+DracoResultEncoder::~DracoResultEncoder() = default;
+
+bool DracoResultEncoder::Matches(const TriMesh& mesh) const {
+  const TriMesh& t = impl_->topology;
+  return !impl_->used && mesh.num_vertices() == t.num_vertices() && mesh.faces == t.faces &&
+         mesh.uvs.rows() == t.uvs.rows() && mesh.uvs == t.uvs && mesh.uv_faces == t.uv_faces &&
+         mesh.face_labels == t.face_labels && mesh.label_names == t.label_names &&
+         mesh.normals.rows() == t.normals.rows() && mesh.normals == t.normals &&
+         mesh.vertex_attributes == t.vertex_attributes && mesh.metadata == t.metadata;
+}
+
+absl::StatusOr<std::string> DracoResultEncoder::Encode(const TriMesh& mesh) {
+  if (!Matches(mesh)) {
+    return Invalid(mesh.name, impl_->used ? "a DracoResultEncoder encodes once"
+                                          : "differs from the DracoResultEncoder's topology");
+  }
+  impl_->used = true;
+  WritePositions(mesh.positions, impl_->layout);
+  return Code(impl_->layout, impl_->options, mesh.name);
 }
 
 // -----------------------------------------------------------------------------------------------

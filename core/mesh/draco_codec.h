@@ -46,6 +46,7 @@
 // normals, any other attribute -> vertex_attributes named by its "name" metadata or its type in
 // lower case ("color", "generic"), "meta.*" geometry metadata -> metadata.
 
+#include <memory>
 #include <string>
 #include <string_view>
 
@@ -77,6 +78,29 @@ struct DracoEncodeOptions {
 // or (Edgebreaker) with unused vertices or faces repeating a vertex.
 absl::StatusOr<std::string> EncodeDraco(const TriMesh& mesh,
                                         const DracoEncodeOptions& options = {});
+
+// EncodeDraco split in two for a mesh known but for its positions ahead of time (a transfer's
+// result: the target with the solved positions and no normals). Create lays out everything else
+// while the job still solves; Encode then writes the positions and runs Draco's coder: the same
+// bytes as EncodeDraco(mesh, options). One Encode per encoder.
+class DracoResultEncoder {
+ public:
+  // `topology`: the mesh as the result will be, positions aside. Fails as EncodeDraco would.
+  static absl::StatusOr<std::unique_ptr<DracoResultEncoder>> Create(
+      const TriMesh& topology, const DracoEncodeOptions& options = {});
+  ~DracoResultEncoder();
+
+  // Whether `mesh` is the topology but for its positions (faces, uvs, labels, normals, vertex
+  // attributes, metadata all equal) and this encoder is unused.
+  bool Matches(const TriMesh& mesh) const;
+  // INVALID_ARGUMENT unless Matches(mesh).
+  absl::StatusOr<std::string> Encode(const TriMesh& mesh);
+
+ private:
+  struct Impl;
+  explicit DracoResultEncoder(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
 
 // Decodes Draco bytes; `name` names the mesh (and its errors). Corrupt or truncated input, a point
 // cloud or a mesh without faces, and a tryon file whose vertex ids are out of range or miss a
