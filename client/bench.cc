@@ -2,6 +2,7 @@
 
 #include <atomic>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include "absl/strings/str_cat.h"
@@ -20,8 +21,9 @@ struct Sample {
   std::vector<std::pair<std::string, double>> stages;
   double queue_ms = -1;
   double run_ms = -1;
-  double request_ms = -1;
-  double response_ms = -1;
+  // Differences of whole-ms server timestamps: may come out slightly negative, kept as they are.
+  std::optional<double> request_ms;
+  std::optional<double> response_ms;
 };
 
 double UnixMs(std::chrono::system_clock::time_point t) {
@@ -157,8 +159,8 @@ absl::StatusOr<BenchReport> RunBench(const BenchOptions& options, const v1::JobR
     for (const auto& [name, ms] : s.stages) stages[name].push_back(ms);
     if (s.queue_ms >= 0) queue.push_back(s.queue_ms);
     if (s.run_ms >= 0) run.push_back(s.run_ms);
-    if (s.request_ms >= 0) request_ms.push_back(s.request_ms);
-    if (s.response_ms >= 0) response_ms.push_back(s.response_ms);
+    if (s.request_ms) request_ms.push_back(*s.request_ms);
+    if (s.response_ms) response_ms.push_back(*s.response_ms);
   }
   report.latency_ms = Summarize(latencies);
   report.requests_per_second =
