@@ -630,8 +630,9 @@ absl::StatusOr<TriMesh> DecodeTryon(const draco::Mesh& dm, int vertex_id_att, Tr
   }
 
   // Per-vertex data, read at each vertex's first point.
+  // `out`: rows of nv, written in place (positions and normals straight into the mesh).
   auto read_vertices = [&](const draco::PointAttribute& att, const char* what, int n,
-                           Eigen::Ref<Eigen::MatrixXd> out) -> absl::Status {
+                           auto&& out) -> absl::Status {
     std::vector<double> value(n);
     for (int64_t v = 0; v < nv; ++v) {
       if (!ReadPoint(att, static_cast<uint32_t>(vertex_point[v]), n, value.data())) {
@@ -642,12 +643,11 @@ absl::StatusOr<TriMesh> DecodeTryon(const draco::Mesh& dm, int vertex_id_att, Tr
     return absl::OkStatus();
   };
   const draco::PointAttribute* pos = dm.GetNamedAttribute(draco::GeometryAttribute::POSITION);
-  Eigen::MatrixXd values(nv, 3);
-  RETURN_IF_ERROR(read_vertices(*pos, "POSITION", 3, values));
-  mesh.positions = values;
+  mesh.positions.resize(nv, 3);
+  RETURN_IF_ERROR(read_vertices(*pos, "POSITION", 3, mesh.positions));
   if (const auto* normal = dm.GetNamedAttribute(draco::GeometryAttribute::NORMAL)) {
-    RETURN_IF_ERROR(read_vertices(*normal, "NORMAL", 3, values));
-    mesh.normals = values;
+    mesh.normals.resize(nv, 3);
+    RETURN_IF_ERROR(read_vertices(*normal, "NORMAL", 3, mesh.normals));
   }
 
   // Find the other tryon attributes.
