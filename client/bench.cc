@@ -93,6 +93,15 @@ absl::StatusOr<BenchReport> RunBench(const BenchOptions& options, const v1::JobR
     channels.push_back(MakeChannel(options.connection, i));
   }
 
+  if (options.connect_first) {
+    for (const auto& channel : channels) {
+      if (!channel->WaitForConnected(std::chrono::system_clock::now() +
+                                     options.connection.timeout)) {
+        return absl::UnavailableError(
+            absl::StrCat("--connect-first: cannot connect to ", options.connection.server));
+      }
+    }
+  }
   std::atomic<int> issued{0};
   std::mutex mu;
   std::vector<Sample> samples;

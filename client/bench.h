@@ -15,11 +15,12 @@
 namespace tryon::client {
 
 struct BenchOptions {
-  int concurrency = 1;    // -c: requests in flight
-  int total = 200;        // -n: requests in all (ignored when only -z is given)
-  double duration_s = 0;  // -z: stop issuing after this long (0 = no limit)
-  double rps = 0;         // --rps: rate limit over all workers (0 = none)
-  int connections = 1;    // --connections: TCP connections shared round-robin
+  int concurrency = 1;         // -c: requests in flight
+  int total = 200;             // -n: requests in all (ignored when only -z is given)
+  double duration_s = 0;       // -z: stop issuing after this long (0 = no limit)
+  double rps = 0;              // --rps: rate limit over all workers (0 = none)
+  int connections = 1;         // --connections: TCP connections shared round-robin
+  bool connect_first = false;  // --connect-first: connect them before the clock starts
   ConnectionOptions connection;
 };
 

@@ -532,7 +532,7 @@ int BenchCommand(const Args& args_in) {
   while (job_at < args.size() && !args[job_at].empty() && args[job_at][0] == '-') {
     const std::string& a = args[job_at];
     const bool has_inline_value = a.find('=') != std::string::npos;
-    const bool is_switch = a == "--help" || a == "-h";
+    const bool is_switch = a == "--help" || a == "-h" || a == "--connect-first";
     job_at += (has_inline_value || is_switch) ? 1 : 2;
   }
   job_at = std::min(job_at, args.size());
@@ -543,6 +543,9 @@ int BenchCommand(const Args& args_in) {
   p.AddDouble("z", &options.duration_s, "duration in seconds (stops issuing after it)");
   p.AddDouble("rps", &options.rps, "requests per second over all workers (0 = no limit)");
   p.AddInt("connections", &options.connections, "TCP connections");
+  p.AddBool("connect-first", &options.connect_first,
+            "open the connections before the clock starts (a long-lived client's view; by "
+            "default the first request also pays the TCP and HTTP/2 set-up)");
   p.AddString("format", &format, "summary or json");
   if (absl::Status s = p.Parse(Args(args.begin(), args.begin() + job_at)); !s.ok()) {
     return Usage(s, p.Help());

@@ -452,6 +452,15 @@ class BenchTest(CliTestCase):
         self.assertEqual(report["concurrency"], 2)
 
 
+    def test_bench_connect_first(self):
+        proc = self.ok("bench", "-n", "2", "--connect-first", "--format", "json",
+                       *self.server_args(), *self.transfer_args())
+        report = json.loads(proc.stdout)
+        self.assertEqual(report["status_codes"], {"OK": 2})
+        self.assertEqual(report["request_ms"]["count"], 2)
+        self.assertEqual(report["response_ms"]["count"], 2)
+
+
 class DemoTest(CliTestCase):
     def test_demo(self):
         out = self.path("demo")
