@@ -15,11 +15,12 @@
 namespace tryon::client {
 
 struct BenchOptions {
-  int concurrency = 1;    // -c: requests in flight
-  int total = 200;        // -n: requests in all (ignored when only -z is given)
-  double duration_s = 0;  // -z: stop issuing after this long (0 = no limit)
-  double rps = 0;         // --rps: rate limit over all workers (0 = none)
-  int connections = 1;    // --connections: TCP connections shared round-robin
+  int concurrency = 1;         // -c: requests in flight
+  int total = 200;             // -n: requests in all (ignored when only -z is given)
+  double duration_s = 0;       // -z: stop issuing after this long (0 = no limit)
+  double rps = 0;              // --rps: rate limit over all workers (0 = none)
+  int connections = 1;         // --connections: TCP connections shared round-robin
+  bool connect_first = false;  // --connect-first: connect them before the clock starts
   ConnectionOptions connection;
 };
 
@@ -34,6 +35,12 @@ struct BenchReport {
   std::map<std::string, LatencySummary> stage_wall_ms;
   LatencySummary queue_ms;
   LatencySummary server_run_ms;
+  // Where the time outside the job goes, from the events' server timestamps (whole ms, the
+  // machine's wall clock: meaningful when client and server share a host). request: the Run
+  // call until the server accepted the job (serialise, send, receive, parse, admit); response:
+  // the result event until the stream ended on the client (send, receive, parse the result).
+  LatencySummary request_ms;
+  LatencySummary response_ms;
 };
 
 absl::StatusOr<BenchReport> RunBench(const BenchOptions& options, const v1::JobRequest& request);

@@ -10,8 +10,10 @@ add_library(tryon_server_lib STATIC
   server_config.cc
   sha256.cc
   status_convert.cc
+  stream_notifier.cc
   tryon_server.cc
   tryon_service.cc
+  warm_start.cc
   worker_pool.cc)
 find_package(OpenSSL REQUIRED)
 target_link_libraries(tryon_server_lib

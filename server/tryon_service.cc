@@ -229,11 +229,12 @@ Job::Clock::time_point Deadline(grpc::CallbackServerContext* context, int64_t ti
 
 // Streams a job's events to one client. Both Run (the client's cancel cancels the job) and
 // Watch (it only stops watching) use it. The job wakes it through a Link that OnDone detaches,
-// so the job never calls into a destroyed reactor.
+// so the job never calls into a destroyed reactor; the Link hands the wake-up to the notifier's
+// thread, so the job's worker never calls into gRPC.
 class EventStreamReactor : public grpc::ServerWriteReactor<v1::JobEvent> {
  public:
-  EventStreamReactor(std::shared_ptr<Job> job, bool owns_job)
-      : job_(std::move(job)), owns_job_(owns_job), link_(std::make_shared<Link>(this)) {
+  EventStreamReactor(std::shared_ptr<Job> job, bool owns_job, StreamNotifier& notifier)
+      : job_(std::move(job)), owns_job_(owns_job), link_(std::make_shared<Link>(this, notifier)) {
     job_->AddListener(link_);
   }
 
@@ -262,12 +263,18 @@ class EventStreamReactor : public grpc::ServerWriteReactor<v1::JobEvent> {
   }
 
  private:
-  class Link : public JobListener {
+  class Link : public JobListener, public std::enable_shared_from_this<Link> {
    public:
-    explicit Link(EventStreamReactor* reactor) : reactor_(reactor) {}
+    Link(EventStreamReactor* reactor, StreamNotifier& notifier)
+        : reactor_(reactor), notifier_(notifier) {}
+    // On the job's thread: one wake-up in flight at a time; it reads every event published
+    // until it runs, and one published after it started posts the next.
     void OnJobUpdated() override {
-      std::lock_guard<std::recursive_mutex> lock(mu_);
-      if (reactor_ != nullptr) reactor_->Pump();
+      if (pump_posted_.exchange(true)) return;
+      notifier_.Post([self = shared_from_this()] {
+        self->pump_posted_ = false;
+        self->Pump();
+      });
     }
     void Detach() {
       std::lock_guard<std::recursive_mutex> lock(mu_);
@@ -275,8 +282,15 @@ class EventStreamReactor : public grpc::ServerWriteReactor<v1::JobEvent> {
     }
 
    private:
+    void Pump() {
+      std::lock_guard<std::recursive_mutex> lock(mu_);
+      if (reactor_ != nullptr) reactor_->Pump();
+    }
+
     std::recursive_mutex mu_;
     EventStreamReactor* reactor_;
+    StreamNotifier& notifier_;
+    std::atomic<bool> pump_posted_{false};
   };
 
   // Writes the next event, or finishes once the job has ended and every event went out. At
@@ -294,10 +308,10 @@ class EventStreamReactor : public grpc::ServerWriteReactor<v1::JobEvent> {
     grpc::Status final_status;
     bool done = false;
     if (pending_.empty()) {
-      std::vector<v1::JobEvent> fresh;
+      std::vector<Job::EventPtr> fresh;
       done = job_->EventsSince(next_, &fresh, &final_status);
       next_ += fresh.size();
-      for (v1::JobEvent& e : fresh) pending_.push_back(std::move(e));
+      for (Job::EventPtr& e : fresh) pending_.push_back(std::move(e));
     }
     if (pending_.empty()) {
       if (!done) return;
@@ -309,16 +323,17 @@ class EventStreamReactor : public grpc::ServerWriteReactor<v1::JobEvent> {
     current_ = std::move(pending_.front());
     pending_.pop_front();
     writing_ = true;
+    const v1::JobEvent* event = current_.get();  // shared with the job's history, not copied
     lock.unlock();
-    StartWrite(&current_);
+    StartWrite(event);
   }
 
   const std::shared_ptr<Job> job_;
   const bool owns_job_;
   const std::shared_ptr<Link> link_;
   std::mutex mu_;
-  std::deque<v1::JobEvent> pending_;
-  v1::JobEvent current_;
+  std::deque<Job::EventPtr> pending_;
+  Job::EventPtr current_;  // the event in flight, kept alive until its write is done
   size_t next_ = 0;
   bool writing_ = false;
   bool finishing_ = false;
@@ -429,11 +444,27 @@ grpc::Status TryonService::Admit(grpc::CallbackServerContext* context,
                      "got ",
                      bits));
   }
+  if (request.output().raw_positions()) {
+    if (request.job_case() != v1::JobRequest::kTransfer) {
+      return Invalid(absl::StrCat("output.raw_positions is for transfer jobs only (their results ",
+                                  "have the target's topology), not ", type));
+    }
+    if (bits != 0) {
+      return Invalid(
+          "output.raw_positions sends lossless float32: leave "
+          "output.position_quantization_bits 0");
+    }
+  }
   if (request.timeout_ms() < 0) return Invalid("timeout_ms must be >= 0");
   if (request.client_tag().size() > 128) return Invalid("client_tag is over 128 bytes");
 
-  auto job =
-      std::make_shared<Job>(NewJobId(), type, request, Deadline(context, request.timeout_ms()));
+  const Job::Clock::time_point deadline = Deadline(context, request.timeout_ms());
+  // gRPC allocates the request it hands over as const (mutable underneath) and owns it until the
+  // RPC ends; the job may outlive the RPC, so it takes the request's contents by swap: no copy of
+  // the megabytes of mesh bytes. Nothing reads `request` after this.
+  v1::JobRequest owned;
+  owned.Swap(const_cast<v1::JobRequest*>(&request));
+  auto job = std::make_shared<Job>(NewJobId(), type, std::move(owned), deadline);
   job->PinAssets(std::move(pinned));
   grpc::Status admitted = pool_.TrySubmit(job, [&](int position) {
     *position_out = position;
@@ -445,7 +476,9 @@ grpc::Status TryonService::Admit(grpc::CallbackServerContext* context,
   registry_.Add(job);
   spdlog::info("job {} accepted: {} from {} at queue position {}{}", job->id(), type,
                context->peer(), *position_out,
-               request.client_tag().empty() ? "" : absl::StrCat(" tag=", request.client_tag()));
+               job->request().client_tag().empty()
+                   ? ""
+                   : absl::StrCat(" tag=", job->request().client_tag()));
   *job_out = std::move(job);
   return grpc::Status::OK;
 }
@@ -460,7 +493,7 @@ grpc::ServerWriteReactor<v1::JobEvent>* TryonService::Run(grpc::CallbackServerCo
     spdlog::warn("Run refused {}: {}", StatusCodeName(status.error_code()), status.error_message());
     return new FailedStreamReactor(status);
   }
-  return new EventStreamReactor(std::move(job), /*owns_job=*/true);
+  return new EventStreamReactor(std::move(job), /*owns_job=*/true, notifier_);
 }
 
 grpc::ServerUnaryReactor* TryonService::Submit(grpc::CallbackServerContext* context,
@@ -495,7 +528,7 @@ grpc::ServerWriteReactor<v1::JobEvent>* TryonService::Watch(grpc::CallbackServer
   if (grpc::Status found = FindJob(request->job_id(), &job); !found.ok()) {
     return new FailedStreamReactor(found);
   }
-  return new EventStreamReactor(std::move(job), /*owns_job=*/false);
+  return new EventStreamReactor(std::move(job), /*owns_job=*/false, notifier_);
 }
 
 grpc::ServerUnaryReactor* TryonService::Get(grpc::CallbackServerContext* context,

@@ -4,6 +4,7 @@
 #include <cctype>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 #include <map>
 #include <memory>
 #include <string>
@@ -136,9 +137,25 @@ absl::Status CheckEncodable(const TriMesh& mesh, const DracoEncodeOptions& optio
   return absl::OkStatus();
 }
 
-}  // namespace
+// A tryon mesh laid out as a Draco mesh, ready for Draco's coder.
+struct DracoLayout {
+  std::unique_ptr<draco::Mesh> dm = std::make_unique<draco::Mesh>();
+  int position_id = -1;
+  int uv_id = -1;
+  int normal_id = -1;
+};
 
-absl::StatusOr<std::string> EncodeDraco(const TriMesh& mesh, const DracoEncodeOptions& options) {
+void WritePositions(const Positions& positions, DracoLayout& layout) {
+  draco::PointAttribute* att = layout.dm->attribute(layout.position_id);
+  for (int v = 0; v < static_cast<int>(positions.rows()); ++v) {
+    const float xyz[3] = {static_cast<float>(positions(v, 0)), static_cast<float>(positions(v, 1)),
+                          static_cast<float>(positions(v, 2))};
+    att->SetAttributeValue(draco::AttributeValueIndex(v), xyz);
+  }
+}
+
+absl::Status BuildLayout(const TriMesh& mesh, const DracoEncodeOptions& options,
+                         DracoLayout* layout) {
   RETURN_IF_ERROR(CheckEncodable(mesh, options));
   const int nv = mesh.num_vertices();
   const int nf = mesh.num_faces();
@@ -181,7 +198,7 @@ absl::StatusOr<std::string> EncodeDraco(const TriMesh& mesh, const DracoEncodeOp
   }
   const size_t num_points = point_vertex.size();
 
-  draco::Mesh dm;
+  draco::Mesh& dm = *layout->dm;
   dm.set_num_points(static_cast<draco::PointIndex::ValueType>(num_points));
   dm.SetNumFaces(nf);
   for (int f = 0; f < nf; ++f) {
@@ -235,12 +252,8 @@ absl::StatusOr<std::string> EncodeDraco(const TriMesh& mesh, const DracoEncodeOp
   int position_id;
   draco::PointAttribute* att = AddAttribute<float>(dm, draco::GeometryAttribute::POSITION,
                                                    draco::DT_FLOAT32, 3, nv, &position_id);
-  for (int v = 0; v < nv; ++v) {
-    const float xyz[3] = {static_cast<float>(mesh.positions(v, 0)),
-                          static_cast<float>(mesh.positions(v, 1)),
-                          static_cast<float>(mesh.positions(v, 2))};
-    att->SetAttributeValue(draco::AttributeValueIndex(v), xyz);
-  }
+  layout->position_id = position_id;
+  WritePositions(mesh.positions, *layout);
   MapPoints(att, point_vertex);
 
   // The tryon vertex of every point.
@@ -325,7 +338,16 @@ absl::StatusOr<std::string> EncodeDraco(const TriMesh& mesh, const DracoEncodeOp
     }
   }
 
-  draco::ExpertEncoder encoder(dm);
+  layout->uv_id = uv_id;
+  layout->normal_id = normal_id;
+  return absl::OkStatus();
+}
+
+// Runs Draco's coder on a layout.
+absl::StatusOr<std::string> Code(const DracoLayout& layout, const DracoEncodeOptions& options,
+                                 const std::string& name) {
+  const int position_id = layout.position_id, uv_id = layout.uv_id, normal_id = layout.normal_id;
+  draco::ExpertEncoder encoder(*layout.dm);
   encoder.SetSpeedOptions(options.speed, options.speed);
   encoder.SetEncodingMethod(options.sequential ? draco::MESH_SEQUENTIAL_ENCODING
                                                : draco::MESH_EDGEBREAKER_ENCODING);
@@ -338,12 +360,61 @@ absl::StatusOr<std::string> EncodeDraco(const TriMesh& mesh, const DracoEncodeOp
   if (normal_id >= 0 && options.normal_quantization_bits > 0) {
     encoder.SetAttributeQuantization(normal_id, options.normal_quantization_bits);
   }
+  if (!options.compress_attributes) {
+    encoder.options().SetGlobalBool("use_built_in_attribute_compression", false);
+  }
   draco::EncoderBuffer buffer;
   const draco::Status status = encoder.EncodeToBuffer(&buffer);
   if (!status.ok()) {
-    return Invalid(mesh.name, "Draco encoding failed: ", status.error_msg_string());
+    return Invalid(name, "Draco encoding failed: ", status.error_msg_string());
   }
   return std::string(buffer.data(), buffer.size());
+}
+
+}  // namespace
+
+absl::StatusOr<std::string> EncodeDraco(const TriMesh& mesh, const DracoEncodeOptions& options) {
+  DracoLayout layout;
+  RETURN_IF_ERROR(BuildLayout(mesh, options, &layout));
+  return Code(layout, options, mesh.name);
+}
+
+struct DracoResultEncoder::Impl {
+  TriMesh topology;
+  DracoEncodeOptions options;
+  DracoLayout layout;
+  bool used = false;
+};
+
+absl::StatusOr<std::unique_ptr<DracoResultEncoder>> DracoResultEncoder::Create(
+    const TriMesh& topology, const DracoEncodeOptions& options) {
+  auto impl = std::make_unique<Impl>();
+  impl->topology = topology;
+  impl->options = options;
+  RETURN_IF_ERROR(BuildLayout(topology, options, &impl->layout));
+  return std::unique_ptr<DracoResultEncoder>(new DracoResultEncoder(std::move(impl)));
+}
+
+DracoResultEncoder::DracoResultEncoder(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+DracoResultEncoder::~DracoResultEncoder() = default;
+
+bool DracoResultEncoder::Matches(const TriMesh& mesh) const {
+  const TriMesh& t = impl_->topology;
+  return !impl_->used && mesh.num_vertices() == t.num_vertices() && mesh.faces == t.faces &&
+         mesh.uvs.rows() == t.uvs.rows() && mesh.uvs == t.uvs && mesh.uv_faces == t.uv_faces &&
+         mesh.face_labels == t.face_labels && mesh.label_names == t.label_names &&
+         mesh.normals.rows() == t.normals.rows() && mesh.normals == t.normals &&
+         mesh.vertex_attributes == t.vertex_attributes && mesh.metadata == t.metadata;
+}
+
+absl::StatusOr<std::string> DracoResultEncoder::Encode(const TriMesh& mesh) {
+  if (!Matches(mesh)) {
+    return Invalid(mesh.name, impl_->used ? "a DracoResultEncoder encodes once"
+                                          : "differs from the DracoResultEncoder's topology");
+  }
+  impl_->used = true;
+  WritePositions(mesh.positions, impl_->layout);
+  return Code(impl_->layout, impl_->options, mesh.name);
 }
 
 // -----------------------------------------------------------------------------------------------
@@ -378,6 +449,20 @@ bool ReadPoint(const draco::PointAttribute& att, uint32_t p, int n, T* out) {
     }
   }
   return att.ConvertValue<T>(avi, static_cast<int8_t>(n), out);
+}
+
+// The one-component int32 value of every point of `att`; kNoValue where the attribute has none
+// (or more than one component). Read once per point, then looked up per face corner: a mesh has
+// ~6 corners per point, and the lookups were a fifth of decoding a 100k-triangle mesh.
+constexpr int32_t kNoValue = std::numeric_limits<int32_t>::min();
+std::vector<int32_t> PointInts(const draco::PointAttribute& att, uint32_t num_points) {
+  std::vector<int32_t> values(num_points, kNoValue);
+  if (att.num_components() != 1) return values;
+  for (uint32_t p = 0; p < num_points; ++p) {
+    int32_t v;
+    if (ReadPoint(att, p, 1, &v)) values[p] = v;
+  }
+  return values;
 }
 
 // Splits a list of '\0'-terminated strings; false when the last one lacks its terminator.
@@ -545,8 +630,9 @@ absl::StatusOr<TriMesh> DecodeTryon(const draco::Mesh& dm, int vertex_id_att, Tr
   }
 
   // Per-vertex data, read at each vertex's first point.
+  // `out`: rows of nv, written in place (positions and normals straight into the mesh).
   auto read_vertices = [&](const draco::PointAttribute& att, const char* what, int n,
-                           Eigen::Ref<Eigen::MatrixXd> out) -> absl::Status {
+                           auto&& out) -> absl::Status {
     std::vector<double> value(n);
     for (int64_t v = 0; v < nv; ++v) {
       if (!ReadPoint(att, static_cast<uint32_t>(vertex_point[v]), n, value.data())) {
@@ -557,12 +643,11 @@ absl::StatusOr<TriMesh> DecodeTryon(const draco::Mesh& dm, int vertex_id_att, Tr
     return absl::OkStatus();
   };
   const draco::PointAttribute* pos = dm.GetNamedAttribute(draco::GeometryAttribute::POSITION);
-  Eigen::MatrixXd values(nv, 3);
-  RETURN_IF_ERROR(read_vertices(*pos, "POSITION", 3, values));
-  mesh.positions = values;
+  mesh.positions.resize(nv, 3);
+  RETURN_IF_ERROR(read_vertices(*pos, "POSITION", 3, mesh.positions));
   if (const auto* normal = dm.GetNamedAttribute(draco::GeometryAttribute::NORMAL)) {
-    RETURN_IF_ERROR(read_vertices(*normal, "NORMAL", 3, values));
-    mesh.normals = values;
+    mesh.normals.resize(nv, 3);
+    RETURN_IF_ERROR(read_vertices(*normal, "NORMAL", 3, mesh.normals));
   }
 
   // Find the other tryon attributes.
@@ -584,7 +669,7 @@ absl::StatusOr<TriMesh> DecodeTryon(const draco::Mesh& dm, int vertex_id_att, Tr
         unused.size() % 2 != 0) {
       return Invalid(name, "Draco file has TEX_COORD but no valid uv ids or ", kNumUvs);
     }
-    const draco::PointAttribute& rows = *dm.attribute(uv_row_att);
+    const std::vector<int32_t> point_uv = PointInts(*dm.attribute(uv_row_att), np);
     mesh.uvs.resize(num_uvs, 2);
     mesh.uv_faces.resize(nf, 3);
     std::vector<char> filled(num_uvs, 0);
@@ -592,8 +677,8 @@ absl::StatusOr<TriMesh> DecodeTryon(const draco::Mesh& dm, int vertex_id_att, Tr
       const draco::Mesh::Face& face = dm.face(draco::FaceIndex(f));
       for (int k = 0; k < 3; ++k) {
         const uint32_t p = face[k].value();
-        int32_t t;
-        if (rows.num_components() != 1 || !ReadPoint(rows, p, 1, &t) || t < 0 || t >= num_uvs) {
+        const int32_t t = point_uv[p];
+        if (t < 0 || t >= num_uvs) {  // kNoValue included
           return Invalid(name, "face ", f, " has no valid uv id in the Draco file (", num_uvs,
                          " uvs)");
         }
@@ -631,14 +716,14 @@ absl::StatusOr<TriMesh> DecodeTryon(const draco::Mesh& dm, int vertex_id_att, Tr
       return Invalid(name, "Draco file has face labels but no valid ", kLabelNames);
     }
     const int64_t num_labels = static_cast<int64_t>(mesh.label_names.size());
-    const draco::PointAttribute& labels = *dm.attribute(label_att);
+    const std::vector<int32_t> point_label = PointInts(*dm.attribute(label_att), np);
     mesh.face_labels.resize(nf);
     for (uint32_t f = 0; f < nf; ++f) {
       const draco::Mesh::Face& face = dm.face(draco::FaceIndex(f));
       int32_t label[3];
       for (int k = 0; k < 3; ++k) {
-        if (labels.num_components() != 1 || !ReadPoint(labels, face[k].value(), 1, &label[k]) ||
-            label[k] < 0 || label[k] >= num_labels) {
+        label[k] = point_label[face[k].value()];
+        if (label[k] < 0 || label[k] >= num_labels) {  // kNoValue included
           return Invalid(name, "face ", f, " has no valid label in the Draco file (", num_labels,
                          " labels)");
         }
