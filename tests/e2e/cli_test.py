@@ -451,7 +451,6 @@ class BenchTest(CliTestCase):
         self.assertEqual(report["status_codes"], {"OK": 10})
         self.assertEqual(report["concurrency"], 2)
 
-
     def test_bench_connect_first(self):
         proc = self.ok("bench", "-n", "2", "--connect-first", "--format", "json",
                        *self.server_args(), *self.transfer_args())
