@@ -3,7 +3,10 @@
 // vertices) onto
 //  - BM_FitJob/0: the same body 8% wider and deeper (shared topology: the direct vertex match);
 //  - BM_FitJob/1: the MakeHuman body (13.4k vertices; other topology and pose: Morse
-//    segmentation of both, the parameterised match and the body registration).
+//    segmentation of both, the parameterised match and the body registration);
+//  - BM_FitJob/2: the issue's size: MakeHuman's female suit midpoint-subdivided once (8.6k
+//    vertices), placed on the base body by its .mhclo, onto the female macro body (13.4k
+//    vertices, shared topology).
 // Goal (issue 4): <= 0.5 s for a 10k-vertex garment and 13-20k-vertex bodies; the paper's Table 1
 // gives 8.4-14.8 s. Counters: each stage's wall time in ms (of the last iteration).
 
@@ -15,6 +18,9 @@
 
 #include "bench/bench_data.h"
 #include "core/body/makehuman_template.h"
+#include "core/body/mhclo.h"
+#include "core/body/morph_target.h"
+#include "core/geometry/subdivision.h"
 #include "core/jobs/fit_job.h"
 #include "core/jobs/stage_runner.h"
 
@@ -24,7 +30,19 @@ using namespace tryon;  // NOLINT: a benchmark's brevity
 
 struct Inputs {
   std::shared_ptr<const mesh::TriMesh> smpl, tee, wider, makehuman;
+  std::shared_ptr<const mesh::TriMesh> base, suit, female;  // BM_FitJob/2
 };
+
+// The template's body mesh with its vertices from all of base.obj's (same order as `full`).
+std::shared_ptr<const mesh::TriMesh> BodyFrom(const body::BodyTemplate& mh,
+                                              const mesh::Positions& full, const char* name) {
+  auto out = std::make_shared<mesh::TriMesh>(mh.mesh);
+  out->name = name;
+  for (int v = 0; v < out->num_vertices(); ++v) {
+    out->positions.row(v) = full.row(mh.original_vertex_index[v]);
+  }
+  return out;
+}
 
 const Inputs* Load() {
   static const Inputs* inputs = []() -> const Inputs* {
@@ -42,7 +60,22 @@ const Inputs* Load() {
       wider->positions.col(axis) =
           (wider->positions.col(axis).array() - centre[axis]) * 1.08 + centre[axis];
     }
+    auto base = mesh::ReadObj(data + "/makehuman/base.obj");
+    auto morph = body::ReadMorphTarget(
+        data + "/makehuman/targets/macrodetails/caucasian-female-young.target");
+    auto suit = body::ReadMhcloGarment(
+        data + "/makehuman/clothes/female_casualsuit01/female_casualsuit01.mhclo");
+    if (!base.ok() || !morph.ok() || !suit.ok()) return nullptr;
+    const mesh::Positions base_mm = 100.0 * base->positions;  // decimetres -> mm
+    mesh::Positions female_mm = base_mm;
+    auto placed = body::RefitMhclo(suit->binding, base_mm);
+    if (!body::ApplyMorphTarget(*morph, 100.0, female_mm).ok() || !placed.ok()) return nullptr;
+    mesh::TriMesh suit_on_base = suit->mesh;
+    suit_on_base.positions = *placed;
     auto* out = new Inputs;
+    out->base = BodyFrom(*mh, base_mm, "makehuman_base");
+    out->female = BodyFrom(*mh, female_mm, "female");
+    out->suit = std::make_shared<const mesh::TriMesh>(geometry::SubdivideMidpoint(suit_on_base));
     out->smpl = std::make_shared<const mesh::TriMesh>(*std::move(smpl));
     out->tee = std::move(tee);
     out->wider = std::move(wider);
@@ -58,12 +91,15 @@ void BM_FitJob(benchmark::State& state) {
     state.SkipWithError("shared data missing");
     return;
   }
-  const auto target = state.range(0) == 0 ? in->wider : in->makehuman;
+  const jobs::FitJobInput input =
+      state.range(0) == 0   ? jobs::FitJobInput{in->smpl, in->tee, in->wider}
+      : state.range(0) == 1 ? jobs::FitJobInput{in->smpl, in->tee, in->makehuman}
+                            : jobs::FitJobInput{in->base, in->suit, in->female};
   jobs::RecordingObserver observer;
   for (auto _ : state) {
     observer.reports.clear();
     jobs::StageRunner runner(observer, jobs::NeverCancelled());
-    auto out = jobs::RunFitJob({in->smpl, in->tee, target}, {}, runner);
+    auto out = jobs::RunFitJob(input, {}, runner);
     if (!out.ok()) {
       state.SkipWithError(std::string(out.status().message()).c_str());
       return;
@@ -71,8 +107,10 @@ void BM_FitJob(benchmark::State& state) {
     benchmark::DoNotOptimize(out->garment.positions.data());
   }
   for (const jobs::StageReport& r : observer.reports) state.counters[r.name] = r.wall_ms;
+  state.counters["garment_vertices"] = input.garment->num_vertices();
+  state.counters["target_vertices"] = input.target_body->num_vertices();
 }
-BENCHMARK(BM_FitJob)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_FitJob)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
 }  // namespace
 
