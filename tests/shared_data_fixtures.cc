@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "core/body/bvh.h"
 #include "core/mesh/obj_io.h"
 #include "core/pattern/vertex_labels.h"
 #include "tests/test_data.h"
@@ -86,6 +87,27 @@ const FullBase* SharedFullBase() {
     return out;
   }();
   return base;
+}
+
+const mesh::Positions* SharedWalkPose() {
+  static const mesh::Positions* walk = []() -> const mesh::Positions* {
+    const body::BodyTemplate* mh = SharedMakeHumanTemplate();
+    const FullBase* base = SharedFullBase();
+    if (mh == nullptr || base == nullptr) return nullptr;
+    auto bvh = body::ReadBvh(DataPath("makehuman/poses/walk1.bvh"));
+    EXPECT_TRUE(bvh.ok()) << bvh.status();
+    if (!bvh.ok()) return nullptr;
+    auto pose = body::PoseFromBvhFrame(*bvh, bvh->num_frames() / 3, mh->skeleton);
+    EXPECT_TRUE(pose.ok()) << pose.status();
+    if (!pose.ok()) return nullptr;
+    auto transforms = body::ComputeBoneTransforms(mh->skeleton, pose->pose);
+    if (!transforms.ok()) return nullptr;
+    auto posed = body::SkinPositions(base->mm, base->weights, *transforms);
+    EXPECT_TRUE(posed.ok()) << posed.status();
+    if (!posed.ok()) return nullptr;
+    return new mesh::Positions(*std::move(posed));
+  }();
+  return walk;
 }
 
 mesh::TriMesh BodyFrom(const body::BodyTemplate& mh, const mesh::Positions& full,

@@ -7,7 +7,6 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "core/body/bvh.h"
 #include "core/body/mhclo.h"
 #include "core/body/morph_target.h"
 #include "core/fitting/garment_binding.h"
@@ -240,14 +239,8 @@ TEST_F(MakeHumanTransferTest, MeasureTargets) {
 // valid max 35 mm (the tights layer and the skin bend differently at hip and armpit), 58 mm at a
 // border vertex.
 TEST_F(MakeHumanTransferTest, WalkPoseByLinearBlendSkinning) {
-  auto bvh = body::ReadBvh(testing::DataPath("makehuman/poses/walk1.bvh"));
-  ASSERT_TRUE(bvh.ok()) << bvh.status();
-  auto pose = body::PoseFromBvhFrame(*bvh, bvh->num_frames() / 3, mh_->skeleton);
-  ASSERT_TRUE(pose.ok()) << pose.status();
-  auto transforms = body::ComputeBoneTransforms(mh_->skeleton, pose->pose);
-  ASSERT_TRUE(transforms.ok());
-  auto posed = body::SkinPositions(base_->mm, base_->weights, *transforms);
-  ASSERT_TRUE(posed.ok()) << posed.status();
+  const mesh::Positions* posed = testing::SharedWalkPose();
+  ASSERT_NE(posed, nullptr);
   Check("female_casualsuit01", *posed, "walk1", 3.0, 40.0, 70.0);
 }
 

@@ -9,10 +9,8 @@
 
 #include <gtest/gtest.h>
 
-#include "core/body/bvh.h"
 #include "core/body/mhclo.h"
 #include "core/body/morph_target.h"
-#include "core/body/skinning.h"
 #include "core/geometry/primitives.h"
 #include "core/mesh/obj_io.h"
 #include "tests/shared_data_fixtures.h"
@@ -181,14 +179,8 @@ TEST(FitJobTest, MakeHumanSuitAgainstTheMhcloRefit) {
     EXPECT_TRUE(body::ApplyMorphTarget(*target, 100.0, out).ok());  // dm offsets -> mm
     return out;
   };
-  auto bvh = body::ReadBvh(testing::DataPath("makehuman/poses/walk1.bvh"));
-  ASSERT_TRUE(bvh.ok()) << bvh.status();
-  auto pose = body::PoseFromBvhFrame(*bvh, bvh->num_frames() / 3, mh->skeleton);
-  ASSERT_TRUE(pose.ok()) << pose.status();
-  auto transforms = body::ComputeBoneTransforms(mh->skeleton, pose->pose);
-  ASSERT_TRUE(transforms.ok());
-  auto walk = body::SkinPositions(base->mm, base->weights, *transforms);
-  ASSERT_TRUE(walk.ok()) << walk.status();
+  const mesh::Positions* walk = testing::SharedWalkPose();
+  ASSERT_NE(walk, nullptr);
   // Bounds. The .mhclo refit is another model: it scales the suit's offsets with the body's
   // extents (the suit grows and shrinks with the body), while the fit keeps the suit's size and
   // the relaxation returns it to its rest lengths and, through its shape term, to its rest
