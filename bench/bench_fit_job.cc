@@ -7,6 +7,8 @@
 //  - BM_FitJob/2: the issue's size: MakeHuman's female suit midpoint-subdivided once (8.6k
 //    vertices), placed on the base body by its .mhclo, onto the female macro body (13.4k
 //    vertices, shared topology).
+// A second argument of 1 passes a relaxation cache (the server's): every iteration after the
+// first takes the garment's prepared relaxation from it, as a shop's next body would.
 // Goal (issue 4): <= 0.5 s for a 10k-vertex garment and 13-20k-vertex bodies; the paper's Table 1
 // gives 8.4-14.8 s. Counters: each stage's wall time in ms (of the last iteration).
 
@@ -96,10 +98,13 @@ void BM_FitJob(benchmark::State& state) {
       : state.range(0) == 1 ? jobs::FitJobInput{in->smpl, in->tee, in->makehuman}
                             : jobs::FitJobInput{in->base, in->suit, in->female};
   jobs::RecordingObserver observer;
+  jobs::RelaxationCache cache(256 << 20);
+  jobs::FitCaches caches;
+  if (state.range(1) == 1) caches.relaxations = &cache;
   for (auto _ : state) {
     observer.reports.clear();
     jobs::StageRunner runner(observer, jobs::NeverCancelled());
-    auto out = jobs::RunFitJob(input, {}, runner);
+    auto out = jobs::RunFitJob(input, {}, runner, caches);
     if (!out.ok()) {
       state.SkipWithError(std::string(out.status().message()).c_str());
       return;
@@ -107,10 +112,17 @@ void BM_FitJob(benchmark::State& state) {
     benchmark::DoNotOptimize(out->garment.positions.data());
   }
   for (const jobs::StageReport& r : observer.reports) state.counters[r.name] = r.wall_ms;
+  state.counters["relaxation_cache_hits"] = static_cast<double>(cache.stats().hits);
   state.counters["garment_vertices"] = input.garment->num_vertices();
   state.counters["target_vertices"] = input.target_body->num_vertices();
 }
-BENCHMARK(BM_FitJob)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_FitJob)
+    ->Args({0, 0})
+    ->Args({1, 0})
+    ->Args({2, 0})
+    ->Args({2, 1})
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(2.0);
 
 }  // namespace
 

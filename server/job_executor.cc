@@ -473,7 +473,7 @@ grpc::Status JobExecutor::RunFit(Job& job, jobs::StageRunner& runner, v1::JobRes
     options.relaxation_steps = request.options().relaxation_steps();
   }
   if (request.options().clearance_mm() > 0) options.clearance_mm = request.options().clearance_mm();
-  auto output = jobs::RunFitJob(input, options, runner);
+  auto output = jobs::RunFitJob(input, options, runner, {.relaxations = &relaxation_cache_});
   if (!output.ok()) return ToGrpcStatus(output.status());
   if (absl::Status s = EncodeResults({output->garment}, job, runner, result); !s.ok()) {
     return ToGrpcStatus(s);

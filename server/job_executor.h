@@ -6,6 +6,7 @@
 #include <memory>
 #include <vector>
 
+#include "core/jobs/fit_job.h"
 #include "core/jobs/transfer_job.h"
 #include "core/mesh/draco_codec.h"
 #include "core/mesh/tri_mesh.h"
@@ -22,12 +23,14 @@ class JobExecutor {
  public:
   JobExecutor(mesh::MeshLimits limits, Metrics& metrics, DecodedMeshCache& decoded_cache,
               jobs::PreparedTargetCache& solver_cache,
-              jobs::CorrespondenceCache& correspondence_cache, BodyModels& body_models)
+              jobs::CorrespondenceCache& correspondence_cache,
+              jobs::RelaxationCache& relaxation_cache, BodyModels& body_models)
       : limits_(limits),
         metrics_(metrics),
         decoded_cache_(decoded_cache),
         solver_cache_(solver_cache),
         correspondence_cache_(correspondence_cache),
+        relaxation_cache_(relaxation_cache),
         body_models_(body_models) {}
 
   // Runs the job to its end: the job is finished (succeeded, failed or cancelled) on return.
@@ -48,6 +51,7 @@ class JobExecutor {
   DecodedMeshCache& decoded_cache_;
   jobs::PreparedTargetCache& solver_cache_;
   jobs::CorrespondenceCache& correspondence_cache_;
+  jobs::RelaxationCache& relaxation_cache_;
   BodyModels& body_models_;
 };
 

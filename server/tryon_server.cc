@@ -28,13 +28,16 @@ TryonServer::TryonServer(ServerConfig config)
       decoded_cache_(static_cast<size_t>(config_.asset_cache_mb) << 18),
       solver_cache_(static_cast<size_t>(config_.solver_cache_mb) << 20),
       correspondence_cache_(static_cast<size_t>(config_.solver_cache_mb) << 20),
+      // A garment's prepared relaxation is ~15 MB at 11k vertices: an eighth of the solver
+      // budget keeps a shop's catalogue.
+      relaxation_cache_(static_cast<size_t>(config_.solver_cache_mb) << 17),
       registry_(static_cast<size_t>(std::max(0, config_.job_retention)),
                 std::chrono::seconds(config_.job_retention_seconds)) {
   mesh::MeshLimits limits;
   limits.max_vertices = config_.max_vertices;
   limits.max_faces = 2 * config_.max_vertices;
   executor_ = std::make_unique<JobExecutor>(limits, metrics_, decoded_cache_, solver_cache_,
-                                            correspondence_cache_, body_models_);
+                                            correspondence_cache_, relaxation_cache_, body_models_);
   pool_ = std::make_unique<WorkerPool>(
       ResolveWorkers(config_.workers), config_.queue_size,
       [this](const std::shared_ptr<Job>& job) { executor_->Execute(job); });
@@ -49,7 +52,8 @@ TryonServer::TryonServer(ServerConfig config)
       {{"assets", [this] { return assets_.stats(); }},
        {"decoded_meshes", [this] { return decoded_cache_.stats(); }},
        {"solvers", [this] { return solver_cache_.stats(); }},
-       {"correspondences", [this] { return correspondence_cache_.stats(); }}},
+       {"correspondences", [this] { return correspondence_cache_.stats(); }},
+       {"relaxations", [this] { return relaxation_cache_.stats(); }}},
   });
 }
 

@@ -45,6 +45,7 @@ class TryonServer {
   DecodedMeshCache decoded_cache_;
   jobs::PreparedTargetCache solver_cache_;
   jobs::CorrespondenceCache correspondence_cache_;
+  jobs::RelaxationCache relaxation_cache_;  // prepared cloth relaxations of fitted garments
   InMemoryJobRegistry registry_;
   BodyModels body_models_;  // loaded in Start
   std::unique_ptr<JobExecutor> executor_;

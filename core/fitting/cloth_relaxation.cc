@@ -91,6 +91,23 @@ struct ClothRelaxation::Factor {
 
 ClothRelaxation::~ClothRelaxation() = default;
 
+size_t ClothRelaxation::MemoryBytes() const {
+  const size_t ints = spring_a_.size() + spring_b_.size() + incident_offsets_.size() +
+                      incident_spring_.size() + ring_offsets_.size() + ring_.size();
+  const size_t doubles = rest_length_.size() + weight_.size() + incident_sign_.size() +
+                         static_cast<size_t>(rest_positions_.size());
+  size_t bytes = ints * sizeof(int) + doubles * sizeof(double) + faces_.size() * sizeof(int);
+  if (factor_ != nullptr) {
+    // The matrix and the factor's L: a value and a row index per nonzero.
+    const size_t nonzeros =
+        static_cast<size_t>(factor_->matrix.nonZeros()) +
+        static_cast<size_t>(factor_->llt.matrixL().nestedExpression().nonZeros());
+    bytes +=
+        nonzeros * (sizeof(double) + sizeof(int)) + factor_->diagonal_index.size() * sizeof(int);
+  }
+  return bytes;
+}
+
 absl::StatusOr<std::unique_ptr<ClothRelaxation>> ClothRelaxation::Prepare(
     const mesh::TriMesh& rest, const ClothRelaxationOptions& options) {
   const int n = rest.num_vertices();

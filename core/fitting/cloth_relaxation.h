@@ -28,6 +28,7 @@
 // projects every vertex that may lie within the clearance, so the result is never left inside by
 // the plane approximation.
 
+#include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -111,6 +112,8 @@ class ClothRelaxation {
 
   int num_vertices() const { return num_vertices_; }
   int num_springs() const { return static_cast<int>(rest_length_.size()); }
+  // Heap bytes held (springs, rings, the matrix and its factor): a cache entry's size.
+  size_t MemoryBytes() const;
 
   ~ClothRelaxation();
 

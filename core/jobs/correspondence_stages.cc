@@ -12,6 +12,7 @@
 #include "core/correspondence/triangle_correspondence.h"
 #include "core/geometry/mesh_normals.h"
 #include "core/geometry/point_index.h"
+#include "core/jobs/content_key.h"
 #include "core/pattern/pattern.h"
 #include "core/pattern/pattern_correspondence.h"
 #include "core/status_macros.h"
@@ -20,54 +21,7 @@
 namespace tryon::jobs {
 namespace {
 
-// Two independent 64-bit hashes over the same byte stream: the standard library's, and a
-// multiply-rotate hash over 8-byte words, so a collision needs both to collide.
-class KeyBuilder {
- public:
-  void Bytes(const void* data, size_t size) {
-    const std::string_view bytes(static_cast<const char*>(data), size);
-    key_[0] = (key_[0] ^ std::hash<std::string_view>{}(bytes)) * 0x100000001B3ull + size;
-    uint64_t h = key_[1] ^ (size * 0x9E3779B97F4A7C15ull);
-    size_t i = 0;
-    for (; i + 8 <= size; i += 8) {
-      uint64_t word;
-      std::memcpy(&word, bytes.data() + i, 8);
-      h = (h ^ (word * 0xC2B2AE3D27D4EB4Full)) * 0x9E3779B97F4A7C15ull;
-      h = (h << 31) | (h >> 33);
-    }
-    for (; i < size; ++i) h = (h ^ static_cast<unsigned char>(bytes[i])) * 0x100000001B3ull;
-    key_[1] = h;
-  }
-  void Number(double v) { Bytes(&v, sizeof(v)); }
-  void Text(const std::string& s) {
-    Number(static_cast<double>(s.size()));
-    Bytes(s.data(), s.size());
-  }
-  template <typename M>
-  void Matrix(const M& m) {
-    Number(static_cast<double>(m.rows()));
-    Number(static_cast<double>(m.cols()));
-    Bytes(m.data(), sizeof(typename M::Scalar) * m.size());
-  }
-  void Mesh(const mesh::TriMesh* m) {
-    if (m == nullptr) {
-      Number(-1);
-      return;
-    }
-    Matrix(m->positions);
-    Matrix(m->faces);
-    Matrix(m->uvs);
-    Matrix(m->uv_faces);
-    Bytes(m->face_labels.data(), sizeof(int32_t) * m->face_labels.size());
-    for (const std::string& name : m->label_names) Text(name);
-  }
-  CorrespondenceKey key() const { return key_; }
-
- private:
-  CorrespondenceKey key_{0x243F6A8885A308D3ull, 0x13198A2E03707344ull};
-};
-
-void AddMerges(KeyBuilder& key, const std::vector<pattern::PanelMerge>& merges) {
+void AddMerges(ContentKeyBuilder& key, const std::vector<pattern::PanelMerge>& merges) {
   key.Number(static_cast<double>(merges.size()));
   for (const pattern::PanelMerge& m : merges) {
     for (const std::string& member : m.members) key.Text(member);
@@ -75,7 +29,7 @@ void AddMerges(KeyBuilder& key, const std::vector<pattern::PanelMerge>& merges) 
   }
 }
 
-void AddSplits(KeyBuilder& key, const std::vector<pattern::PanelSplit>& splits) {
+void AddSplits(ContentKeyBuilder& key, const std::vector<pattern::PanelSplit>& splits) {
   key.Number(static_cast<double>(splits.size()));
   for (const pattern::PanelSplit& s : splits) {
     key.Text(s.label);
@@ -194,7 +148,7 @@ double PatternUvTolerance(const pattern::Pattern& pattern, double requested) {
 
 CorrespondenceKey MakeCorrespondenceKey(const CorrespondenceInputs& inputs,
                                         const CorrespondenceOptions& options) {
-  KeyBuilder key;
+  ContentKeyBuilder key;
   key.Mesh(inputs.source_reference);
   key.Mesh(inputs.target);
   key.Number(inputs.use_pattern ? 1 : 0);

@@ -20,6 +20,7 @@
 #include "core/correspondence/correspondence_transfer.h"
 #include "core/correspondence/marker.h"
 #include "core/correspondence/nonrigid_icp.h"
+#include "core/jobs/content_key.h"
 #include "core/jobs/stage_runner.h"
 #include "core/mesh/tri_mesh.h"
 #include "core/pattern/panel_pairing.h"
@@ -50,13 +51,10 @@ struct PreparedCorrespondence {
   std::vector<std::pair<std::string, double>> quality;
 };
 
-// 128 bits of content hash: the cache cannot afford to keep the inputs to compare them.
-using CorrespondenceKey = std::array<uint64_t, 2>;
-struct CorrespondenceKeyHash {
-  size_t operator()(const CorrespondenceKey& k) const { return k[0] ^ (k[1] * 31); }
-};
+// 128 bits of content hash (ContentKey): the cache cannot afford to keep the inputs.
+using CorrespondenceKey = ContentKey;
 using CorrespondenceCache =
-    util::LruCache<CorrespondenceKey, PreparedCorrespondence, CorrespondenceKeyHash>;
+    util::LruCache<CorrespondenceKey, PreparedCorrespondence, ContentKeyHash>;
 
 // The UV tolerance for mapping a separately sent pattern onto its garment: `requested` when
 // > 0, else 1% of the pattern's bounding-box diagonal (pattern units).

@@ -53,7 +53,7 @@ int OpenEdges(const mesh::TriMesh& body) {
 }  // namespace
 
 absl::StatusOr<FitJobOutput> RunFitJob(const FitJobInput& input, const FitJobOptions& options,
-                                       StageRunner& runner) {
+                                       StageRunner& runner, const FitCaches& caches) {
   if (input.reference_body == nullptr || input.garment == nullptr || input.target_body == nullptr) {
     return absl::InvalidArgumentError("fit needs a reference_body, a garment and a target_body");
   }
@@ -178,9 +178,27 @@ absl::StatusOr<FitJobOutput> RunFitJob(const FitJobInput& input, const FitJobOpt
       fitting::ClothRelaxationOptions relax;
       if (options.relaxation_steps > 0) relax.iterations = options.relaxation_steps;
       relax.clearance = options.clearance_mm;
-      ASSIGN_OR_RETURN(
-          fitting::ClothRelaxationResult result,
-          fitting::RelaxCloth(garment, positions, target_index.get(), relax, runner.cancel()));
+      // What Prepare depends on: the rest garment and the stiffnesses.
+      ContentKeyBuilder key;
+      key.Matrix(garment.positions);
+      key.Matrix(garment.faces);
+      for (double v : {relax.stretch_stiffness, relax.bending_stiffness, relax.shape_stiffness,
+                       relax.inertia, static_cast<double>(relax.bending_rest)}) {
+        key.Number(v);
+      }
+      std::shared_ptr<const fitting::ClothRelaxation> prepared;
+      if (caches.relaxations != nullptr) prepared = caches.relaxations->Get(key.key());
+      stats.Set("cache_hit", prepared != nullptr ? 1 : 0);
+      if (prepared == nullptr) {
+        ASSIGN_OR_RETURN(std::unique_ptr<fitting::ClothRelaxation> fresh,
+                         fitting::ClothRelaxation::Prepare(garment, relax));
+        prepared = std::move(fresh);
+        if (caches.relaxations != nullptr) {
+          caches.relaxations->Put(key.key(), prepared, prepared->MemoryBytes());
+        }
+      }
+      ASSIGN_OR_RETURN(fitting::ClothRelaxationResult result,
+                       prepared->Relax(positions, target_index.get(), relax, runner.cancel()));
       positions = std::move(result.positions);
       stats.Set("iterations", result.iterations);
       stats.Set("contacts", result.contacts);

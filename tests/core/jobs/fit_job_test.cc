@@ -154,6 +154,39 @@ TEST(FitJobTest, TeeFromTheSmplBodyOntoTheMakeHumanBodyAndBack) {
   EXPECT_LE(deviation, 0.05 * height);
 }
 
+// One garment onto several bodies (a shop's catalogue): the second job takes the garment's
+// prepared relaxation (springs and factored matrix) from the cache and gives the same result.
+TEST(FitJobTest, TheSecondFitOfAGarmentReusesItsPreparedRelaxation) {
+  TRYON_REQUIRE_DATA(kSmplBody);
+  TRYON_REQUIRE_DATA(testing::kTeesDir);
+  const TeeOnSmpl on = LoadTeeOnSmpl();
+  const auto wider = WiderBody(*on.body);
+  RelaxationCache cache(64 << 20);
+  auto relax_stat = [](const RecordingObserver& observer, const std::string& key) {
+    for (const StageReport& r : observer.reports) {
+      if (r.name != "relax") continue;
+      for (const auto& [k, v] : r.stats)
+        if (k == key) return v;
+    }
+    ADD_FAILURE() << "no relax stat " << key;
+    return -1.0;
+  };
+  FitJobOutput out[2];
+  for (int run = 0; run < 2; ++run) {
+    RecordingObserver observer;
+    StageRunner runner(observer, NeverCancelled());
+    auto fitted = RunFitJob({on.body, on.tee, wider}, {}, runner, {.relaxations = &cache});
+    ASSERT_TRUE(fitted.ok()) << fitted.status();
+    out[run] = *std::move(fitted);
+    EXPECT_EQ(relax_stat(observer, "cache_hit"), run);
+  }
+  EXPECT_EQ(cache.stats().entries, 1u);
+  EXPECT_EQ(out[0].garment.positions, out[1].garment.positions);
+  std::printf("prepared relaxation of %d vertices: %.1f MB\n", on.tee->num_vertices(),
+              cache.stats().bytes / 1e6);
+  EXPECT_GT(cache.stats().bytes, 1u << 20);  // springs, rings, matrix and factor of 11.4k vertices
+}
+
 // MakeHuman's female suit, placed on the base body by its .mhclo, fitted by the whole job onto
 // bodies made from the base (shared topology): compared with the .mhclo refit on each target.
 TEST(FitJobTest, MakeHumanSuitAgainstTheMhcloRefit) {
