@@ -3,6 +3,7 @@
 #include <iostream>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -48,6 +49,32 @@ TEST(ClothRelaxationTest, ShapeTermAlsoReturnsToRest) {
   auto relaxed = RelaxCloth(rest, rest.positions * 1.2, nullptr, options);
   ASSERT_TRUE(relaxed.ok()) << relaxed.status();
   EXPECT_LT(WorstStretch(rest, relaxed->positions), 2e-3);
+}
+
+// One prepared relaxation shared by two jobs at once (the server's relaxation cache): Relax only
+// reads it, so concurrent calls give what one call alone gives (and TSan sees no race).
+TEST(ClothRelaxationTest, OnePreparedRelaxationServesConcurrentCalls) {
+  const mesh::TriMesh rest = geometry::MakeTube(24, 12, 50.0, 300.0);
+  const mesh::TriMesh sphere = geometry::MakeSubdividedIcosphere(3, 45.0);
+  const geometry::TriangleIndex body(sphere.positions, sphere.faces);
+  auto prepared = ClothRelaxation::Prepare(rest);
+  ASSERT_TRUE(prepared.ok()) << prepared.status();
+  const mesh::Positions starts[2] = {rest.positions * 0.9, rest.positions * 1.15};
+  mesh::Positions alone[2], together[2];
+  for (int i = 0; i < 2; ++i) {
+    auto r = (*prepared)->Relax(starts[i], &body);
+    ASSERT_TRUE(r.ok()) << r.status();
+    alone[i] = r->positions;
+  }
+  std::thread threads[2];
+  for (int i = 0; i < 2; ++i) {
+    threads[i] = std::thread([&, i] {
+      auto r = (*prepared)->Relax(starts[i], &body);
+      if (r.ok()) together[i] = r->positions;
+    });
+  }
+  for (std::thread& t : threads) t.join();
+  for (int i = 0; i < 2; ++i) EXPECT_EQ(together[i], alone[i]) << "call " << i;
 }
 
 TEST(ClothRelaxationTest, GarmentAtRestStaysAtRest) {
