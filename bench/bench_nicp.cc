@@ -20,6 +20,7 @@
 
 #include <benchmark/benchmark.h>
 
+#include "bench/bench_data.h"
 #include "core/correspondence/correspondence_transfer.h"
 #include "core/correspondence/nonrigid_icp.h"
 #include "core/correspondence/triangle_correspondence.h"
@@ -44,21 +45,6 @@ TriMesh Torus(int triangles, double ratio) {
 
 Eigen::RowVector3d Warp(const Eigen::RowVector3d& p) {
   return {1.15 * p.x() + 0.1 * p.y(), p.y() + 15.0 * std::sin(p.x() / 80.0), 0.9 * p.z()};
-}
-
-// The pose: bend round a circle of radius 900 about Z and twist about X (as bench_transfer).
-Positions Pose(const Positions& p) {
-  Positions out(p.rows(), 3);
-  const double radius = 900.0;
-  for (Eigen::Index v = 0; v < p.rows(); ++v) {
-    const double x = p(v, 0), y = p(v, 1), z = p(v, 2);
-    const double twist = 0.002 * x;
-    const double yt = y * std::cos(twist) - z * std::sin(twist);
-    const double zt = y * std::sin(twist) + z * std::cos(twist);
-    const double angle = x / radius;
-    out.row(v) << (radius + yt) * std::sin(angle), (radius + yt) * std::cos(angle) - radius, zt;
-  }
-  return out;
 }
 
 struct Fixture {
@@ -87,7 +73,7 @@ const Fixture& GetFixture(int source_triangles, int target_triangles, int marker
       const Eigen::Vector3d q = Warp(slot->source.positions.row(v)).transpose();
       slot->markers.push_back({v, index.Nearest(q)});
     }
-    slot->posed = Pose(slot->source.positions);
+    slot->posed = tryon::bench::BendAndTwist(slot->source.positions);
   }
   return *slot;
 }

@@ -13,6 +13,7 @@
 
 #include <benchmark/benchmark.h>
 
+#include "bench/bench_data.h"
 #include "core/geometry/primitives.h"
 #include "core/mesh/obj_io.h"
 #include "core/transfer/deformation_transfer.h"
@@ -25,22 +26,6 @@ using tryon::transfer::DeformationGradients;
 using tryon::transfer::DeformationTransfer;
 using tryon::transfer::DeformationTransferOptions;
 
-// Bends the torus (radius ~400) round a circle of radius 900 about the Z axis and twists it
-// about X: smooth, large, and different for every triangle.
-Positions Bend(const Positions& p) {
-  Positions out(p.rows(), 3);
-  const double radius = 900.0;
-  for (Eigen::Index v = 0; v < p.rows(); ++v) {
-    const double x = p(v, 0), y = p(v, 1), z = p(v, 2);
-    const double twist = 0.002 * x;
-    const double yt = y * std::cos(twist) - z * std::sin(twist);
-    const double zt = y * std::sin(twist) + z * std::cos(twist);
-    const double angle = x / radius;
-    out.row(v) << (radius + yt) * std::sin(angle), (radius + yt) * std::cos(angle) - radius, zt;
-  }
-  return out;
-}
-
 struct Fixture {
   TriMesh mesh;
   Positions deformed;
@@ -52,7 +37,7 @@ const Fixture& GetFixture(int triangles) {
   if (!slot) {
     slot = std::make_unique<Fixture>();
     slot->mesh = tryon::geometry::MakeMeshWithTriangles(triangles);
-    slot->deformed = Bend(slot->mesh.positions);
+    slot->deformed = tryon::bench::BendAndTwist(slot->mesh.positions);
   }
   return *slot;
 }
