@@ -15,7 +15,8 @@
 namespace tryon::correspondence {
 namespace {
 
-using testing::Bend;
+using testing::BentTubes;
+using testing::MakeBentTubes;
 using testing::MakeCube;
 using testing::NearestVertex;
 
@@ -132,17 +133,10 @@ TEST(CorrespondenceTransferTest, CubeDeformationReachesStretchedBox) {
 // common-space image of the thick tube by (A - I) times the offset between the two tubes'
 // centroids, which differ by the bend (r^2 / 2R): measured 0.053 on a length of 10.
 TEST(CorrespondenceTransferTest, TubeSimilarityReachesThickerTube) {
-  mesh::TriMesh source = geometry::MakeTube(16, 24, 1.0, 10.0);
-  source.name = "thin tube";
-  source.positions = Bend(source.positions, 8.0);
-  mesh::TriMesh target = geometry::MakeTube(24, 30, 1.4, 10.0);
-  target.name = "thick tube";
-  target.positions = Bend(target.positions, 8.0);
-  std::vector<Marker> markers;
-  for (int quarter = 0; quarter < 4; ++quarter) {
-    markers.push_back({quarter * 4, quarter * 6});
-    markers.push_back({24 * 16 + quarter * 4, 30 * 24 + quarter * 6});
-  }
+  const BentTubes tubes = MakeBentTubes();
+  const mesh::TriMesh& source = tubes.thin;
+  const mesh::TriMesh& target = tubes.thick;
+  const std::vector<Marker>& markers = tubes.end_rings;
   absl::StatusOr<NonRigidIcpResult> icp = NonRigidIcp(source, target, markers);
   ASSERT_TRUE(icp.ok()) << icp.status();
   mesh::TriMesh deformed = source;

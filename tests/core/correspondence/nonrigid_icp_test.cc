@@ -14,7 +14,8 @@
 namespace tryon::correspondence {
 namespace {
 
-using testing::Bend;
+using testing::BentTubes;
+using testing::MakeBentTubes;
 using testing::MakeCube;
 using testing::NearestVertex;
 
@@ -89,10 +90,9 @@ TEST(NonRigidIcpTest, CubeLandsOnStretchedBox) {
 
 // The conjugate-gradient steps reach the same result as one factorisation per step.
 TEST(NonRigidIcpTest, IterativeStepsMatchDirectSolves) {
-  mesh::TriMesh source = geometry::MakeTube(16, 24, 1.0, 10.0);
-  source.positions = Bend(source.positions, 8.0);
-  mesh::TriMesh target = geometry::MakeTube(24, 30, 1.4, 10.0);
-  target.positions = Bend(target.positions, 8.0);
+  const BentTubes tubes = MakeBentTubes();
+  const mesh::TriMesh& source = tubes.thin;
+  const mesh::TriMesh& target = tubes.thick;
   const std::vector<Marker> markers = {{0, 0}, {8, 12}, {24 * 16 + 4, 30 * 24 + 6}};
   for (FourthVertices mode : {FourthVertices::kUnknowns, FourthVertices::kFromPositions}) {
     NonRigidIcpOptions options;
@@ -147,17 +147,10 @@ TEST(NonRigidIcpTest, MarkersOnlySolveFactorsOrIteratesByPredictedCost) {
 
 // A bent thin tube onto a bent thicker tube of another resolution, markers at both end rings.
 TEST(NonRigidIcpTest, BentTubeLandsOnThickerTube) {
-  mesh::TriMesh source = geometry::MakeTube(16, 24, 1.0, 10.0);
-  source.name = "thin tube";
-  source.positions = Bend(source.positions, 8.0);
-  mesh::TriMesh target = geometry::MakeTube(24, 30, 1.4, 10.0);
-  target.name = "thick tube";
-  target.positions = Bend(target.positions, 8.0);
-  std::vector<Marker> markers;
-  for (int quarter = 0; quarter < 4; ++quarter) {
-    markers.push_back({quarter * 4, quarter * 6});                      // ring y = 0
-    markers.push_back({24 * 16 + quarter * 4, 30 * 24 + quarter * 6});  // ring y = 10
-  }
+  const BentTubes tubes = MakeBentTubes();
+  const mesh::TriMesh& source = tubes.thin;
+  const mesh::TriMesh& target = tubes.thick;
+  const std::vector<Marker>& markers = tubes.end_rings;
   for (FourthVertices mode : {FourthVertices::kUnknowns, FourthVertices::kFromPositions}) {
     SCOPED_TRACE(static_cast<int>(mode));
     NonRigidIcpOptions options;

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <map>
 
+#include "core/correspondence/marker.h"
+#include "core/geometry/primitives.h"
 #include "core/mesh/tri_mesh.h"
 
 namespace tryon::correspondence::testing {
@@ -81,6 +83,28 @@ inline mesh::Positions Bend(const mesh::Positions& p, double r) {
   for (Eigen::Index v = 0; v < p.rows(); ++v) {
     const double theta = p(v, 1) / r;
     out.row(v) << r - (r - p(v, 0)) * std::cos(theta), (r - p(v, 0)) * std::sin(theta), p(v, 2);
+  }
+  return out;
+}
+
+// A thin tube (radius 1, 16 x 24) and a thicker one of another resolution (radius 1.4, 24 x 30),
+// both of length 10 bent round a circle of radius 8: two meshes of one shape family and other
+// topologies. `end_rings` pairs four vertices of each end ring (quarter turns apart).
+struct BentTubes {
+  mesh::TriMesh thin, thick;
+  std::vector<Marker> end_rings;
+};
+inline BentTubes MakeBentTubes() {
+  BentTubes out;
+  out.thin = geometry::MakeTube(16, 24, 1.0, 10.0);
+  out.thin.name = "thin tube";
+  out.thin.positions = Bend(out.thin.positions, 8.0);
+  out.thick = geometry::MakeTube(24, 30, 1.4, 10.0);
+  out.thick.name = "thick tube";
+  out.thick.positions = Bend(out.thick.positions, 8.0);
+  for (int quarter = 0; quarter < 4; ++quarter) {
+    out.end_rings.push_back({quarter * 4, quarter * 6});                      // ring y = 0
+    out.end_rings.push_back({24 * 16 + quarter * 4, 30 * 24 + quarter * 6});  // ring y = 10
   }
   return out;
 }
