@@ -38,12 +38,7 @@ struct Inputs {
 // The template's body mesh with its vertices from all of base.obj's (same order as `full`).
 std::shared_ptr<const mesh::TriMesh> BodyFrom(const body::BodyTemplate& mh,
                                               const mesh::Positions& full, const char* name) {
-  auto out = std::make_shared<mesh::TriMesh>(mh.mesh);
-  out->name = name;
-  for (int v = 0; v < out->num_vertices(); ++v) {
-    out->positions.row(v) = full.row(mh.original_vertex_index[v]);
-  }
-  return out;
+  return std::make_shared<const mesh::TriMesh>(body::TemplateAtSourcePositions(mh, full, name));
 }
 
 const Inputs* Load() {

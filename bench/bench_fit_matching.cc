@@ -92,11 +92,7 @@ const Fixture& GetFixture() {
     mesh::Positions target_mm = base_mm;
     if (!body::ApplyMorphTarget(*morph, 100.0, target_mm).ok()) return f;
     f->reference = f->mh.mesh;
-    f->target = f->mh.mesh;
-    f->target.name = "female";
-    for (int v = 0; v < f->target.num_vertices(); ++v) {
-      f->target.positions.row(v) = target_mm.row(f->mh.original_vertex_index[v]);
-    }
+    f->target = body::TemplateAtSourcePositions(f->mh, target_mm, "female");
     mesh::TriMesh suits[2];
     int i = 0;
     for (const char* suit : {"female_casualsuit01", "male_casualsuit02"}) {

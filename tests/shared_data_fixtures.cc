@@ -110,14 +110,4 @@ const mesh::Positions* SharedWalkPose() {
   return walk;
 }
 
-mesh::TriMesh BodyFrom(const body::BodyTemplate& mh, const mesh::Positions& full,
-                       std::string name) {
-  mesh::TriMesh out = mh.mesh;
-  out.name = std::move(name);
-  for (int v = 0; v < out.num_vertices(); ++v) {
-    out.positions.row(v) = full.row(mh.original_vertex_index[v]);
-  }
-  return out;
-}
-
 }  // namespace tryon::testing

@@ -31,10 +31,6 @@ struct FullBase {
 };
 const FullBase* SharedFullBase();
 
-// The template's body mesh with its vertices taken from `full` (base.obj order, e.g. a morphed
-// or posed FullBase::mm).
-mesh::TriMesh BodyFrom(const body::BodyTemplate& mh, const mesh::Positions& full, std::string name);
-
 // FullBase::mm posed by linear blend skinning at the frame a third into makehuman/poses/walk1.bvh
 // (nullptr when the data is missing; a load error fails the calling test).
 const mesh::Positions* SharedWalkPose();

@@ -334,4 +334,14 @@ absl::StatusOr<BodyTemplate> LoadMakeHumanTemplate(const std::string& makehuman_
   return result;
 }
 
+mesh::TriMesh TemplateAtSourcePositions(const BodyTemplate& body, const mesh::Positions& source,
+                                        std::string name) {
+  mesh::TriMesh out = body.mesh;
+  out.name = std::move(name);
+  for (int v = 0; v < out.num_vertices(); ++v) {
+    out.positions.row(v) = source.row(body.original_vertex_index[v]);
+  }
+  return out;
+}
+
 }  // namespace tryon::body

@@ -53,4 +53,10 @@ absl::Status ValidateBodyTemplate(const BodyTemplate& body, double sum_tolerance
 // Loads the MakeHuman base body from `makehuman_dir` (see above).
 absl::StatusOr<BodyTemplate> LoadMakeHumanTemplate(const std::string& makehuman_dir);
 
+// The template's mesh with each vertex v at row original_vertex_index[v] of `source` (positions
+// of the whole source model, e.g. base.obj morphed or posed in its own vertex order), named
+// `name`. The caller guarantees original_vertex_index is set and in range of `source`.
+mesh::TriMesh TemplateAtSourcePositions(const BodyTemplate& body, const mesh::Positions& source,
+                                        std::string name);
+
 }  // namespace tryon::body

@@ -127,7 +127,7 @@ class MakeHumanTransferTest : public ::testing::Test {
     base_ = testing::SharedFullBase();
     ASSERT_NE(mh_, nullptr);
     ASSERT_NE(base_, nullptr);
-    reference_ = testing::BodyFrom(*mh_, base_->mm, "makehuman_base");
+    reference_ = body::TemplateAtSourcePositions(*mh_, base_->mm, "makehuman_base");
     auto seg = SegmentBodyBySkinWeights(reference_, mh_->skeleton, mh_->weights);
     ASSERT_TRUE(seg.ok()) << seg.status();
     reference_seg_ = *seg;
@@ -144,7 +144,7 @@ class MakeHumanTransferTest : public ::testing::Test {
     auto placed = body::RefitMhclo(garment->binding, base_->mm);
     ASSERT_TRUE(placed.ok());
     on_base.positions = *placed;
-    const mesh::TriMesh target = testing::BodyFrom(*mh_, full_target, what);
+    const mesh::TriMesh target = body::TemplateAtSourcePositions(*mh_, full_target, what);
     TransferOptions options;
     BodySegmentation target_seg;
     if (parameterised) {

@@ -118,11 +118,7 @@ TEST(BodyMatchingTest, ParameterisedMatchAgainstTheTrueCorrespondenceOnMakeHuman
     full.row(mh->original_vertex_index[v]) = mh->mesh.positions.row(v);
   }
   ASSERT_TRUE(body::ApplyMorphTarget(*morph, 100.0, full).ok());  // dm offsets -> mm
-  mesh::TriMesh target = mh->mesh;
-  target.name = "female";
-  for (int v = 0; v < target.num_vertices(); ++v) {
-    target.positions.row(v) = full.row(mh->original_vertex_index[v]);
-  }
+  const mesh::TriMesh target = body::TemplateAtSourcePositions(*mh, full, "female");
   const auto ref_seg = SegmentBodyByMorse(mh->mesh);
   const auto target_seg = SegmentBodyByMorse(target);
   ASSERT_TRUE(ref_seg.ok()) << ref_seg.status();

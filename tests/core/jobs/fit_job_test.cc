@@ -201,9 +201,9 @@ TEST(FitJobTest, MakeHumanSuitAgainstTheMhcloRefit) {
   auto on_base = std::make_shared<mesh::TriMesh>(suit->mesh);
   on_base->name = "female_casualsuit01";
   on_base->positions = *body::RefitMhclo(suit->binding, base->mm);
-  const TeeOnSmpl on{
-      std::make_shared<const mesh::TriMesh>(testing::BodyFrom(*mh, base->mm, "makehuman_base")),
-      on_base};
+  const TeeOnSmpl on{std::make_shared<const mesh::TriMesh>(
+                         body::TemplateAtSourcePositions(*mh, base->mm, "makehuman_base")),
+                     on_base};
   auto morphed = [&](const std::string& file) {
     auto target =
         body::ReadMorphTarget(testing::DataPath("makehuman/targets/" + file), base->mm.rows());
@@ -236,7 +236,9 @@ TEST(FitJobTest, MakeHumanSuitAgainstTheMhcloRefit) {
   };
   for (const Case& c : cases) {
     const FitJobOutput out = Fit(
-        on, std::make_shared<const mesh::TriMesh>(testing::BodyFrom(*mh, c.full, c.name)), c.name);
+        on,
+        std::make_shared<const mesh::TriMesh>(body::TemplateAtSourcePositions(*mh, c.full, c.name)),
+        c.name);
     const auto expected = body::RefitMhclo(suit->binding, c.full);
     ASSERT_TRUE(expected.ok());
     const Eigen::VectorXd error = (out.garment.positions - *expected).rowwise().norm();
