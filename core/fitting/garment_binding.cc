@@ -75,7 +75,6 @@ absl::StatusOr<GarmentBinding> BindGarment(const mesh::TriMesh& garment, const m
     return (b == c && a != b) ? b : a;
   };
   GarmentBinding out;
-  out.body_positions = body.positions;
   out.face.assign(n, -1);
   out.barycentric.assign(n, Eigen::Vector3d::Zero());
   out.offset.assign(n, Eigen::Vector3d::Zero());
@@ -137,21 +136,22 @@ absl::StatusOr<GarmentBinding> BindGarment(const mesh::TriMesh& garment, const m
 }
 
 absl::StatusOr<mesh::Positions> ApplyBinding(const GarmentBinding& binding,
-                                             const mesh::Triangles& body_faces,
+                                             const mesh::TriMesh& body,
                                              const mesh::Positions& body_positions) {
+  const mesh::Triangles& body_faces = body.faces;
   const int n = static_cast<int>(binding.face.size());
   if (binding.barycentric.size() != binding.face.size() ||
       binding.offset.size() != binding.face.size()) {
     return absl::InvalidArgumentError("garment binding: inconsistent sizes");
   }
-  if (binding.body_positions.rows() != body_positions.rows() || body_faces.size() == 0 ||
+  if (body.positions.rows() != body_positions.rows() || body_faces.size() == 0 ||
       body_faces.minCoeff() < 0 || body_faces.maxCoeff() >= body_positions.rows()) {
     return absl::InvalidArgumentError(absl::StrCat(
         "garment binding: the body has ", body_positions.rows(), " vertices (bound to ",
-        binding.body_positions.rows(), ") or a face index out of range"));
+        body.positions.rows(), ") or a face index out of range"));
   }
   const std::vector<Eigen::Matrix3d> rotation =
-      geometry::LocalRotations(body_faces, binding.body_positions, body_positions);
+      geometry::LocalRotations(body_faces, body.positions, body_positions);
   mesh::Positions out(n, 3);
   for (int v = 0; v < n; ++v) {
     const int f = binding.face[v];
@@ -197,7 +197,7 @@ absl::StatusOr<TransferredGarment> TransferGarment(const mesh::TriMesh& garment,
                                options.matching, cancel, options.target_surface));
   out.stats.seconds_matching = Seconds(start);
   start = std::chrono::steady_clock::now();
-  ASSIGN_OR_RETURN(out.positions, ApplyBinding(binding, reference.faces, match.image));
+  ASSIGN_OR_RETURN(out.positions, ApplyBinding(binding, reference, match.image));
   const int n = garment.num_vertices();
   out.valid = binding.valid;
   out.segment = binding.segment;

@@ -37,7 +37,6 @@ struct GarmentBinding {
   std::vector<int> face;                     // per garment vertex, a body face
   std::vector<Eigen::Vector3d> barycentric;  // weights of the face's corners
   std::vector<Eigen::Vector3d> offset;  // garment vertex minus its bound point, on the reference
-  mesh::Positions body_positions;       // the reference body, for the local rotations
   std::vector<uint8_t> segment;         // per garment vertex, a BodyPart
   std::vector<uint8_t> valid;
   int normal_check_failures = 0;
@@ -59,12 +58,12 @@ absl::StatusOr<GarmentBinding> BindGarment(const mesh::TriMesh& garment, const m
                                            const jobs::CancelToken& cancel = jobs::NeverCancelled(),
                                            const geometry::TriangleIndex* surface = nullptr);
 
-// Positions of the bound garment on a body with the same faces whose vertices are now at
+// Positions of the bound garment when the vertices of `body` (the body it was bound to) are at
 // `body_positions` (a deformed copy, or a BodyMatch image): each vertex at its barycentric point
-// plus its offset turned by the blend of the three corners' geometry::LocalRotations.
-// INVALID_ARGUMENT on a size mismatch.
+// plus its offset turned by the blend of the three corners' geometry::LocalRotations from
+// body.positions to body_positions. INVALID_ARGUMENT on a size mismatch.
 absl::StatusOr<mesh::Positions> ApplyBinding(const GarmentBinding& binding,
-                                             const mesh::Triangles& body_faces,
+                                             const mesh::TriMesh& body,
                                              const mesh::Positions& body_positions);
 
 struct TransferOptions {

@@ -34,12 +34,12 @@ TEST(GarmentBindingTest, ABoundVertexMovesRigidlyWithItsTriangle) {
       Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
   const Eigen::RowVector3d t(10, -20, 30);
   const mesh::Positions moved = (body.positions * r.transpose()).rowwise() + t;
-  const auto carried = ApplyBinding(*binding, body.faces, moved);
+  const auto carried = ApplyBinding(*binding, body, moved);
   ASSERT_TRUE(carried.ok()) << carried.status();
   const mesh::Positions expected = (garment.positions * r.transpose()).rowwise() + t;
   EXPECT_LT((*carried - expected).cwiseAbs().maxCoeff(), 1e-9);
   // Unmoved body: the garment comes back exactly.
-  const auto same = ApplyBinding(*binding, body.faces, body.positions);
+  const auto same = ApplyBinding(*binding, body, body.positions);
   EXPECT_LT((*same - garment.positions).cwiseAbs().maxCoeff(), 1e-9);
 }
 
