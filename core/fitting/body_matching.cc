@@ -288,11 +288,8 @@ absl::StatusOr<BodyMatch> MatchBodies(const mesh::TriMesh& reference,
   const BodyParts parts_target =
       BuildParts(target, target_segmentation, morse_target, bands, options.front);
   std::unique_ptr<geometry::TriangleIndex> own_index;
-  if (target_index == nullptr) {
-    own_index = std::make_unique<geometry::TriangleIndex>(target.positions, target.faces);
-    target_index = own_index.get();
-  }
-  const geometry::TriangleIndex& target_surface = *target_index;
+  const geometry::TriangleIndex& target_surface =
+      geometry::IndexOrBuild(target_index, target.positions, target.faces, own_index);
   const double trust = options.trust_distance * MeanEdgeLength(target);
   out.image.resize(n, 3);
   out.image = reference.positions;  // vertices no part covers stay (untrusted)

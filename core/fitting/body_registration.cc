@@ -98,11 +98,8 @@ absl::StatusOr<BodyRegistration> RegisterBody(
   const SparseMatrix laplacian = UniformLaplacian(adjacency);
   const SparseMatrix bending = laplacian.transpose() * laplacian;
   std::unique_ptr<geometry::TriangleIndex> own_index;
-  if (target_index == nullptr) {
-    own_index = std::make_unique<geometry::TriangleIndex>(target.positions, target.faces);
-    target_index = own_index.get();
-  }
-  const geometry::TriangleIndex& target_surface = *target_index;
+  const geometry::TriangleIndex& target_surface =
+      geometry::IndexOrBuild(target_index, target.positions, target.faces, own_index);
   const std::vector<uint8_t> face_parts = FacePartMasks(target, target_segmentation);
   const double min_cos = std::cos(options.max_normal_angle_degrees * M_PI / 180.0);
 

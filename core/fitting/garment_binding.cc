@@ -50,11 +50,8 @@ absl::StatusOr<GarmentBinding> BindGarment(const mesh::TriMesh& garment, const m
   }
   const int n = garment.num_vertices();
   std::unique_ptr<geometry::TriangleIndex> own_index;
-  if (index == nullptr) {
-    own_index = std::make_unique<geometry::TriangleIndex>(body.positions, body.faces);
-    index = own_index.get();
-  }
-  const geometry::TriangleIndex& surface = *index;
+  const geometry::TriangleIndex& surface =
+      geometry::IndexOrBuild(index, body.positions, body.faces, own_index);
   mesh::Positions normals = geometry::VertexNormals(garment.positions, garment.faces);
   std::vector<geometry::TriangleIndex::Hit> hits(n);
   util::ParallelFor(n, 2, [&](int v) { hits[v] = surface.Closest(Row(garment.positions, v)); });

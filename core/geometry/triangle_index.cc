@@ -323,4 +323,12 @@ double TriangleIndex::SignedDistance(const Eigen::Vector3d& query, Hit* hit) con
   return (query - h.point).dot(normal) < 0 ? -distance : distance;
 }
 
+const TriangleIndex& IndexOrBuild(const TriangleIndex* given, const mesh::Positions& positions,
+                                  const mesh::Triangles& faces,
+                                  std::unique_ptr<TriangleIndex>& owned) {
+  if (given != nullptr) return *given;
+  owned = std::make_unique<TriangleIndex>(positions, faces);
+  return *owned;
+}
+
 }  // namespace tryon::geometry

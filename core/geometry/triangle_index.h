@@ -117,4 +117,10 @@ class TriangleIndex {
   std::shared_ptr<PseudoNormals> pseudo_normals_;
 };
 
+// `given` when the caller has the mesh's index, else one built into `owned` (which must outlive
+// the returned reference): for functions that take an optional prebuilt index.
+const TriangleIndex& IndexOrBuild(const TriangleIndex* given, const mesh::Positions& positions,
+                                  const mesh::Triangles& faces,
+                                  std::unique_ptr<TriangleIndex>& owned);
+
 }  // namespace tryon::geometry
