@@ -218,11 +218,21 @@ absl::StatusOr<std::unique_ptr<ClothRelaxation>> ClothRelaxation::Prepare(
   }
 
   // Global matrix m I + sum_s w_s (e_a - e_b)(e_a - e_b)^T (+ the shape term's 2 w per edge, one
-  // for each end's ring): SPD for m > 0.
+  // for each end's ring): SPD for m > 0. Weak cross springs stay out of it and act through the
+  // right-hand side with the previous iterate, a matrix splitting with the same fixed point: they
+  // join vertices two edges apart, and in the matrix they made the factor 2.5x larger (782k
+  // nonzeros against 309k on the 11.4k-vertex tee), each factorisation 5x and each solve 3x
+  // slower. The splitting contracts when the lagged part is below the matrix's: a cross spring's
+  // |x_c - x_d|^2 is at most 2 |x_c - x_a|^2 + 2 |x_a - x_d|^2 and each edge takes part in at
+  // most 4 cross springs, so cross weight w_b is bounded by 8 w_b on the edges; lagged when that
+  // is at most half the edge and shape weight (defaults: 0.4 against 7).
+  const bool lag_cross = 8 * options.bending_stiffness <=
+                         0.5 * (options.stretch_stiffness + 2 * options.shape_stiffness);
+  self->springs_in_matrix_ = lag_cross ? self->num_stretch_ : springs;
   std::vector<Eigen::Triplet<double, int>> triplets;
-  triplets.reserve(n + 4 * springs);
+  triplets.reserve(n + 4 * self->springs_in_matrix_);
   for (int v = 0; v < n; ++v) triplets.emplace_back(v, v, self->inertia_weight_);
-  for (int s = 0; s < springs; ++s) {
+  for (int s = 0; s < self->springs_in_matrix_; ++s) {
     const int a = self->spring_a_[s], b = self->spring_b_[s];
     const double w = self->weight_[s] + (s < self->num_stretch_ ? 2 * self->shape_weight_ : 0.0);
     triplets.emplace_back(a, a, w);
@@ -263,11 +273,12 @@ absl::StatusOr<ClothRelaxationResult> ClothRelaxation::Relax(
   }
   if (!(options.clearance >= 0) || !std::isfinite(options.clearance) ||
       !(options.requery_distance > 0) || !(options.damping >= 0 && options.damping <= 1) ||
+      !(options.refactor_share >= 0 && options.refactor_share <= 1) ||
       !options.gravity.allFinite()) {
     return absl::InvalidArgumentError(absl::StrCat(
         "mesh '", name_,
-        "': relaxation needs clearance >= 0, requery_distance > 0, damping in [0, 1] and a "
-        "finite gravity"));
+        "': relaxation needs clearance >= 0, requery_distance > 0, damping and refactor_share "
+        "in [0, 1] and a finite gravity"));
   }
   const bool collide = body != nullptr && body->num_faces() > 0;
   const int springs = num_springs();
@@ -327,8 +338,8 @@ absl::StatusOr<ClothRelaxationResult> ClothRelaxation::Relax(
   SparseMatrix contact_matrix;
   const double contact_stiffness = options.contact_stiffness * options.stretch_stiffness;
   auto update_contacts = [&]() -> bool {
-    // Refactor only when the contact set changed by more than 1% of the vertices since the last
-    // factorisation (a vertex or two leaving the band is not worth ~5 ms).
+    // Refactor only when the contact set changed by more than refactor_share of the vertices
+    // since the last factorisation (see the option).
     std::vector<double> wanted(n);
     int changed = 0;
     for (int v = 0; v < n; ++v) {
@@ -336,7 +347,7 @@ absl::StatusOr<ClothRelaxationResult> ClothRelaxation::Relax(
       wanted[v] = near ? contact_stiffness : 0.0;
       changed += wanted[v] != contact_weight[v];
     }
-    if (changed == 0 || (contact_solver && changed * 100 < n)) return true;
+    if (changed == 0 || (contact_solver && changed <= options.refactor_share * n)) return true;
     contact_weight = std::move(wanted);
     if (!contact_solver) {
       contact_matrix = factor_->matrix;
@@ -363,12 +374,15 @@ absl::StatusOr<ClothRelaxationResult> ClothRelaxation::Relax(
             "mesh '", name_, "': the relaxation matrix with contacts could not be factored"));
       }
     }
-    // Local step: each spring's target vector, its current direction at rest length.
+    // Local step: each spring's target vector, its current direction at rest length. For a
+    // spring left out of the matrix (see Prepare) the right-hand side takes the target minus the
+    // current vector: the pull the matrix does not hold.
     ForChunks(springs, threads, [&](int s) {
       const Eigen::RowVector3d delta = x.row(spring_a_[s]) - x.row(spring_b_[s]);
       const double length = delta.norm();
       projected.row(s) = length > 1e-12 ? Eigen::RowVector3d(delta * (rest_length_[s] / length))
                                         : Eigen::RowVector3d::Zero();
+      if (s >= springs_in_matrix_) projected.row(s) -= delta;
     });
     // Rotations change slowly between iterations: refit every other one, warm-started.
     if (shape && iteration > 0 && iteration % 2 == 0) fit_rotations(2);

@@ -12,9 +12,12 @@
 // system
 //   (m I + C + sum_s w_s A_s^T A_s) x = m y + C x_c + sum_s w_s A_s^T p_s
 // for x, y, z together (global step), where y = x + (1 - damping)(x - x_previous) + gravity is the
-// inertial target and C the diagonal contact weights. Without contacts the matrix never changes
-// and is factored once in Prepare; the global step spreads a global misfit (a uniformly stretched
-// garment) in a few iterations, unlike Jacobi/Gauss-Seidel mass-spring or PBD iterations.
+// inertial target and C the diagonal contact weights. Weak cross springs (the defaults) are left
+// out of the matrix and act with the previous iterate on the right-hand side: the same fixed
+// point, a factor 2.5x smaller (Prepare says when that contracts). Without contacts the matrix
+// never changes and is factored once in Prepare; the global step spreads a global misfit (a
+// uniformly stretched garment) in a few iterations, unlike Jacobi/Gauss-Seidel mass-spring or PBD
+// iterations.
 //
 // Collisions, every iteration after the global step: each vertex closer to the body than
 // `clearance` is projected out along the closest-point direction, with penetration.h's crease rule
@@ -47,8 +50,8 @@ enum class BendingRest {
 
 struct ClothRelaxationOptions {
   // Local/global iterations. 30 bring a 20%-stretched grid back within 0.2% of its rest lengths
-  // and leave no flipped triangle on the MakeHuman suit tests (20 left one); each costs ~5 ms for
-  // 8.6k vertices on one core (bench_relaxation), most of it the two triangular solves.
+  // and leave no flipped triangle on the MakeHuman suit tests (20 left one); each costs ~4.5 ms for
+  // 8.6k vertices on one core (bench_relaxation: 134 ms for 30 with collisions).
   int iterations = 30;
   double clearance = 2.0;           // distance kept from the skin, body units (mm)
   double stretch_stiffness = 1.0;   // weight of an edge spring
@@ -57,7 +60,7 @@ struct ClothRelaxationOptions {
   // one-ring should be a ROTATED copy of its rest one-ring. Springs (stretch and cross) do not see
   // orientation, so a fold can turn over at no cost; the ring's proper rotation (never a
   // reflection) makes turning triangles over cost energy. 0 switches it off. 3: the SMPL tee
-  // onto the MakeHuman body (other pose) keeps 95.8% of its edges within 10% and turns 429
+  // onto the MakeHuman body (other pose) keeps 95.6% of its edges within 10% and turns 430
   // triangles over, against 93.2% and 733 at 0.1 and 96.3% / 379 at 10; stiffer rings follow the
   // new body's creases less (the MakeHuman suit on a walking body: 6.1 mm from the skin on
   // average at 3, 5.2 at 0.1), so the weight stays moderate.
@@ -76,7 +79,13 @@ struct ClothRelaxationOptions {
   // over; a held contact vertex moves only as far as the springs really push it. It changes the
   // matrix's diagonal: refactored (numerically, same pattern) every refactor_interval iterations.
   double contact_stiffness = 5.0;
+  // Every refactor_interval iterations the contact set is refreshed, and the matrix refactored
+  // (numerically, ~10 ms at 11k vertices) when more than refactor_share of the vertices entered
+  // or left it. The first refresh (iteration 1) sets it up; on the SMPL tee onto MakeHuman the
+  // later ones changed 2.2% of the vertices each, and refactoring for them moved the fitted tee's
+  // figures by under 1%, so changes below 5% keep the factor.
   int refactor_interval = 8;
+  double refactor_share = 0.05;
   double requery_distance = 4.0;  // see the header comment; body units
   bool final_projection = true;   // the last exact collision pass (see the header comment)
   int threads = 2;
@@ -124,6 +133,7 @@ class ClothRelaxation {
   std::string name_;
   int num_vertices_ = 0;
   int num_stretch_ = 0;
+  int springs_in_matrix_ = 0;  // the first ones; the others act through the right-hand side
   double inertia_weight_ = 0;
   // Springs: endpoints, rest length, weight. The first num_stretch_ are edges.
   std::vector<int> spring_a_, spring_b_;

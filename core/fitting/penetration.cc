@@ -50,9 +50,11 @@ double SkinUnder(const geometry::TriangleIndex& body, const Eigen::Vector3d& que
       body.face_normal(hit->face).dot(*garment_normal) < 0) {
     // Crease: the closest skin faces the garment's inside. Take the closest skin facing its way,
     // unless that is much farther than the crease (the far side of a limb is no better).
-    const Eigen::Vector3d n = *garment_normal;
-    const geometry::TriangleIndex::Hit same_side =
-        body.ClosestIf(query, [&](int f) { return body.face_normal(f).dot(n) > 0; });
+    // Skin facing the garment's way (n_f . n > 0), filtered inside the tree: a predicate would
+    // visit every face of the crease's far side closer than the answer.
+    geometry::TriangleIndex::FaceFilter facing_way;
+    facing_way.facing = garment_normal->normalized();
+    const geometry::TriangleIndex::Hit same_side = body.ClosestIf(query, facing_way);
     const double reach = 4.0 * std::abs(distance) + kCreaseReachFloor;
     if (same_side.face >= 0 && same_side.squared_distance <= reach * reach) {
       *hit = same_side;

@@ -202,6 +202,7 @@ absl::StatusOr<FitJobOutput> RunFitJob(const FitJobInput& input, const FitJobOpt
       positions = std::move(result.positions);
       stats.Set("iterations", result.iterations);
       stats.Set("contacts", result.contacts);
+      stats.Set("refactorizations", result.refactorizations);
       return absl::OkStatus();
     }));
   }

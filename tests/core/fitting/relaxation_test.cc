@@ -1,4 +1,5 @@
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <iostream>
 #include <sstream>
@@ -125,6 +126,36 @@ TEST(ClothRelaxationTest, FlatBendingRestFlattensAFold) {
   EXPECT_NEAR(span(keep->positions), span(folded.positions), 1e-6);
   // The cross springs open it slowly (a soft mode): 100 iterations widen the span by a few mm.
   EXPECT_GT(span(open->positions), span(folded.positions) + 3.0);
+}
+
+// Weak cross springs act through the right-hand side with the previous iterate instead of the
+// matrix (cloth_relaxation.cc: a splitting with the same fixed point, reached along another
+// path). The folded grid with the paper's flat cross-spring lengths, where they alone open the
+// fold: a bending weight just under the switch (lagged) and one just over it (in the matrix) must
+// open it alike. Opening is a soft mode, still moving after 30000 iterations, so the paths are
+// compared at 1000: measured 4.6 mm of opening and 0.18 mm (4%) between the two; 10% allowed. A
+// wrong sign or a missing term in the lagged part keeps the fold shut or blows it up.
+TEST(ClothRelaxationTest, LaggedCrossSpringsOpenAFoldLikeAssembledOnes) {
+  const mesh::TriMesh flat = geometry::MakeGrid(10, 4, 100.0, 40.0);
+  mesh::TriMesh folded = flat;
+  for (int v = 0; v < folded.num_vertices(); ++v) {
+    const double x = flat.positions(v, 0);
+    if (x > 50) folded.positions.row(v) << 50, flat.positions(v, 1), -(x - 50);
+  }
+  ClothRelaxationOptions options;
+  options.bending_rest = BendingRest::kFlat;
+  options.shape_stiffness = 0;
+  options.iterations = 1000;
+  options.bending_stiffness = 0.0625;  // 8 x 0.0625 = half the edge weight 1: lagged
+  auto lagged = RelaxCloth(folded, folded.positions, nullptr, options);
+  options.bending_stiffness = 0.0626;  // just over: in the matrix
+  auto assembled = RelaxCloth(folded, folded.positions, nullptr, options);
+  ASSERT_TRUE(lagged.ok() && assembled.ok());
+  const double opened = (assembled->positions - folded.positions).rowwise().norm().maxCoeff();
+  const double apart = (lagged->positions - assembled->positions).rowwise().norm().maxCoeff();
+  std::printf("fold opened by up to %.2f mm; lagged vs assembled %.2f mm\n", opened, apart);
+  EXPECT_GT(opened, 1.0);
+  EXPECT_LT(apart, 0.1 * opened);
 }
 
 TEST(ClothRelaxationTest, RejectsBadInput) {
