@@ -205,9 +205,8 @@ absl::StatusOr<Eigen::VectorXd> MorseOf(const mesh::TriMesh& body, const BodySeg
 
 // See BodyMatchingOptions::border_rings and smoothing_iterations.
 void SmoothDisplacements(const mesh::TriMesh& reference, const BodySegmentation& reference_seg,
-                         const mesh::TriMesh& target, const BodySegmentation& target_seg,
-                         const geometry::TriangleIndex& target_surface,
-                         const BodyMatchingOptions& options, BodyMatch& match) {
+                         const BodyPartIndex& target_parts, const BodyMatchingOptions& options,
+                         BodyMatch& match) {
   const int n = reference.num_vertices();
   const geometry::VertexAdjacency adjacency = geometry::BuildVertexAdjacency(n, reference.faces);
   const std::vector<int> ring = PartBorderRings(adjacency, reference_seg, options.border_rings);
@@ -233,14 +232,12 @@ void SmoothDisplacements(const mesh::TriMesh& reference, const BodySegmentation&
   util::ParallelFor(n, 2, [&](int v) {
     if (!smoothed_all && ring[v] < 0) return;
     const Eigen::Vector3d guess = (reference.positions.row(v) + t.row(v)).transpose();
-    const uint8_t part = reference_seg.vertex_part[v];
-    // Snap onto the faces of the vertex's part or its neighbours across the border.
-    const geometry::TriangleIndex::Hit hit = target_surface.ClosestIf(guess, [&](int f) {
-      for (int k = 0; k < 3; ++k) {
-        if (target_seg.vertex_part[target.faces(f, k)] == part || ring[v] >= 0) return true;
-      }
-      return false;
-    });
+    // Snap onto the faces of the vertex's part, or anywhere near a border (its neighbours across
+    // it).
+    const geometry::TriangleIndex::Hit hit =
+        ring[v] >= 0 ? target_parts.surface().Closest(guess)
+                     : target_parts.surface().ClosestIf(
+                           guess, BodyPartIndex::WithACornerIn(reference_seg.part(v)));
     match.image.row(v) = (hit.face >= 0 ? hit.point : guess).transpose();
   });
 }
@@ -258,7 +255,7 @@ absl::StatusOr<BodyMatch> MatchBodies(const mesh::TriMesh& reference,
                                       const BodySegmentation& target_segmentation,
                                       const BodyMatchingOptions& options,
                                       const jobs::CancelToken& cancel,
-                                      const geometry::TriangleIndex* target_index) {
+                                      const BodyPartIndex* given_target_parts) {
   if (static_cast<int>(reference_segmentation.vertex_part.size()) != reference.num_vertices()) {
     return Invalid(reference, "segmentation has another vertex count");
   }
@@ -287,9 +284,10 @@ absl::StatusOr<BodyMatch> MatchBodies(const mesh::TriMesh& reference,
       BuildParts(reference, reference_segmentation, morse_ref, bands, options.front);
   const BodyParts parts_target =
       BuildParts(target, target_segmentation, morse_target, bands, options.front);
-  std::unique_ptr<geometry::TriangleIndex> own_index;
-  const geometry::TriangleIndex& target_surface =
-      geometry::IndexOrBuild(target_index, target.positions, target.faces, own_index);
+  std::unique_ptr<const BodyPartIndex> own_parts;
+  ASSIGN_OR_RETURN(const BodyPartIndex* target_parts,
+                   PartIndexOrBuild(given_target_parts, target, target_segmentation, own_parts));
+  const geometry::TriangleIndex& target_surface = target_parts->surface();
   const double trust = options.trust_distance * MeanEdgeLength(target);
   out.image.resize(n, 3);
   out.image = reference.positions;  // vertices no part covers stay (untrusted)
@@ -330,7 +328,8 @@ absl::StatusOr<BodyMatch> MatchBodies(const mesh::TriMesh& reference,
     }
     const geometry::PointIndex3 index(keys);
     // Faces of the part (any corner in it): the snap must not jump onto a neighbouring part.
-    const int part = p;
+    const geometry::TriangleIndex::FaceFilter in_part =
+        BodyPartIndex::WithACornerIn(static_cast<BodyPart>(p));
     util::ParallelFor(static_cast<int>(ref_verts.size()), 2, [&](int i) {
       const Cylindrical& c = cyl_ref[i];
       const double l = size ? std::min(c.l, length_target) : c.s * length_target;
@@ -352,25 +351,19 @@ absl::StatusOr<BodyMatch> MatchBodies(const mesh::TriMesh& reference,
       out.image.row(v) = guess.transpose();
       // With smoothing on, SmoothDisplacements snaps every vertex once at the end.
       if (options.smoothing_iterations > 0) return;
-      const geometry::TriangleIndex::Hit hit = target_surface.ClosestIf(guess, [&](int f) {
-        for (int k = 0; k < 3; ++k) {
-          if (target_segmentation.vertex_part[target.faces(f, k)] == part) return true;
-        }
-        return false;
-      });
+      const geometry::TriangleIndex::Hit hit = target_surface.ClosestIf(guess, in_part);
       if (hit.face < 0) return;
       out.image.row(v) = hit.point.transpose();
       if (std::sqrt(hit.squared_distance) > trust) out.trusted[v] = 0;
     });
   }
   RETURN_IF_ERROR(cancel.Check());
-  SmoothDisplacements(reference, reference_segmentation, target, target_segmentation,
-                      target_surface, options, out);
+  SmoothDisplacements(reference, reference_segmentation, *target_parts, options, out);
   if (options.register_bodies) {
     ASSIGN_OR_RETURN(
         BodyRegistration registration,
         RegisterBody(reference, reference_segmentation, target, target_segmentation, out.image,
-                     out.trusted, options.registration, cancel, &target_surface));
+                     out.trusted, options.registration, cancel, target_parts));
     out.image = std::move(registration.positions);
   }
   return out;

@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "core/fitting/body_part_index.h"
 #include "core/fitting/body_registration.h"
 #include "core/fitting/body_segmentation.h"
 #include "core/jobs/cancel_token.h"
@@ -68,7 +69,8 @@ struct BodyMatch {
 // True when the two meshes have the same vertex count and identical face lists.
 bool SharesTopology(const mesh::TriMesh& a, const mesh::TriMesh& b);
 
-// `target_surface`: the target's BVH when the caller has one (built here otherwise).
+// `target_parts`: the target's part index for target_segmentation when the caller has one (built
+// here otherwise).
 // INVALID_ARGUMENT naming the body when a segmentation does not fit its body, a part is missing
 // on one body, or the bodies' heights differ by more than 3x (units mixed up).
 absl::StatusOr<BodyMatch> MatchBodies(const mesh::TriMesh& reference,
@@ -77,6 +79,6 @@ absl::StatusOr<BodyMatch> MatchBodies(const mesh::TriMesh& reference,
                                       const BodySegmentation& target_segmentation,
                                       const BodyMatchingOptions& options = {},
                                       const jobs::CancelToken& cancel = jobs::NeverCancelled(),
-                                      const geometry::TriangleIndex* target_surface = nullptr);
+                                      const BodyPartIndex* target_parts = nullptr);
 
 }  // namespace tryon::fitting

@@ -53,15 +53,6 @@ double RingScale(const geometry::VertexAdjacency& adjacency, const mesh::Positio
   return sum_from > 0 ? std::sqrt(sum_to / sum_from) : 1.0;
 }
 
-// Per target face, a bit per body part that one of its corners belongs to.
-std::vector<uint8_t> FacePartMasks(const mesh::TriMesh& target, const BodySegmentation& seg) {
-  std::vector<uint8_t> mask(target.num_faces(), 0);
-  for (int f = 0; f < target.num_faces(); ++f) {
-    for (int k = 0; k < 3; ++k) mask[f] |= uint8_t{1} << seg.vertex_part[target.faces(f, k)];
-  }
-  return mask;
-}
-
 }  // namespace
 
 absl::StatusOr<BodyRegistration> RegisterBody(
@@ -69,7 +60,7 @@ absl::StatusOr<BodyRegistration> RegisterBody(
     const mesh::TriMesh& target, const BodySegmentation& target_segmentation,
     const mesh::Positions& initial, const std::vector<uint8_t>& trusted,
     const BodyRegistrationOptions& options, const jobs::CancelToken& cancel,
-    const geometry::TriangleIndex* target_index) {
+    const BodyPartIndex* given_target_parts) {
   const int n = reference.num_vertices();
   if (static_cast<int>(reference_segmentation.vertex_part.size()) != n || initial.rows() != n ||
       (!trusted.empty() && static_cast<int>(trusted.size()) != n)) {
@@ -97,10 +88,10 @@ absl::StatusOr<BodyRegistration> RegisterBody(
       PartBorderRings(adjacency, reference_segmentation, options.border_rings);
   const SparseMatrix laplacian = UniformLaplacian(adjacency);
   const SparseMatrix bending = laplacian.transpose() * laplacian;
-  std::unique_ptr<geometry::TriangleIndex> own_index;
-  const geometry::TriangleIndex& target_surface =
-      geometry::IndexOrBuild(target_index, target.positions, target.faces, own_index);
-  const std::vector<uint8_t> face_parts = FacePartMasks(target, target_segmentation);
+  std::unique_ptr<const BodyPartIndex> own_parts;
+  ASSIGN_OR_RETURN(const BodyPartIndex* target_parts,
+                   PartIndexOrBuild(given_target_parts, target, target_segmentation, own_parts));
+  const geometry::TriangleIndex& target_surface = target_parts->surface();
   const double min_cos = std::cos(options.max_normal_angle_degrees * M_PI / 180.0);
 
   BodyRegistration out;
@@ -117,16 +108,14 @@ absl::StatusOr<BodyRegistration> RegisterBody(
     std::vector<double> distance(n, -1.0);
     util::ParallelFor(n, 2, [&](int v) {
       const Eigen::Vector3d p = positions.row(v).transpose();
-      const Eigen::Vector3d normal = normals.row(v).transpose();
-      const uint8_t part_bit = uint8_t{1} << reference_segmentation.vertex_part[v];
-      const bool any_part = ring[v] >= 0;
-      const geometry::TriangleIndex::Hit hit = target_surface.ClosestIf(
-          p,
-          [&](int f) {
-            return (any_part || (face_parts[f] & part_bit)) &&
-                   target_surface.face_normal(f).dot(normal) >= min_cos;
-          },
-          hint[v]);
+      // Faces of the vertex's part (any part near a border) whose normal is within the angle of
+      // the vertex's; a vertex without a normal (no face) has no acceptable point.
+      geometry::TriangleIndex::FaceFilter filter;
+      if (ring[v] < 0) filter = BodyPartIndex::WithACornerIn(reference_segmentation.part(v));
+      filter.facing = normals.row(v).transpose();
+      filter.min_cosine = min_cos;
+      geometry::TriangleIndex::Hit hit;
+      if (!filter.facing.isZero(0.0)) hit = target_surface.ClosestIf(p, filter, hint[v]);
       if (hit.face < 0) {
         goal.row(v) = positions.row(v);
         return;

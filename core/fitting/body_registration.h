@@ -29,6 +29,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "core/fitting/body_part_index.h"
 #include "core/fitting/body_segmentation.h"
 #include "core/geometry/triangle_index.h"
 #include "core/jobs/cancel_token.h"
@@ -57,15 +58,15 @@ struct BodyRegistration {
 };
 
 // `initial` holds one point per reference vertex (the rough correspondence), `trusted` a flag per
-// vertex (empty = all trusted). `target_surface`: the target's BVH when the caller has one
-// (built here otherwise). INVALID_ARGUMENT for sizes that do not fit the meshes or bad
-// options.
+// vertex (empty = all trusted). `target_parts`: the target's part index for
+// target_segmentation when the caller has one (built here otherwise). INVALID_ARGUMENT for sizes
+// that do not fit the meshes or bad options.
 absl::StatusOr<BodyRegistration> RegisterBody(
     const mesh::TriMesh& reference, const BodySegmentation& reference_segmentation,
     const mesh::TriMesh& target, const BodySegmentation& target_segmentation,
     const mesh::Positions& initial, const std::vector<uint8_t>& trusted,
     const BodyRegistrationOptions& options = {},
     const jobs::CancelToken& cancel = jobs::NeverCancelled(),
-    const geometry::TriangleIndex* target_surface = nullptr);
+    const BodyPartIndex* target_parts = nullptr);
 
 }  // namespace tryon::fitting

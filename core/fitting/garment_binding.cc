@@ -191,7 +191,7 @@ absl::StatusOr<TransferredGarment> TransferGarment(const mesh::TriMesh& garment,
   start = std::chrono::steady_clock::now();
   ASSIGN_OR_RETURN(const BodyMatch match,
                    MatchBodies(reference, reference_segmentation, target, target_segmentation,
-                               options.matching, cancel, options.target_surface));
+                               options.matching, cancel, options.target_parts));
   out.stats.seconds_matching = Seconds(start);
   start = std::chrono::steady_clock::now();
   ASSIGN_OR_RETURN(out.positions, ApplyBinding(binding, reference, match.image));

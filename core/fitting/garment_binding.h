@@ -69,9 +69,10 @@ absl::StatusOr<mesh::Positions> ApplyBinding(const GarmentBinding& binding,
 struct TransferOptions {
   BindingOptions binding;
   BodyMatchingOptions matching;
-  // The bodies' BVHs when the caller has them (the fit job does); built here otherwise.
+  // The reference's BVH and the target's part index (for target_segmentation) when the caller
+  // has them (the fit job does); built here otherwise.
   const geometry::TriangleIndex* reference_surface = nullptr;
-  const geometry::TriangleIndex* target_surface = nullptr;
+  const BodyPartIndex* target_parts = nullptr;
 };
 
 // The whole of part 1: binding on the reference, body matching, transfer. The segmentations are

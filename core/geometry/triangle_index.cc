@@ -276,8 +276,16 @@ TriangleIndex::Hit TriangleIndex::ClosestIf(const Eigen::Vector3d& query,
 TriangleIndex::Hit TriangleIndex::ClosestIf(const Eigen::Vector3d& query, const FaceFilter& filter,
                                             int hint) const {
   const bool facing = !filter.facing.isZero(0.0);
-  const bool grouped = filter.group >= 0;
-  const uint64_t group_bits = GroupBit(-1) | GroupBit(filter.group);
+  const bool in_set = filter.group_set != 0;
+  const bool grouped = in_set || filter.group >= 0;
+  // The node bits (GroupBit) of every admissible group; shared bits only cost visits.
+  uint64_t group_bits = GroupBit(-1);
+  if (in_set) {
+    for (int g = 0; g < 64; ++g)
+      if ((filter.group_set >> g) & 1) group_bits |= GroupBit(g);
+  } else {
+    group_bits |= GroupBit(filter.group);
+  }
   const Eigen::Vector3d& d = filter.facing;
   auto admit_node = [&](int id) {
     const NodeContent& c = node_content_[id];
@@ -291,7 +299,10 @@ TriangleIndex::Hit TriangleIndex::ClosestIf(const Eigen::Vector3d& query, const 
   };
   auto admit_face = [&](int slot) {
     const int group = slot < 0 ? face_groups_[-1 - slot] : slot_groups_[slot];
-    if (grouped && group >= 0 && group != filter.group) return false;
+    if (grouped && group >= 0 &&
+        (in_set ? group >= 64 || ((filter.group_set >> group) & 1) == 0 : group != filter.group)) {
+      return false;
+    }
     const Eigen::Vector3d& n = slot < 0 ? face_normals_[-1 - slot] : slot_normals_[slot];
     return !facing || n.dot(d) > filter.min_cosine;
   };

@@ -40,6 +40,9 @@ class TriangleIndex {
     double min_cosine = 0.0;
     // Faces of this group or of group -1 (see the constructor); -1: any group.
     int group = -1;
+    // Nonzero: faces of group -1 or of a group g in [0, 64) with bit g set, in place of `group`
+    // (a set of groups, e.g. every face-part mask that contains one body part).
+    uint64_t group_set = 0;
   };
 
   // Faces with an index out of range are skipped (validate the mesh first). `face_groups`: one

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
+#include "core/fitting/body_part_index.h"
 #include "core/fitting/body_segmentation.h"
 #include "core/fitting/cloth_relaxation.h"
 #include "core/fitting/field_smoothing.h"
@@ -70,7 +71,7 @@ absl::StatusOr<FitJobOutput> RunFitJob(const FitJobInput& input, const FitJobOpt
   const mesh::TriMesh& target = *input.target_body;
   const bool shared_topology = fitting::SharesTopology(reference, target);
 
-  std::unique_ptr<geometry::TriangleIndex> reference_index, target_index;
+  std::unique_ptr<geometry::TriangleIndex> reference_index;
   int open_edges[2] = {0, 0};  // reference, target
   RETURN_IF_ERROR(runner.Run("validate", [&](StageStats& stats) -> absl::Status {
     for (const mesh::TriMesh* m : {&reference, &garment, &target}) {
@@ -95,7 +96,6 @@ absl::StatusOr<FitJobOutput> RunFitJob(const FitJobInput& input, const FitJobOpt
           options.max_garment_distance_mm,
           " mm expected): send the garment as draped on that body, in the same frame and units"));
     }
-    target_index = std::make_unique<geometry::TriangleIndex>(target.positions, target.faces);
     stats.Set("garment_vertices", garment.num_vertices());
     stats.Set("reference_vertices", reference.num_vertices());
     stats.Set("target_vertices", target.num_vertices());
@@ -109,6 +109,9 @@ absl::StatusOr<FitJobOutput> RunFitJob(const FitJobInput& input, const FitJobOpt
   }));
 
   fitting::BodySegmentation reference_segmentation, target_segmentation;
+  // The target's BVH with its parts: the matching's part-restricted searches and every later
+  // stage's plain ones (push-out, relaxation, quality).
+  std::unique_ptr<const fitting::BodyPartIndex> target_parts;
   RETURN_IF_ERROR(runner.Run("segment", [&](StageStats& stats) -> absl::Status {
     // The two bodies are independent: segment them side by side (one when they share topology:
     // vertex i is the same body point on both).
@@ -126,6 +129,7 @@ absl::StatusOr<FitJobOutput> RunFitJob(const FitJobInput& input, const FitJobOpt
     RETURN_IF_ERROR(status[0]);
     RETURN_IF_ERROR(status[1]);
     if (shared_topology) target_segmentation = reference_segmentation;
+    ASSIGN_OR_RETURN(target_parts, fitting::BodyPartIndex::Build(target, target_segmentation));
     stats.Set("method_morse", 1);
     return absl::OkStatus();
   }));
@@ -136,15 +140,16 @@ absl::StatusOr<FitJobOutput> RunFitJob(const FitJobInput& input, const FitJobOpt
     fitting::TransferOptions transfer_options;
     transfer_options.matching.mode = options.matching;
     transfer_options.reference_surface = reference_index.get();
-    transfer_options.target_surface = target_index.get();
+    transfer_options.target_parts = target_parts.get();
     ASSIGN_OR_RETURN(transferred, fitting::TransferGarment(
                                       garment, reference, reference_segmentation, target,
                                       target_segmentation, transfer_options, runner.cancel()));
     stats.Set("valid_vertices", transferred.stats.num_valid);
     stats.Set("normal_check_failures", transferred.stats.normal_check_failures);
     stats.Set("border_vertices", transferred.stats.border_vertices);
-    ASSIGN_OR_RETURN(before, fitting::MeasureFitQuality(garment, transferred.positions,
-                                                        transferred.positions, target_index.get()));
+    ASSIGN_OR_RETURN(
+        before, fitting::MeasureFitQuality(garment, transferred.positions, transferred.positions,
+                                           &target_parts->surface()));
     return absl::OkStatus();
   }));
 
@@ -163,9 +168,9 @@ absl::StatusOr<FitJobOutput> RunFitJob(const FitJobInput& input, const FitJobOpt
   RETURN_IF_ERROR(runner.Run("push_out", [&](StageStats& stats) -> absl::Status {
     fitting::PenetrationOptions push;
     push.clearance = options.clearance_mm;
-    ASSIGN_OR_RETURN(
-        fitting::PenetrationReport report,
-        fitting::PushOutOfBody(*target_index, garment.faces, positions, push, {}, runner.cancel()));
+    ASSIGN_OR_RETURN(fitting::PenetrationReport report,
+                     fitting::PushOutOfBody(target_parts->surface(), garment.faces, positions, push,
+                                            {}, runner.cancel()));
     stats.Set("inside_before", report.inside_before);
     stats.Set("moved", report.moved);
     stats.Set("inside_after", report.inside_after);
@@ -197,8 +202,9 @@ absl::StatusOr<FitJobOutput> RunFitJob(const FitJobInput& input, const FitJobOpt
           caches.relaxations->Put(key.key(), prepared, prepared->MemoryBytes());
         }
       }
-      ASSIGN_OR_RETURN(fitting::ClothRelaxationResult result,
-                       prepared->Relax(positions, target_index.get(), relax, runner.cancel()));
+      ASSIGN_OR_RETURN(
+          fitting::ClothRelaxationResult result,
+          prepared->Relax(positions, &target_parts->surface(), relax, runner.cancel()));
       positions = std::move(result.positions);
       stats.Set("iterations", result.iterations);
       stats.Set("contacts", result.contacts);
@@ -208,9 +214,9 @@ absl::StatusOr<FitJobOutput> RunFitJob(const FitJobInput& input, const FitJobOpt
   }
 
   RETURN_IF_ERROR(runner.Run("quality", [&](StageStats& stats) -> absl::Status {
-    ASSIGN_OR_RETURN(
-        fitting::FitQuality after,
-        fitting::MeasureFitQuality(garment, positions, transferred.positions, target_index.get()));
+    ASSIGN_OR_RETURN(fitting::FitQuality after,
+                     fitting::MeasureFitQuality(garment, positions, transferred.positions,
+                                                &target_parts->surface()));
     AddQuality("", after, &output.quality);
     output.quality.emplace_back("mean_body_distance_before_mm", before.mean_body_distance);
     output.quality.emplace_back("inside_share_before", before.inside_share);

@@ -92,9 +92,10 @@ TEST(TriangleIndexTest, ClosestIfHonoursThePredicate) {
   EXPECT_EQ(index.ClosestIf({0, 2, 0}, [](int) { return false; }).face, -1);
 }
 
-// The FaceFilter prunes subtrees by their groups and normal ranges; it must give the same face
-// distance as the plain predicate it stands for, hint or not, on a surface where every normal
-// direction and several groups occur (a torus, faces grouped by angular sector, one sector -1).
+// The FaceFilter prunes subtrees by their groups (one, or a set) and normal ranges; it must give
+// the same face distance as the plain predicate it stands for, hint or not, on a surface where
+// every normal direction and several groups occur (a torus, faces grouped by angular sector, one
+// sector -1).
 TEST(TriangleIndexTest, FaceFilterMatchesTheEquivalentPredicate) {
   const mesh::TriMesh torus = MakeTorus(32, 16, 3, 1);
   std::vector<int> groups(torus.num_faces());
@@ -117,9 +118,14 @@ TEST(TriangleIndexTest, FaceFilterMatchesTheEquivalentPredicate) {
     filter.facing = Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized();
     filter.min_cosine = i % 3 == 0 ? 0.9 : i % 3 == 1 ? 0.0 : -0.5;
     filter.group = i % 7 - 1;  // -1 (any) .. 5 (no face has it: only the group -1 sector)
+    if (i % 5 == 0) filter.group_set = (i / 5) % 32;  // sets of sectors 0-4 (0: unused)
     if (i % 11 == 0) filter.facing.setZero();
     auto accept = [&](int f) {
-      if (filter.group >= 0 && groups[f] >= 0 && groups[f] != filter.group) return false;
+      if (filter.group_set != 0) {
+        if (groups[f] >= 0 && ((filter.group_set >> groups[f]) & 1) == 0) return false;
+      } else if (filter.group >= 0 && groups[f] >= 0 && groups[f] != filter.group) {
+        return false;
+      }
       return filter.facing.isZero() || index.face_normal(f).dot(filter.facing) > filter.min_cosine;
     };
     const auto want = index.ClosestIf(q, accept);
