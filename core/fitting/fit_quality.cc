@@ -21,7 +21,50 @@ double Quantile(const std::vector<double>& sorted, double q) {
   return sorted[std::min(i, sorted.size() - 1)];
 }
 
+Eigen::Vector3d FaceNormal(const mesh::Positions& p, const mesh::Triangles& faces, int f) {
+  const Eigen::Vector3d a = p.row(faces(f, 0)).transpose();
+  return (p.row(faces(f, 1)).transpose() - a).cross(p.row(faces(f, 2)).transpose() - a);
+}
+
 }  // namespace
+
+std::vector<uint8_t> FlippedFaces(const mesh::TriMesh& rest, const mesh::Positions& fitted,
+                                  const FitQualityOptions& options) {
+  // Face edges as (lo, hi, face), sorted: an interior manifold edge is a run of exactly two.
+  struct FaceEdge {
+    int lo, hi, face;
+    bool operator<(const FaceEdge& o) const { return lo != o.lo ? lo < o.lo : hi < o.hi; }
+  };
+  std::vector<FaceEdge> edges;
+  edges.reserve(3 * rest.num_faces());
+  for (int f = 0; f < rest.num_faces(); ++f) {
+    for (int k = 0; k < 3; ++k) {
+      const int a = rest.faces(f, k), b = rest.faces(f, (k + 1) % 3);
+      if (a != b) edges.push_back({std::min(a, b), std::max(a, b), f});
+    }
+  }
+  std::sort(edges.begin(), edges.end());
+  std::vector<uint8_t> flipped(rest.num_faces(), 0);
+  // Cosine of the angle between two face normals (0 when either face is degenerate).
+  auto cosine = [&](const mesh::Positions& p, int f, int g) {
+    const Eigen::Vector3d m = FaceNormal(p, rest.faces, f), n = FaceNormal(p, rest.faces, g);
+    const double norms = m.norm() * n.norm();
+    return norms > 0 ? m.dot(n) / norms : 0.0;
+  };
+  for (size_t i = 0; i < edges.size();) {
+    size_t j = i + 1;
+    while (j < edges.size() && edges[j].lo == edges[i].lo && edges[j].hi == edges[i].hi) ++j;
+    if (j - i == 2) {
+      const int f = edges[i].face, g = edges[i + 1].face;
+      if (cosine(rest.positions, f, g) > options.fold_rest_cosine &&
+          cosine(fitted, f, g) < options.fold_cosine) {
+        flipped[f] = flipped[g] = 1;
+      }
+    }
+    i = j;
+  }
+  return flipped;
+}
 
 absl::StatusOr<FitQuality> MeasureFitQuality(const mesh::TriMesh& rest,
                                              const mesh::Positions& fitted,
@@ -97,20 +140,17 @@ absl::StatusOr<FitQuality> MeasureFitQuality(const mesh::TriMesh& rest,
     q.stretch_p95 = Quantile(ratios, 0.95);
   }
 
-  // Flips relative to the reference configuration.
+  // Turned relative to the reference configuration; flipped against a neighbour.
   for (int f = 0; f < rest.num_faces(); ++f) {
-    auto normal = [&](const mesh::Positions& p) {
-      const Eigen::Vector3d a = p.row(rest.faces(f, 0)).transpose();
-      return Eigen::Vector3d(
-          (p.row(rest.faces(f, 1)).transpose() - a).cross(p.row(rest.faces(f, 2)).transpose() - a));
-    };
-    const Eigen::Vector3d now = normal(fitted), before = normal(reference);
+    const Eigen::Vector3d now = FaceNormal(fitted, rest.faces, f),
+                          before = FaceNormal(reference, rest.faces, f);
     if (!(now.squaredNorm() > 0) || !(before.squaredNorm() > 0)) {
       ++q.degenerate;
     } else if (now.dot(before) < 0) {
-      ++q.flipped;
+      ++q.turned;
     }
   }
+  for (uint8_t flag : FlippedFaces(rest, fitted, options)) q.flipped += flag;
   return q;
 }
 

@@ -40,6 +40,7 @@ void AddQuality(const std::string& prefix, const fitting::FitQuality& q,
   out->emplace_back(prefix + "stretch_p05", q.stretch_p05);
   out->emplace_back(prefix + "stretch_p95", q.stretch_p95);
   out->emplace_back(prefix + "flipped_triangles", q.flipped);
+  out->emplace_back(prefix + "turned_triangles", q.turned);
   out->emplace_back(prefix + "degenerate_triangles", q.degenerate);
 }
 

@@ -47,16 +47,49 @@ TEST(FitQualityTest, FlippedTriangleIsDetected) {
   auto q1 = MeasureFitQuality(rest, fitted, rest.positions, nullptr);
   ASSERT_TRUE(q1.ok());
   EXPECT_GT(q1->flipped, 0);
+  EXPECT_GT(q1->turned, 0);
   EXPECT_EQ(q1->degenerate, 0);
-  // A rigid rotation by 180 degrees about X turns every normal: measured against the rotated
-  // reference nothing flipped, against the rest all did.
+  // A rigid rotation by 180 degrees about X turns every normal: nothing is flipped against its
+  // neighbours; measured against the rotated reference nothing turned, against the rest all did.
   const Eigen::Matrix3d r = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).matrix();
   const mesh::Positions rotated = rest.positions * r.transpose();
   auto q2 = MeasureFitQuality(rest, rotated, rotated, nullptr);
   auto q3 = MeasureFitQuality(rest, rotated, rest.positions, nullptr);
   ASSERT_TRUE(q2.ok() && q3.ok());
   EXPECT_EQ(q2->flipped, 0);
-  EXPECT_EQ(q3->flipped, rest.num_faces());
+  EXPECT_EQ(q3->flipped, 0);
+  EXPECT_EQ(q2->turned, 0);
+  EXPECT_EQ(q3->turned, rest.num_faces());
+}
+
+// The grid folded about the line x = 2 by `degrees` (0: flat).
+mesh::Positions FoldedGrid(const mesh::TriMesh& grid, double degrees) {
+  mesh::Positions p = grid.positions;
+  const double a = degrees * M_PI / 180.0;
+  for (int v = 0; v < p.rows(); ++v) {
+    const double d = p(v, 0) - 2.0;
+    if (d > 0) p.row(v) << 2.0 + d * std::cos(a), p(v, 1), d * std::sin(a);
+  }
+  return p;
+}
+
+// A fold counts as flipped past 120 degrees (the faces on both sides of its 4 edges), not at 90;
+// a fold already in the rest garment (a pressed pleat) never counts.
+TEST(FitQualityTest, FlipsAreFoldsAgainstANeighbour) {
+  const mesh::TriMesh rest = geometry::MakeGrid(4, 4, 4.0, 4.0);
+  auto flipped = [&](const mesh::TriMesh& r, const mesh::Positions& fitted) {
+    auto q = MeasureFitQuality(r, fitted, fitted, nullptr);
+    EXPECT_TRUE(q.ok());
+    return q.ok() ? q->flipped : -1;
+  };
+  EXPECT_EQ(flipped(rest, FoldedGrid(rest, 90)), 0);
+  EXPECT_EQ(flipped(rest, FoldedGrid(rest, 170)), 8);
+  int on_fold = 0;
+  for (uint8_t f : FlippedFaces(rest, FoldedGrid(rest, 170))) on_fold += f;
+  EXPECT_EQ(on_fold, 8);
+  mesh::TriMesh pleat = rest;
+  pleat.positions = FoldedGrid(rest, 170);
+  EXPECT_EQ(flipped(pleat, FoldedGrid(rest, 175)), 0);
 }
 
 TEST(FitQualityTest, BodyDistanceAndInsideCount) {

@@ -89,10 +89,12 @@ TEST(FitJobTest, TeeOntoALargerBodyOfTheSameMesh) {
   // vertex inside on their own; what may remain are vertices pressed into concave skin (armpits),
   // a handful in 11k. Edges within +-10% >= 95%: an 8% wider body stretches the tee's girth by
   // about that much where it touches, and the relaxation spreads the strain over the free parts.
-  // No flipped triangle: the relaxation keeps each triangle's orientation.
+  // No flipped triangle (turned over against a neighbour) and none turned from the transfer: the
+  // same pose, so nothing folds.
   EXPECT_LE(Quality(out, "inside_share"), 0.005);
   EXPECT_GE(Quality(out, "stretch_within_10pct_share"), 0.95);
   EXPECT_EQ(Quality(out, "flipped_triangles"), 0);
+  EXPECT_EQ(Quality(out, "turned_triangles"), 0);
 }
 
 double MeanDeviation(const mesh::Positions& a, const mesh::Positions& b) {
@@ -125,14 +127,12 @@ TEST(FitJobTest, RefitBackOntoTheReferenceGivesTheGarmentBack) {
 
 // Other topology, other pose (T-pose -> MakeHuman's A-pose), a loose kimono-sleeved tee. The
 // issue's bounds: inside <= 0.5% and >= 95% of the edges within 10% are met (measured 0% and
-// 95.8%; the job is deterministic); no flipped triangle and a refit back within 1% of the height
-// are NOT: measured 429 flipped of 22.6k, all in the sleeve fabric that the lowered arms squeeze
-// against the torso's sides (physically a fold), and 3.9% of the tee's height off the original
-// after fitting it back onto the SMPL body. Before the registration, the ring rotations, the
-// crease-safe push-out and the stiffer shape term (session 3) it was 60% within and 3,146
-// flipped. Guarded here: flipped <= 600 (2.7% of the faces), no degenerate triangle (the result
-// must be a valid input again), back within 5% of the height. docs/ALGORITHMS.md says what is
-// missing.
+// 95.6%; the job is deterministic); no flipped triangle and a refit back within 1% of the height
+// are NOT: measured 85 flipped (turned over against a neighbour) of 22.6k, all in the sleeve
+// fabric that the lowered arms squeeze into the armpits, and 3.9% of the tee's height off the
+// original after fitting it back onto the SMPL body. Guarded here: flipped <= 120, no degenerate
+// triangle (the result must be a valid input again), back within 5% of the height.
+// docs/ALGORITHMS.md says what is missing.
 TEST(FitJobTest, TeeFromTheSmplBodyOntoTheMakeHumanBodyAndBack) {
   TRYON_REQUIRE_DATA(kSmplBody);
   TRYON_REQUIRE_DATA(testing::kTeesDir);
@@ -143,7 +143,7 @@ TEST(FitJobTest, TeeFromTheSmplBodyOntoTheMakeHumanBodyAndBack) {
   const FitJobOutput out = Fit(on, target, "MakeHuman");
   EXPECT_LE(Quality(out, "inside_share"), 0.005);
   EXPECT_GE(Quality(out, "stretch_within_10pct_share"), 0.95);
-  EXPECT_LE(Quality(out, "flipped_triangles"), 600);
+  EXPECT_LE(Quality(out, "flipped_triangles"), 120);
   EXPECT_EQ(Quality(out, "degenerate_triangles"), 0);
   const TeeOnSmpl fitted{target, std::make_shared<const mesh::TriMesh>(out.garment)};
   const FitJobOutput back = Fit(fitted, on.body, "the SMPL body again");
@@ -222,8 +222,8 @@ TEST(FitJobTest, MakeHumanSuitAgainstTheMhcloRefit) {
   // only the waist (measured 4.0 mm), the walk pose where the suit's rest shape meets the bent
   // hips and knees (measured 12.6 mm). Means: those plus a quarter; max: the largest clearance of
   // the suit over the skin (45 mm, binding_test) plus the size change. Inside and flipped: a
-  // skin-tight suit on a walking body creases at the hips and the armpits; measured 0-0.5% inside
-  // and 0-32 flipped of 4.2k faces, bounds 1% and 1% of the faces.
+  // skin-tight suit on a walking body creases at the hips and the armpits; measured 0-0.55% inside
+  // and 0-30 flipped of 4.2k faces, bounds 1% and 1% of the faces.
   struct Case {
     const char* name;
     mesh::Positions full;
