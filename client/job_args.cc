@@ -60,9 +60,10 @@ constexpr char kFitUsage[] =
     "fit: a garment draped on a reference body moved onto a target body of another shape, pose\n"
     "or mesh, at its real size (it is not resized): bodies segmented into torso, arms and legs,\n"
     "matched, the garment carried along, then smoothed, pushed out of the body and relaxed at\n"
-    "its rest lengths. Bodies and garment in millimetres, Y up, facing +Z. The result keeps the\n"
-    "garment's vertex order and count; its quality figures say how much is inside the body and\n"
-    "how stretched it is.\n"
+    "its rest lengths; folds and tears left over are re-solved from their surroundings (repair).\n"
+    "Bodies and garment in millimetres, Y up, facing +Z. The result keeps the garment's\n"
+    "vertex order and count; its quality figures say how much is inside the body, how\n"
+    "stretched and how folded (flipped_triangles) it is.\n"
     "\n"
     "  tryon run fit --ref-body A.obj --garment G.obj --target-body B.obj -o out.obj\n";
 
@@ -473,7 +474,7 @@ absl::StatusOr<JobArgs> ParseAdaptBody(const std::vector<std::string>& rest) {
 absl::StatusOr<JobArgs> ParseFit(const std::vector<std::string>& rest) {
   JobArgs args;
   std::string ref_body, garment, target_body, matching = "size";
-  int bits = 0, relaxation_steps = 0;
+  int bits = 0, relaxation_steps = 0, repair_rounds = 0;
   double clearance = 0;
   int64_t timeout_ms = 0;
   std::string tag;
@@ -486,6 +487,8 @@ absl::StatusOr<JobArgs> ParseFit(const std::vector<std::string>& rest) {
               "proportions)");
   p.AddInt("relaxation-steps", &relaxation_steps, "cloth relaxation steps (0 = 30, -1 = none)");
   p.AddDouble("clearance-mm", &clearance, "gap kept between garment and skin (0 = 2 mm)");
+  p.AddInt("repair-rounds", &repair_rounds,
+           "rounds re-solving folds and tears left after the relaxation (0 = 4, -1 = none)");
   AddCommon(p, args, &bits, &timeout_ms, &tag);
   if (absl::Status s = p.Parse(rest); !s.ok()) return s;
   if (p.help_requested()) return absl::NotFoundError(p.Help());
@@ -506,6 +509,7 @@ absl::StatusOr<JobArgs> ParseFit(const std::vector<std::string>& rest) {
   }
   job->mutable_options()->set_relaxation_steps(relaxation_steps);
   job->mutable_options()->set_clearance_mm(clearance);
+  job->mutable_options()->set_repair_rounds(repair_rounds);
   ApplyCommon(args, bits, timeout_ms, tag);
   return args;
 }

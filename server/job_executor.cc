@@ -1,5 +1,6 @@
 #include "server/job_executor.h"
 
+#include <algorithm>
 #include <bit>
 #include <cstring>
 #include <future>
@@ -473,6 +474,9 @@ grpc::Status JobExecutor::RunFit(Job& job, jobs::StageRunner& runner, v1::JobRes
     options.relaxation_steps = request.options().relaxation_steps();
   }
   if (request.options().clearance_mm() > 0) options.clearance_mm = request.options().clearance_mm();
+  if (request.options().repair_rounds() != 0) {
+    options.repair_rounds = std::max(0, request.options().repair_rounds());
+  }
   auto output = jobs::RunFitJob(input, options, runner, {.relaxations = &relaxation_cache_});
   if (!output.ok()) return ToGrpcStatus(output.status());
   if (absl::Status s = EncodeResults({output->garment}, job, runner, result); !s.ok()) {

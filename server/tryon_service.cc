@@ -139,6 +139,11 @@ grpc::Status CheckFit(const v1::FitJob& job, AssetStore& assets, Job::AssetMap* 
     return Invalid(absl::StrCat(
         "fit.options.relaxation_steps must be -1 (none), 0 (default) or up to 1000, got ", steps));
   }
+  const int rounds = job.options().repair_rounds();
+  if (rounds < -1 || rounds > 20) {
+    return Invalid(absl::StrCat(
+        "fit.options.repair_rounds must be -1 (none), 0 (default) or up to 20, got ", rounds));
+  }
   const double clearance = job.options().clearance_mm();
   if (!(clearance >= 0 && clearance <= 50)) {
     return Invalid(absl::StrCat("fit.options.clearance_mm must be in [0, 50] (0 = default 2), got ",

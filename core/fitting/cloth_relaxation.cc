@@ -96,7 +96,8 @@ size_t ClothRelaxation::MemoryBytes() const {
                       incident_spring_.size() + ring_offsets_.size() + ring_.size();
   const size_t doubles = rest_length_.size() + weight_.size() + incident_sign_.size() +
                          static_cast<size_t>(rest_positions_.size());
-  size_t bytes = ints * sizeof(int) + doubles * sizeof(double) + faces_.size() * sizeof(int);
+  size_t bytes =
+      ints * sizeof(int) + doubles * sizeof(double) + faces_.size() * sizeof(int) + pinned_.size();
   if (factor_ != nullptr) {
     // The matrix and the factor's L: a value and a row index per nonzero.
     const size_t nonzeros =
@@ -109,7 +110,8 @@ size_t ClothRelaxation::MemoryBytes() const {
 }
 
 absl::StatusOr<std::unique_ptr<ClothRelaxation>> ClothRelaxation::Prepare(
-    const mesh::TriMesh& rest, const ClothRelaxationOptions& options) {
+    const mesh::TriMesh& rest, const ClothRelaxationOptions& options,
+    const std::vector<uint8_t>& pinned) {
   const int n = rest.num_vertices();
   if (n == 0 || rest.num_faces() == 0) {
     return absl::InvalidArgumentError(
@@ -132,10 +134,19 @@ absl::StatusOr<std::unique_ptr<ClothRelaxation>> ClothRelaxation::Prepare(
         "': stretch stiffness and inertia must be > 0, bending and shape stiffness >= 0"));
   }
 
+  if (!pinned.empty() && static_cast<int>(pinned.size()) != n) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("mesh '", rest.name, "': ", pinned.size(), " pin flags for ", n, " vertices"));
+  }
+
   std::unique_ptr<ClothRelaxation> self(new ClothRelaxation());
   self->name_ = rest.name;
   self->num_vertices_ = n;
   self->inertia_weight_ = options.inertia * options.stretch_stiffness;
+  self->pin_weight_ = 1e6 * options.stretch_stiffness;
+  if (std::any_of(pinned.begin(), pinned.end(), [](uint8_t p) { return p != 0; })) {
+    self->pinned_ = pinned;
+  }
 
   std::vector<HalfEdge> half_edges;
   half_edges.reserve(3 * rest.num_faces());
@@ -231,7 +242,10 @@ absl::StatusOr<std::unique_ptr<ClothRelaxation>> ClothRelaxation::Prepare(
   self->springs_in_matrix_ = lag_cross ? self->num_stretch_ : springs;
   std::vector<Eigen::Triplet<double, int>> triplets;
   triplets.reserve(n + 4 * self->springs_in_matrix_);
-  for (int v = 0; v < n; ++v) triplets.emplace_back(v, v, self->inertia_weight_);
+  for (int v = 0; v < n; ++v) {
+    const bool pin = !self->pinned_.empty() && self->pinned_[v] != 0;
+    triplets.emplace_back(v, v, self->inertia_weight_ + (pin ? self->pin_weight_ : 0.0));
+  }
   for (int s = 0; s < self->springs_in_matrix_; ++s) {
     const int a = self->spring_a_[s], b = self->spring_b_[s];
     const double w = self->weight_[s] + (s < self->num_stretch_ ? 2 * self->shape_weight_ : 0.0);
@@ -284,6 +298,7 @@ absl::StatusOr<ClothRelaxationResult> ClothRelaxation::Relax(
   const int springs = num_springs();
   const int threads = std::max(1, options.threads);
 
+  auto is_pinned = [&](int v) { return !pinned_.empty() && pinned_[v] != 0; };
   ClothRelaxationResult result;
   result.stretch_springs = num_stretch_;
   result.bending_springs = springs - num_stretch_;
@@ -343,7 +358,8 @@ absl::StatusOr<ClothRelaxationResult> ClothRelaxation::Relax(
     std::vector<double> wanted(n);
     int changed = 0;
     for (int v = 0; v < n; ++v) {
-      const bool near = cache[v].signed_distance < options.clearance + options.requery_distance;
+      const bool near =
+          !is_pinned(v) && cache[v].signed_distance < options.clearance + options.requery_distance;
       wanted[v] = near ? contact_stiffness : 0.0;
       changed += wanted[v] != contact_weight[v];
     }
@@ -391,6 +407,7 @@ absl::StatusOr<ClothRelaxationResult> ClothRelaxation::Relax(
       Eigen::RowVector3d y = x.row(v) + (1.0 - options.damping) * (x.row(v) - previous.row(v)) +
                              options.gravity.transpose();
       Eigen::RowVector3d sum = inertia_weight_ * y;
+      if (is_pinned(v)) sum += pin_weight_ * initial.row(v);
       if (contact_weight[v] > 0) {
         // Hold it on the feasible side of its contact plane (x is there after the last pass).
         const ContactCache& c = cache[v];
@@ -435,6 +452,7 @@ absl::StatusOr<ClothRelaxationResult> ClothRelaxation::Relax(
     if (collide) {
       normals = geometry::VertexNormals(x, faces_);
       ForChunks(n, threads, [&](int v) {
+        if (is_pinned(v)) return;
         ContactCache& c = cache[v];
         Eigen::Vector3d q = x.row(v).transpose();
         const double moved = (q - c.query).norm();
@@ -465,6 +483,7 @@ absl::StatusOr<ClothRelaxationResult> ClothRelaxation::Relax(
     normals = geometry::VertexNormals(x, faces_);
     std::atomic<int64_t> final_queries{0};
     ForChunks(n, threads, [&](int v) {
+      if (is_pinned(v)) return;
       const ContactCache& c = cache[v];
       const double moved = (x.row(v).transpose() - c.query).norm();
       // Provably clear since its last query (as in the loop): no need to look again.

@@ -105,10 +105,13 @@ struct ClothRelaxationResult {
 // the factored global matrix. Prepare once per garment, relax many times (several bodies).
 class ClothRelaxation {
  public:
-  // INVALID_ARGUMENT for an empty or non-finite rest mesh, faces out of range, or non-positive
-  // stiffness/inertia.
+  // `pinned` (empty, or one flag per vertex): vertices held where Relax finds them, by a weight
+  // 1e6 times the edge springs' in the matrix (a local repair relaxes a patch inside a fixed
+  // border); they are not collided. INVALID_ARGUMENT for an empty or non-finite rest mesh, faces
+  // out of range, non-positive stiffness/inertia or a wrong-sized `pinned`.
   static absl::StatusOr<std::unique_ptr<ClothRelaxation>> Prepare(
-      const mesh::TriMesh& rest, const ClothRelaxationOptions& options = {});
+      const mesh::TriMesh& rest, const ClothRelaxationOptions& options = {},
+      const std::vector<uint8_t>& pinned = {});
 
   // Relaxes `initial` (rest.num_vertices() x 3, e.g. the smoothed, pushed-out transfer) against
   // `body` (nullptr: no collisions). Uses the stiffnesses given to Prepare and the rest of
@@ -135,6 +138,8 @@ class ClothRelaxation {
   int num_stretch_ = 0;
   int springs_in_matrix_ = 0;  // the first ones; the others act through the right-hand side
   double inertia_weight_ = 0;
+  double pin_weight_ = 0;
+  std::vector<uint8_t> pinned_;  // empty: none
   // Springs: endpoints, rest length, weight. The first num_stretch_ are edges.
   std::vector<int> spring_a_, spring_b_;
   std::vector<double> rest_length_, weight_;

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
+#include "core/fitting/abnormality_repair.h"
 #include "core/fitting/body_part_index.h"
 #include "core/fitting/body_segmentation.h"
 #include "core/fitting/cloth_relaxation.h"
@@ -62,6 +63,10 @@ absl::StatusOr<FitJobOutput> RunFitJob(const FitJobInput& input, const FitJobOpt
   if (!(options.clearance_mm >= 0 && options.clearance_mm <= 50)) {
     return absl::InvalidArgumentError(
         absl::StrCat("clearance_mm must be in [0, 50], got ", options.clearance_mm));
+  }
+  if (options.repair_rounds < 0 || options.repair_rounds > 20) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("repair_rounds must be in [0, 20], got ", options.repair_rounds));
   }
   if (options.relaxation_steps > 1000) {
     return absl::InvalidArgumentError(
@@ -180,10 +185,11 @@ absl::StatusOr<FitJobOutput> RunFitJob(const FitJobInput& input, const FitJobOpt
   }));
 
   if (options.relaxation_steps >= 0) {
+    fitting::ClothRelaxationOptions relax;
+    if (options.relaxation_steps > 0) relax.iterations = options.relaxation_steps;
+    relax.clearance = options.clearance_mm;
+    std::shared_ptr<const fitting::ClothRelaxation> prepared;
     RETURN_IF_ERROR(runner.Run("relax", [&](StageStats& stats) -> absl::Status {
-      fitting::ClothRelaxationOptions relax;
-      if (options.relaxation_steps > 0) relax.iterations = options.relaxation_steps;
-      relax.clearance = options.clearance_mm;
       // What Prepare depends on: the rest garment and the stiffnesses.
       ContentKeyBuilder key;
       key.Matrix(garment.positions);
@@ -192,7 +198,6 @@ absl::StatusOr<FitJobOutput> RunFitJob(const FitJobInput& input, const FitJobOpt
                        relax.inertia, static_cast<double>(relax.bending_rest)}) {
         key.Number(v);
       }
-      std::shared_ptr<const fitting::ClothRelaxation> prepared;
       if (caches.relaxations != nullptr) prepared = caches.relaxations->Get(key.key());
       stats.Set("cache_hit", prepared != nullptr ? 1 : 0);
       if (prepared == nullptr) {
@@ -212,6 +217,21 @@ absl::StatusOr<FitJobOutput> RunFitJob(const FitJobInput& input, const FitJobOpt
       stats.Set("refactorizations", result.refactorizations);
       return absl::OkStatus();
     }));
+    if (options.repair_rounds > 0) {
+      RETURN_IF_ERROR(runner.Run("repair", [&](StageStats& stats) -> absl::Status {
+        fitting::AbnormalityRepairOptions repair;
+        repair.max_rounds = options.repair_rounds;
+        repair.clearance = options.clearance_mm;
+        ASSIGN_OR_RETURN(fitting::AbnormalityRepairReport report,
+                         fitting::RepairAbnormalities(garment, positions, target_parts->surface(),
+                                                      relax, repair, runner.cancel()));
+        stats.Set("abnormal_before", report.seeds_before);
+        stats.Set("abnormal_after", report.seeds_after);
+        stats.Set("rounds", report.rounds);
+        stats.Set("rounds_kept", report.kept);
+        return absl::OkStatus();
+      }));
+    }
   }
 
   RETURN_IF_ERROR(runner.Run("quality", [&](StageStats& stats) -> absl::Status {

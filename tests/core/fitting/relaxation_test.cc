@@ -87,6 +87,47 @@ TEST(ClothRelaxationTest, GarmentAtRestStaysAtRest) {
   EXPECT_LT((relaxed->positions - rest.positions).cwiseAbs().maxCoeff(), 1e-8);
 }
 
+// Pinned vertices stay where Relax finds them; the others still relax. A grid stretched 20% in x
+// with its left column (x = 0) pinned: the column does not move (the pin weight is 1e6 times a
+// spring's, so the springs' pull moves it by a micrometre at most), the free edges return to their
+// rest lengths.
+TEST(ClothRelaxationTest, PinnedVerticesStayPut) {
+  const mesh::TriMesh rest = geometry::MakeGrid(10, 10, 100.0, 100.0);
+  std::vector<uint8_t> pinned(rest.num_vertices(), 0);
+  for (int v = 0; v < rest.num_vertices(); ++v) pinned[v] = rest.positions(v, 0) < 1e-9;
+  mesh::Positions stretched = rest.positions;
+  stretched.col(0) *= 1.2;  // across the columns only: the pinned column keeps its rest lengths
+  ClothRelaxationOptions options;
+  options.iterations = 100;
+  auto prepared = ClothRelaxation::Prepare(rest, options, pinned);
+  ASSERT_TRUE(prepared.ok()) << prepared.status();
+  auto relaxed = (*prepared)->Relax(stretched, nullptr, options);
+  ASSERT_TRUE(relaxed.ok());
+  double pinned_moved = 0, free_edge_error = 0;
+  for (int v = 0; v < rest.num_vertices(); ++v) {
+    if (pinned[v]) {
+      pinned_moved = std::max(pinned_moved, (relaxed->positions.row(v) - stretched.row(v)).norm());
+    }
+  }
+  // The edge between the second and third columns, away from the pinned one.
+  for (int v = 0; v < rest.num_vertices(); ++v) {
+    if (std::abs(rest.positions(v, 0) - 20) > 1e-9) continue;
+    for (int w = 0; w < rest.num_vertices(); ++w) {
+      if (std::abs(rest.positions(w, 0) - 30) > 1e-9 ||
+          std::abs(rest.positions(w, 1) - rest.positions(v, 1)) > 1e-9) {
+        continue;
+      }
+      free_edge_error =
+          std::max(free_edge_error,
+                   std::abs((relaxed->positions.row(v) - relaxed->positions.row(w)).norm() - 10.0));
+    }
+  }
+  EXPECT_LT(pinned_moved, 1e-3);
+  EXPECT_LT(free_edge_error, 0.05);  // of 10 mm; stretched by 2 mm at the start
+  EXPECT_EQ(ClothRelaxation::Prepare(rest, options, std::vector<uint8_t>(3, 1)).status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
 TEST(ClothRelaxationTest, TooSmallSphereIsStretchedOverTheBody) {
   // A garment sphere of radius 100 on a body sphere of radius 105: the garment must end outside
   // (clearance 2), stretched evenly by about (105 + 2) / 100 = 1.07 (polygon sag aside).

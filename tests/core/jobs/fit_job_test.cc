@@ -127,10 +127,11 @@ TEST(FitJobTest, RefitBackOntoTheReferenceGivesTheGarmentBack) {
 
 // Other topology, other pose (T-pose -> MakeHuman's A-pose), a loose kimono-sleeved tee. The
 // issue's bounds: inside <= 0.5% and >= 95% of the edges within 10% are met (measured 0% and
-// 95.6%; the job is deterministic); no flipped triangle and a refit back within 1% of the height
-// are NOT: measured 85 flipped (turned over against a neighbour) of 22.6k, all in the sleeve
-// fabric that the lowered arms squeeze into the armpits, and 3.9% of the tee's height off the
-// original after fitting it back onto the SMPL body. Guarded here: flipped <= 120, no degenerate
+// 95.4%; the job is deterministic); no flipped triangle and a refit back within 1% of the height
+// are NOT: measured 10 flipped of 22.6k faces (85 before the abnormality repair, all in the
+// sleeve fabric that the lowered arms squeeze into the armpits) and 3.7% of the tee's height off
+// the original after fitting it back onto the SMPL body. The repair also took the worst edge
+// from 9.6x its rest length to 2.7x. Guarded here: flipped <= 30, worst edge <= 4x, no degenerate
 // triangle (the result must be a valid input again), back within 5% of the height.
 // docs/ALGORITHMS.md says what is missing.
 TEST(FitJobTest, TeeFromTheSmplBodyOntoTheMakeHumanBodyAndBack) {
@@ -143,7 +144,8 @@ TEST(FitJobTest, TeeFromTheSmplBodyOntoTheMakeHumanBodyAndBack) {
   const FitJobOutput out = Fit(on, target, "MakeHuman");
   EXPECT_LE(Quality(out, "inside_share"), 0.005);
   EXPECT_GE(Quality(out, "stretch_within_10pct_share"), 0.95);
-  EXPECT_LE(Quality(out, "flipped_triangles"), 120);
+  EXPECT_LE(Quality(out, "flipped_triangles"), 30);
+  EXPECT_LE(Quality(out, "stretch_max"), 4.0);
   EXPECT_EQ(Quality(out, "degenerate_triangles"), 0);
   const TeeOnSmpl fitted{target, std::make_shared<const mesh::TriMesh>(out.garment)};
   const FitJobOutput back = Fit(fitted, on.body, "the SMPL body again");
@@ -220,10 +222,10 @@ TEST(FitJobTest, MakeHumanSuitAgainstTheMhcloRefit) {
   // shape. So the two differ by about the size change: the female macro changes the suit's girth
   // scales by 3-6% (~10-15 mm on a 250 mm torso radius; measured mean 18.5 mm), the waist target
   // only the waist (measured 4.0 mm), the walk pose where the suit's rest shape meets the bent
-  // hips and knees (measured 12.6 mm). Means: those plus a quarter; max: the largest clearance of
+  // hips and knees (measured 12.8 mm). Means: those plus a quarter; max: the largest clearance of
   // the suit over the skin (45 mm, binding_test) plus the size change. Inside and flipped: a
-  // skin-tight suit on a walking body creases at the hips and the armpits; measured 0-0.55% inside
-  // and 0-30 flipped of 4.2k faces, bounds 1% and 1% of the faces.
+  // skin-tight suit on a walking body creases at the hips and the armpits; measured 0-0.5% inside
+  // and 0-33 flipped of 4.2k faces, bounds 1% and 1% of the faces.
   struct Case {
     const char* name;
     mesh::Positions full;

@@ -1,0 +1,72 @@
+#pragma once
+// Abnormality repair: the rounds of abnormality resolution (Lee, Ma and Choi 2013, section 6)
+// after the cloth relaxation, for what the relaxation alone could not settle.
+//
+// Across a pose change a loose garment can come out of the transfer folded (a kimono sleeve under
+// a lowered arm: its arm-bound and torso-bound halves cross) and the relaxation, having no
+// self-collision, leaves some of it folded or torn (SMPL tee onto the MakeHuman body: 85 flipped
+// triangles, 18 edges over 3x their rest length, all in the armpits). Each round:
+//  1. flags the vertices still abnormal: on an edge stretched past max_stretch or shrunk below
+//     1 / max_stretch of its rest length (a tear, a collapse), or on a flipped triangle (turned
+//     over against a neighbour, fit_quality.h), grown by `rings` rings;
+//  2. re-solves their translation from C_R as the smoothest field that agrees with every other
+//     vertex (field_smoothing.h: the paper's rule for invalid vertices, so the region is
+//     rebuilt from its sound surroundings instead of from its folded self);
+//  3. pushes the flagged vertices out of the body (penetration.h) and relaxes them for
+//     `iterations` (cloth_relaxation.h) as a patch of their own: the faces they touch, their
+//     sound neighbours pinned. The sound rest of the garment stays as the main relaxation left
+//     it (relaxing all of it again moved the MakeHuman suit 2 mm further from its .mhclo refit).
+// A round is kept only when it leaves fewer abnormal vertices than before; the repair stops at the
+// first round that does not, when nothing is abnormal, or after max_rounds. A garment that needs
+// no repair costs one scan of its edges and faces.
+
+#include <cstdint>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "core/fitting/cloth_relaxation.h"
+#include "core/geometry/triangle_index.h"
+#include "core/jobs/cancel_token.h"
+#include "core/mesh/tri_mesh.h"
+
+namespace tryon::fitting {
+
+struct AbnormalityRepairOptions {
+  // Tear bound: 1.5 is beyond what a body's girth asks of a garment (the stress maps of the paper
+  // span 60-140%); a relaxed garment's edges reach it only where a fold or a crease pinned them.
+  double max_stretch = 1.5;
+  // Rings grown around the flagged vertices. 3 (about 3 cm on a 1 cm garment mesh) gives the
+  // field room to unfold a sleeve's underarm: with 1 ring the SMPL tee onto MakeHuman kept 59
+  // folded faces after three rounds, with 3 none.
+  int rings = 3;
+  // Relaxation iterations per round, of the flagged patch alone (a few hundred vertices: cheap).
+  int iterations = 30;
+  int max_rounds = 4;
+  double clearance = 2.0;  // as the push-out's and the relaxation's (body units)
+  int threads = 2;
+};
+
+struct AbnormalityRepairReport {
+  // Abnormal vertices (on a tear or a flipped triangle, before growing the rings) before the
+  // first round and at the end (0: all repaired).
+  int seeds_before = 0;
+  int seeds_after = 0;
+  int rounds = 0;            // rounds run
+  int kept = 0;              // rounds kept (a round that leaves no fewer is undone, and the last)
+  std::vector<int> flagged;  // per round run, the vertices re-solved
+};
+
+// Per vertex of `rest` (C_R), 1 when abnormal at `positions` (step 1 above, `rings` included).
+std::vector<uint8_t> AbnormalVertices(const mesh::TriMesh& rest, const mesh::Positions& positions,
+                                      const AbnormalityRepairOptions& options = {});
+
+// Repairs `positions` (rest.num_vertices() x 3, the relaxed garment on `body`) in place.
+// `relax_options`: the main relaxation's (stiffnesses; iterations and clearance come from
+// `options`). INVALID_ARGUMENT for sizes that do not fit, non-finite positions or bad options;
+// CANCELLED/DEADLINE_EXCEEDED from `cancel`.
+absl::StatusOr<AbnormalityRepairReport> RepairAbnormalities(
+    const mesh::TriMesh& rest, mesh::Positions& positions, const geometry::TriangleIndex& body,
+    const ClothRelaxationOptions& relax_options, const AbnormalityRepairOptions& options = {},
+    const jobs::CancelToken& cancel = jobs::NeverCancelled());
+
+}  // namespace tryon::fitting
