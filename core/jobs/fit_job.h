@@ -49,8 +49,8 @@ struct FitJobInput {
 };
 
 // Prepared relaxations (the garment's springs and factored matrix) by the garment's rest shape and
-// the stiffnesses: a shop fits one garment onto many bodies, and the preparation is about a fifth
-// of the job (57 ms of 0.5 s for an 8.6k-vertex suit).
+// the stiffnesses: a shop fits one garment onto many bodies (16 ms saved per job for an 8.6k-vertex
+// suit, more for larger garments: the factorisation grows faster than the vertex count).
 using RelaxationCache = util::LruCache<ContentKey, fitting::ClothRelaxation, ContentKeyHash>;
 struct FitCaches {
   RelaxationCache* relaxations = nullptr;  // null = no caching
