@@ -146,15 +146,21 @@ TEST(ClothRelaxationTest, TooSmallSphereIsStretchedOverTheBody) {
   EXPECT_NEAR(q->mean_body_distance, 2.0, 0.1);
 }
 
-TEST(ClothRelaxationTest, FlatBendingRestFlattensAFold) {
-  // A grid folded by 90 degrees along its middle: with the paper's unfolded cross-spring lengths
-  // the relaxation opens the fold (the far corners move apart); with kRestShape it stays.
+// A 100 x 40 mm grid folded by 90 degrees along its middle (x = 50), as the rest garment too.
+mesh::TriMesh FoldedGrid() {
   const mesh::TriMesh flat = geometry::MakeGrid(10, 4, 100.0, 40.0);
   mesh::TriMesh folded = flat;
   for (int v = 0; v < folded.num_vertices(); ++v) {
     const double x = flat.positions(v, 0);
     if (x > 50) folded.positions.row(v) << 50, flat.positions(v, 1), -(x - 50);
   }
+  return folded;
+}
+
+TEST(ClothRelaxationTest, FlatBendingRestFlattensAFold) {
+  // A grid folded by 90 degrees along its middle: with the paper's unfolded cross-spring lengths
+  // the relaxation opens the fold (the far corners move apart); with kRestShape it stays.
+  const mesh::TriMesh folded = FoldedGrid();
   ClothRelaxationOptions options;
   options.bending_stiffness = 1.0;
   options.iterations = 100;
@@ -177,12 +183,7 @@ TEST(ClothRelaxationTest, FlatBendingRestFlattensAFold) {
 // compared at 1000: measured 4.6 mm of opening and 0.18 mm (4%) between the two; 10% allowed. A
 // wrong sign or a missing term in the lagged part keeps the fold shut or blows it up.
 TEST(ClothRelaxationTest, LaggedCrossSpringsOpenAFoldLikeAssembledOnes) {
-  const mesh::TriMesh flat = geometry::MakeGrid(10, 4, 100.0, 40.0);
-  mesh::TriMesh folded = flat;
-  for (int v = 0; v < folded.num_vertices(); ++v) {
-    const double x = flat.positions(v, 0);
-    if (x > 50) folded.positions.row(v) << 50, flat.positions(v, 1), -(x - 50);
-  }
+  const mesh::TriMesh folded = FoldedGrid();
   ClothRelaxationOptions options;
   options.bending_rest = BendingRest::kFlat;
   options.shape_stiffness = 0;
