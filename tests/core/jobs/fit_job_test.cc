@@ -61,7 +61,11 @@ FitJobOutput Fit(const TeeOnSmpl& on, std::shared_ptr<const mesh::TriMesh> targe
       Quality(*out, "mean_body_distance_mm"), Quality(*out, "mean_body_distance_before_mm"));
   std::printf("  degenerate %g\n", Quality(*out, "degenerate_triangles"));
   for (const StageReport& r : observer.reports) {
-    std::printf("  %-13s %7.1f ms\n", r.name.c_str(), r.wall_ms);
+    std::printf("  %-13s %7.1f ms", r.name.c_str(), r.wall_ms);
+    if (r.name == "repair") {
+      for (const auto& [k, v] : r.stats) std::printf(" %s=%g", k.c_str(), v);
+    }
+    std::printf("\n");
   }
   return *std::move(out);
 }
