@@ -89,11 +89,13 @@ absl::StatusOr<FitJobOutput> RunFitJob(const FitJobInput& input, const FitJobOpt
     // is meaningless: measured as the mean distance of its vertices to the body.
     reference_index =
         std::make_unique<geometry::TriangleIndex>(reference.positions, reference.faces);
-    double sum = 0;
-    for (int v = 0; v < garment.num_vertices(); ++v) {
-      sum += std::sqrt(
+    std::vector<double> distance(garment.num_vertices());
+    util::ParallelFor(garment.num_vertices(), 2, [&](int v) {
+      distance[v] = std::sqrt(
           reference_index->Closest(garment.positions.row(v).transpose()).squared_distance);
-    }
+    });
+    double sum = 0;
+    for (double d : distance) sum += d;
     const double mean = sum / std::max(1, garment.num_vertices());
     if (mean > options.max_garment_distance_mm) {
       return absl::InvalidArgumentError(absl::StrCat(
