@@ -52,11 +52,13 @@ double SkinUnder(const geometry::TriangleIndex& body, const Eigen::Vector3d& que
     // unless that is much farther than the crease (the far side of a limb is no better).
     // Skin facing the garment's way (n_f . n > 0), filtered inside the tree: a predicate would
     // visit every face of the crease's far side closer than the answer.
+    // Only within reach: the search stops there.
+    const double reach = 4.0 * std::abs(distance) + kCreaseReachFloor;
     geometry::TriangleIndex::FaceFilter facing_way;
     facing_way.facing = garment_normal->normalized();
+    facing_way.max_distance = reach;
     const geometry::TriangleIndex::Hit same_side = body.ClosestIf(query, facing_way);
-    const double reach = 4.0 * std::abs(distance) + kCreaseReachFloor;
-    if (same_side.face >= 0 && same_side.squared_distance <= reach * reach) {
+    if (same_side.face >= 0) {
       *hit = same_side;
       *outward = body.face_normal(same_side.face);
       if (crease != nullptr) *crease = true;

@@ -196,16 +196,19 @@ TriangleIndex::Hit TriangleIndex::FaceHit(const Eigen::Vector3d& query, int f) c
 template <typename AdmitNode, typename AdmitFace>
 TriangleIndex::Hit TriangleIndex::Search(const Eigen::Vector3d& query, int hint,
                                          const AdmitNode& admit_node, const AdmitFace& admit_face,
-                                         bool check_before_distance) const {
+                                         bool check_before_distance, double bound) const {
+  constexpr double kInfinity = std::numeric_limits<double>::infinity();
   Hit best;
-  best.squared_distance = std::numeric_limits<double>::infinity();
+  // Strictly below the bound from here on: nudged up by one ulp so that faces at exactly the
+  // bound (or the hint's distance, so ties keep the hint) are still visited.
+  best.squared_distance = bound < kInfinity ? std::nextafter(bound, kInfinity) : kInfinity;
   if (nodes_.empty()) return best;
   if (hint >= 0 && hint < num_faces() && admit_face(-1 - hint)) {
-    best = FaceHit(query, hint);
-    // Strictly below the hint's distance from here on, so ties keep the hint: nudge the bound
-    // up by one ulp to still visit faces at exactly that distance (the plain search's answer).
-    best.squared_distance =
-        std::nextafter(best.squared_distance, std::numeric_limits<double>::infinity());
+    const Hit at_hint = FaceHit(query, hint);
+    if (at_hint.squared_distance <= bound) {
+      best = at_hint;
+      best.squared_distance = std::nextafter(best.squared_distance, kInfinity);
+    }
   }
   int best_slot = -1;  // the face's slot in order_ once one beats the hint
   // Depth-first with the nearer box first; boxes farther than the best hit are skipped.
@@ -252,7 +255,7 @@ TriangleIndex::Hit TriangleIndex::Search(const Eigen::Vector3d& query, int hint,
     }
   }
   if (best_slot >= 0) best.face = order_[best_slot];
-  if (best.face >= 0) best.squared_distance = (best.point - query).squaredNorm();
+  best.squared_distance = best.face >= 0 ? (best.point - query).squaredNorm() : kInfinity;
   return best;
 }
 
@@ -306,7 +309,10 @@ TriangleIndex::Hit TriangleIndex::ClosestIf(const Eigen::Vector3d& query, const 
     const Eigen::Vector3d& n = slot < 0 ? face_normals_[-1 - slot] : slot_normals_[slot];
     return !facing || n.dot(d) > filter.min_cosine;
   };
-  return Search(query, hint, admit_node, admit_face, true);
+  const double bound = filter.max_distance < std::numeric_limits<double>::infinity()
+                           ? filter.max_distance * filter.max_distance
+                           : std::numeric_limits<double>::infinity();
+  return Search(query, hint, admit_node, admit_face, true, bound);
 }
 
 double TriangleIndex::SignedDistance(const Eigen::Vector3d& query, Hit* hit) const {

@@ -10,6 +10,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <mutex>
 #include <vector>
@@ -43,6 +44,9 @@ class TriangleIndex {
     // Nonzero: faces of group -1 or of a group g in [0, 64) with bit g set, in place of `group`
     // (a set of groups, e.g. every face-part mask that contains one body part).
     uint64_t group_set = 0;
+    // Faces farther from the query than this are not admitted: the search starts with this bound
+    // (a caller that rejects far answers anyway saves the whole walk to them).
+    double max_distance = std::numeric_limits<double>::infinity();
   };
 
   // Faces with an index out of range are skipped (validate the mesh first). `face_groups`: one
@@ -89,8 +93,10 @@ class TriangleIndex {
   // `admit_face(slot)` (a position in order_) a face; `check_before_distance`: admit_face is
   // cheap and runs before the face's distance is computed, else only for closer faces.
   template <typename AdmitNode, typename AdmitFace>
+  // `bound`: squared distance beyond which nothing is admitted (+inf: none).
   Hit Search(const Eigen::Vector3d& query, int hint, const AdmitNode& admit_node,
-             const AdmitFace& admit_face, bool check_before_distance) const;
+             const AdmitFace& admit_face, bool check_before_distance,
+             double bound = std::numeric_limits<double>::infinity()) const;
   Hit FaceHit(const Eigen::Vector3d& query, int face) const;
   static uint64_t GroupBit(int group) { return group < 0 ? 1u : uint64_t{1} << (1 + group % 63); }
 

@@ -92,8 +92,9 @@ TEST(TriangleIndexTest, ClosestIfHonoursThePredicate) {
   EXPECT_EQ(index.ClosestIf({0, 2, 0}, [](int) { return false; }).face, -1);
 }
 
-// The FaceFilter prunes subtrees by their groups (one, or a set) and normal ranges; it must give
-// the same face distance as the plain predicate it stands for, hint or not, on a surface where
+// The FaceFilter prunes subtrees by their groups (one, or a set) and normal ranges, and stops at
+// its max_distance; it must give the same face distance as the plain predicate it stands for
+// (nothing past max_distance), hint or not, on a surface where
 // every normal direction and several groups occur (a torus, faces grouped by angular sector, one
 // sector -1).
 TEST(TriangleIndexTest, FaceFilterMatchesTheEquivalentPredicate) {
@@ -120,6 +121,7 @@ TEST(TriangleIndexTest, FaceFilterMatchesTheEquivalentPredicate) {
     filter.group = i % 7 - 1;  // -1 (any) .. 5 (no face has it: only the group -1 sector)
     if (i % 5 == 0) filter.group_set = (i / 5) % 32;  // sets of sectors 0-4 (0: unused)
     if (i % 11 == 0) filter.facing.setZero();
+    if (i % 4 == 1) filter.max_distance = 0.5 + 0.01 * i;  // 0.5 .. 3.5 on a torus of radius 3
     auto accept = [&](int f) {
       if (filter.group_set != 0) {
         if (groups[f] >= 0 && ((filter.group_set >> groups[f]) & 1) == 0) return false;
@@ -128,8 +130,12 @@ TEST(TriangleIndexTest, FaceFilterMatchesTheEquivalentPredicate) {
       }
       return filter.facing.isZero() || index.face_normal(f).dot(filter.facing) > filter.min_cosine;
     };
-    const auto want = index.ClosestIf(q, accept);
-    const int hint = i % 2 == 0 ? want.face : i % torus.num_faces();
+    auto want = index.ClosestIf(q, accept);
+    // Beyond max_distance nothing is admitted.
+    if (want.face >= 0 && want.squared_distance > filter.max_distance * filter.max_distance) {
+      want.face = -1;
+    }
+    const int hint = i % 2 == 0 && want.face >= 0 ? want.face : i % torus.num_faces();
     for (const auto& got : {index.ClosestIf(q, filter), index.ClosestIf(q, filter, hint)}) {
       ASSERT_EQ(got.face < 0, want.face < 0) << "query " << i;
       if (want.face < 0) continue;
