@@ -135,9 +135,10 @@ TEST(FitJobTest, RefitBackOntoTheReferenceGivesTheGarmentBack) {
 // are NOT: measured 10 flipped of 22.6k faces (85 before the abnormality repair, all in the
 // sleeve fabric that the lowered arms squeeze into the armpits) and 3.7% of the tee's height off
 // the original after fitting it back onto the SMPL body. The repair also took the worst edge
-// from 9.6x its rest length to 2.7x. Guarded here: flipped <= 30, worst edge <= 4x, no degenerate
-// triangle (the result must be a valid input again), back within 5% of the height.
-// docs/ALGORITHMS.md says what is missing.
+// from 9.6x its rest length to 2.7x. Guarded here: flipped <= 30 and worst edge <= 4x (the
+// repair's outcome in these creases moved between 7 and 20 flips and 2.5x and 4.5x as its
+// parameters were tuned; beyond that it did not help), no degenerate triangle (the result must
+// be a valid input again), back within 5% of the height. docs/ALGORITHMS.md says what is missing.
 TEST(FitJobTest, TeeFromTheSmplBodyOntoTheMakeHumanBodyAndBack) {
   TRYON_REQUIRE_DATA(kSmplBody);
   TRYON_REQUIRE_DATA(testing::kTeesDir);
