@@ -39,7 +39,9 @@ struct AbnormalityRepairOptions {
   // field room to unfold a sleeve's underarm: with 1 ring the SMPL tee onto MakeHuman kept 59
   // folded faces after three rounds, with 3 none.
   int rings = 3;
-  // Relaxation iterations per round, of the flagged patch alone (a few hundred vertices: cheap).
+  // Relaxation iterations per round, of the flagged patch alone. On the SMPL tee onto MakeHuman:
+  // with 15 the first round left more abnormal vertices than it found (undone), with 20 the tee
+  // kept 94.9% of its edges within 10%, with 30 95.4%. A patch of 1,400 vertices takes ~60 ms.
   int iterations = 30;
   int max_rounds = 4;
   double clearance = 2.0;  // as the push-out's and the relaxation's (body units)
