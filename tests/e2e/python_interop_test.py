@@ -557,6 +557,10 @@ class InteropTest(unittest.TestCase):
                                               target_body=pb.MeshInput(draco=F.target)))
         _, error = self.assertRunFails(request, grpc.StatusCode.INVALID_ARGUMENT)
         self.assertIn("reference_body", error.details())
+        # An option out of range is refused before any work, by its field's name.
+        request.fit.options.repair_rounds = 21
+        _, error = self.assertRunFails(request, grpc.StatusCode.INVALID_ARGUMENT)
+        self.assertIn("fit.options.repair_rounds", error.details())
 
     def test_unknown_job_id_not_found(self):
         for name, call in (
