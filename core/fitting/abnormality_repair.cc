@@ -67,8 +67,16 @@ absl::Status RebuildFlagged(const mesh::TriMesh& rest, const geometry::VertexAdj
   const std::vector<int> index = Unknowns(adjacency, flagged, &m);
   if (m == 0) return absl::OkStatus();
   const int n = rest.num_vertices();
+  // Rotations are measured on the sound border only: the unknowns' are interpolated.
+  std::vector<uint8_t> border(n, 0);
+  for (int v = 0; v < n; ++v) {
+    if (index[v] < 0) continue;
+    for (int k = adjacency.offsets[v]; k < adjacency.offsets[v + 1]; ++k) {
+      if (index[adjacency.neighbors[k]] < 0) border[adjacency.neighbors[k]] = 1;
+    }
+  }
   std::vector<Eigen::Matrix3d> rotation =
-      geometry::LocalRotations(adjacency, rest.faces, rest.positions, positions);
+      geometry::LocalRotations(adjacency, rest.faces, rest.positions, positions, &border);
   // The reduced uniform Laplacian over the unknowns; sound neighbours go to the right-hand sides.
   std::vector<Eigen::Triplet<double, int>> triplets;
   Eigen::Matrix<double, Eigen::Dynamic, 9> rotation_rhs = Eigen::MatrixXd::Zero(m, 9);
@@ -121,6 +129,7 @@ absl::Status RebuildFlagged(const mesh::TriMesh& rest, const geometry::VertexAdj
 
 // `seeds`: the abnormal vertices before growing them by the rings.
 std::vector<uint8_t> Abnormal(const mesh::TriMesh& rest, const geometry::VertexAdjacency& adjacency,
+                              const std::vector<std::array<int, 2>>& fold_candidates,
                               const mesh::Positions& positions,
                               const AbnormalityRepairOptions& options, int* seeds) {
   const int n = rest.num_vertices();
@@ -136,7 +145,7 @@ std::vector<uint8_t> Abnormal(const mesh::TriMesh& rest, const geometry::VertexA
       if (ratio > options.max_stretch || ratio < shortest) flagged[v] = flagged[w] = 1;
     }
   }
-  const std::vector<uint8_t> flipped = FlippedFaces(rest, positions);
+  const std::vector<uint8_t> flipped = FlippedFaces(rest, fold_candidates, positions);
   for (int f = 0; f < rest.num_faces(); ++f) {
     if (!flipped[f]) continue;
     for (int k = 0; k < 3; ++k) flagged[rest.faces(f, k)] = 1;
@@ -200,8 +209,8 @@ Patch ExtractPatch(const mesh::TriMesh& rest, const std::vector<uint8_t>& flagge
 std::vector<uint8_t> AbnormalVertices(const mesh::TriMesh& rest, const mesh::Positions& positions,
                                       const AbnormalityRepairOptions& options) {
   int seeds = 0;
-  return Abnormal(rest, geometry::BuildVertexAdjacency(rest.num_vertices(), rest.faces), positions,
-                  options, &seeds);
+  return Abnormal(rest, geometry::BuildVertexAdjacency(rest.num_vertices(), rest.faces),
+                  FoldCandidates(rest), positions, options, &seeds);
 }
 
 absl::StatusOr<AbnormalityRepairReport> RepairAbnormalities(
@@ -228,8 +237,10 @@ absl::StatusOr<AbnormalityRepairReport> RepairAbnormalities(
   push.threads = options.threads;
   const geometry::VertexAdjacency adjacency =
       geometry::BuildVertexAdjacency(rest.num_vertices(), rest.faces);
+  const std::vector<std::array<int, 2>> fold_candidates = FoldCandidates(rest);
   int seeds = 0;
-  std::vector<uint8_t> flagged = Abnormal(rest, adjacency, positions, options, &seeds);
+  std::vector<uint8_t> flagged =
+      Abnormal(rest, adjacency, fold_candidates, positions, options, &seeds);
   report.seeds_before = seeds;
   while (seeds > 0 && report.rounds < options.max_rounds) {
     RETURN_IF_ERROR(cancel.Check());
@@ -259,7 +270,8 @@ absl::StatusOr<AbnormalityRepairReport> RepairAbnormalities(
     // A round is kept only when it leaves fewer abnormal vertices: where a crease folds the patch
     // again the same way, the next rounds would only trade one fold for another.
     int after = 0;
-    std::vector<uint8_t> next = Abnormal(rest, adjacency, repaired, options, &after);
+    std::vector<uint8_t> next =
+        Abnormal(rest, adjacency, fold_candidates, repaired, options, &after);
     if (after >= seeds) break;
     positions = std::move(repaired);
     flagged = std::move(next);

@@ -28,8 +28,15 @@ Eigen::Vector3d FaceNormal(const mesh::Positions& p, const mesh::Triangles& face
 
 }  // namespace
 
-std::vector<uint8_t> FlippedFaces(const mesh::TriMesh& rest, const mesh::Positions& fitted,
-                                  const FitQualityOptions& options) {
+// Cosine of the angle between two face normals at `p` (0 when either face is degenerate).
+double NormalCosine(const mesh::Positions& p, const mesh::Triangles& faces, int f, int g) {
+  const Eigen::Vector3d m = FaceNormal(p, faces, f), n = FaceNormal(p, faces, g);
+  const double norms = m.norm() * n.norm();
+  return norms > 0 ? m.dot(n) / norms : 0.0;
+}
+
+std::vector<std::array<int, 2>> FoldCandidates(const mesh::TriMesh& rest,
+                                               const FitQualityOptions& options) {
   // Face edges as (lo, hi, face), sorted: an interior manifold edge is a run of exactly two.
   struct FaceEdge {
     int lo, hi, face;
@@ -44,26 +51,34 @@ std::vector<uint8_t> FlippedFaces(const mesh::TriMesh& rest, const mesh::Positio
     }
   }
   std::sort(edges.begin(), edges.end());
-  std::vector<uint8_t> flipped(rest.num_faces(), 0);
-  // Cosine of the angle between two face normals (0 when either face is degenerate).
-  auto cosine = [&](const mesh::Positions& p, int f, int g) {
-    const Eigen::Vector3d m = FaceNormal(p, rest.faces, f), n = FaceNormal(p, rest.faces, g);
-    const double norms = m.norm() * n.norm();
-    return norms > 0 ? m.dot(n) / norms : 0.0;
-  };
+  std::vector<std::array<int, 2>> candidates;
   for (size_t i = 0; i < edges.size();) {
     size_t j = i + 1;
     while (j < edges.size() && edges[j].lo == edges[i].lo && edges[j].hi == edges[i].hi) ++j;
     if (j - i == 2) {
       const int f = edges[i].face, g = edges[i + 1].face;
-      if (cosine(rest.positions, f, g) > options.fold_rest_cosine &&
-          cosine(fitted, f, g) < options.fold_cosine) {
-        flipped[f] = flipped[g] = 1;
+      if (NormalCosine(rest.positions, rest.faces, f, g) > options.fold_rest_cosine) {
+        candidates.push_back({f, g});
       }
     }
     i = j;
   }
+  return candidates;
+}
+
+std::vector<uint8_t> FlippedFaces(const mesh::TriMesh& rest,
+                                  const std::vector<std::array<int, 2>>& candidates,
+                                  const mesh::Positions& fitted, const FitQualityOptions& options) {
+  std::vector<uint8_t> flipped(rest.num_faces(), 0);
+  for (const auto& [f, g] : candidates) {
+    if (NormalCosine(fitted, rest.faces, f, g) < options.fold_cosine) flipped[f] = flipped[g] = 1;
+  }
   return flipped;
+}
+
+std::vector<uint8_t> FlippedFaces(const mesh::TriMesh& rest, const mesh::Positions& fitted,
+                                  const FitQualityOptions& options) {
+  return FlippedFaces(rest, FoldCandidates(rest, options), fitted, options);
 }
 
 absl::StatusOr<FitQuality> MeasureFitQuality(const mesh::TriMesh& rest,

@@ -15,6 +15,7 @@
 //    counts here. Degenerate triangles (zero area now or in the reference) are counted apart.
 //  - Distance: mean and maximum unsigned distance from garment vertices to the body surface.
 
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -54,6 +55,16 @@ struct FitQuality {
 // Per face of `rest`, 1 when it is flipped in `fitted` (see the header): the faces on either side
 // of each folded edge. `fitted` has rest.num_vertices() rows (checked by the caller).
 std::vector<uint8_t> FlippedFaces(const mesh::TriMesh& rest, const mesh::Positions& fitted,
+                                  const FitQualityOptions& options = {});
+
+// The face pairs across interior edges of `rest` that were within acos(fold_rest_cosine) of
+// coplanar: what FlippedFaces tests. A caller measuring many configurations of one garment (the
+// repair's rounds) finds them once and passes them to the overload below.
+std::vector<std::array<int, 2>> FoldCandidates(const mesh::TriMesh& rest,
+                                               const FitQualityOptions& options = {});
+std::vector<uint8_t> FlippedFaces(const mesh::TriMesh& rest,
+                                  const std::vector<std::array<int, 2>>& candidates,
+                                  const mesh::Positions& fitted,
                                   const FitQualityOptions& options = {});
 
 // `rest` is C_R (topology and rest lengths), `fitted` and `reference` have rest.num_vertices()

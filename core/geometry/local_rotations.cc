@@ -29,15 +29,15 @@ std::vector<Eigen::Matrix3d> LocalRotations(const mesh::Triangles& faces,
 
 std::vector<Eigen::Matrix3d> LocalRotations(const VertexAdjacency& adjacency,
                                             const mesh::Triangles& faces,
-                                            const mesh::Positions& from,
-                                            const mesh::Positions& to) {
+                                            const mesh::Positions& from, const mesh::Positions& to,
+                                            const std::vector<uint8_t>* only) {
   const int n = static_cast<int>(from.rows());
   const mesh::Positions normals_from = VertexNormals(from, faces);
   const mesh::Positions normals_to = VertexNormals(to, faces);
   std::vector<Eigen::Matrix3d> rotation(n, Eigen::Matrix3d::Identity());
   util::ParallelFor(n, 2, [&](int v) {
     const int degree = adjacency.degree(v);
-    if (degree == 0) return;
+    if (degree == 0 || (only != nullptr && !(*only)[v])) return;
     Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
     double length = 0;
     for (int i = adjacency.offsets[v]; i < adjacency.offsets[v + 1]; ++i) {

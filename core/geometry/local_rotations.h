@@ -5,6 +5,7 @@
 // that varies smoothly over the surface, unlike per-triangle frames, which turn with every
 // in-plane shear of a triangle.
 
+#include <cstdint>
 #include <vector>
 
 #include <Eigen/Core>
@@ -23,8 +24,11 @@ Eigen::Matrix3d NearestRotation(const Eigen::Matrix3d& m);
 std::vector<Eigen::Matrix3d> LocalRotations(const mesh::Triangles& faces,
                                             const mesh::Positions& from, const mesh::Positions& to);
 // The same with the adjacency of `faces` built by the caller (iterative solvers call this often).
+// `only` (one flag per vertex): the rotations of the flagged vertices alone, identity elsewhere
+// (a local repair needs a patch border's, not the whole mesh's).
 std::vector<Eigen::Matrix3d> LocalRotations(const VertexAdjacency& adjacency,
                                             const mesh::Triangles& faces,
-                                            const mesh::Positions& from, const mesh::Positions& to);
+                                            const mesh::Positions& from, const mesh::Positions& to,
+                                            const std::vector<uint8_t>* only = nullptr);
 
 }  // namespace tryon::geometry

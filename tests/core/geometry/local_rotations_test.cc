@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "core/geometry/primitives.h"
+#include "core/geometry/vertex_adjacency.h"
 
 namespace tryon::geometry {
 namespace {
@@ -15,6 +16,23 @@ TEST(LocalRotationsTest, ARigidMotionGivesItsRotationAtEveryVertex) {
       (mesh.positions * r.transpose()).rowwise() + Eigen::RowVector3d(5, 6, 7);
   for (const Eigen::Matrix3d& q : LocalRotations(mesh.faces, mesh.positions, moved)) {
     EXPECT_LT((q - r).cwiseAbs().maxCoeff(), 1e-12);
+  }
+}
+
+// Asked for some vertices only, those get the same rotation as from the full call, the others
+// the identity.
+TEST(LocalRotationsTest, OnlyTheFlaggedVertices) {
+  const mesh::TriMesh mesh = MakeTorus(24, 12, 100, 30);
+  const Eigen::Matrix3d r = Eigen::AngleAxisd(1.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const mesh::Positions moved = mesh.positions * r.transpose();
+  const VertexAdjacency adjacency = BuildVertexAdjacency(mesh.num_vertices(), mesh.faces);
+  std::vector<uint8_t> only(mesh.num_vertices(), 0);
+  for (int v = 0; v < mesh.num_vertices(); v += 3) only[v] = 1;
+  const auto some = LocalRotations(adjacency, mesh.faces, mesh.positions, moved, &only);
+  const auto all = LocalRotations(adjacency, mesh.faces, mesh.positions, moved);
+  for (int v = 0; v < mesh.num_vertices(); ++v) {
+    const Eigen::Matrix3d& want = only[v] ? all[v] : Eigen::Matrix3d::Identity();
+    EXPECT_EQ(some[v], want) << "vertex " << v;
   }
 }
 
