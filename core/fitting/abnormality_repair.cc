@@ -222,11 +222,11 @@ absl::StatusOr<AbnormalityRepairReport> RepairAbnormalities(
         absl::StrCat("mesh '", rest.name, "': abnormality repair got ", positions.rows(),
                      " positions for ", rest.num_vertices(), " vertices (or non-finite)"));
   }
-  if (!(options.max_stretch > 1) || options.rings < 0 || options.iterations < 0 ||
-      options.max_rounds < 0 || !(options.clearance >= 0)) {
+  if (!(options.max_stretch > 1) || options.rings < 0 || options.widen_rings < 0 ||
+      options.iterations < 0 || options.max_rounds < 0 || !(options.clearance >= 0)) {
     return absl::InvalidArgumentError(
         "abnormality repair needs max_stretch > 1, clearance >= 0 and non-negative rings, "
-        "iterations and rounds");
+        "widen_rings, iterations and rounds");
   }
   AbnormalityRepairReport report;
   ClothRelaxationOptions relax = relax_options;
@@ -242,6 +242,7 @@ absl::StatusOr<AbnormalityRepairReport> RepairAbnormalities(
   std::vector<uint8_t> flagged =
       Abnormal(rest, adjacency, fold_candidates, positions, options, &seeds);
   report.seeds_before = seeds;
+  bool widened = false;
   while (seeds > 0 && report.rounds < options.max_rounds) {
     RETURN_IF_ERROR(cancel.Check());
     mesh::Positions repaired = positions;
@@ -272,7 +273,15 @@ absl::StatusOr<AbnormalityRepairReport> RepairAbnormalities(
     int after = 0;
     std::vector<uint8_t> next =
         Abnormal(rest, adjacency, fold_candidates, repaired, options, &after);
-    if (after >= seeds) break;
+    if (after >= seeds) {
+      if (widened || options.widen_rings <= 0) break;
+      // Once, the same abnormal vertices with a wider patch: a fold may need more room.
+      widened = true;
+      AbnormalityRepairOptions wider = options;
+      wider.rings += options.widen_rings;
+      flagged = Abnormal(rest, adjacency, fold_candidates, positions, wider, &after);
+      continue;
+    }
     positions = std::move(repaired);
     flagged = std::move(next);
     seeds = after;

@@ -16,9 +16,10 @@
 //     `iterations` (cloth_relaxation.h) as a patch of their own: the faces they touch, their
 //     sound neighbours pinned. The sound rest of the garment stays as the main relaxation left
 //     it (relaxing all of it again moved the MakeHuman suit 2 mm further from its .mhclo refit).
-// A round is kept only when it leaves fewer abnormal vertices than before; the repair stops at the
-// first round that does not, when nothing is abnormal, or after max_rounds. A garment that needs
-// no repair costs one scan of its edges and faces.
+// A round is kept only when it leaves fewer abnormal vertices than before. The first round that
+// does not is retried once with a wider patch (widen_rings); the repair stops at the next one
+// that does not, when nothing is abnormal, or after max_rounds. A garment that needs no repair
+// costs one scan of its edges and faces.
 
 #include <cstdint>
 #include <vector>
@@ -39,6 +40,10 @@ struct AbnormalityRepairOptions {
   // field room to unfold a sleeve's underarm: with 1 ring the SMPL tee onto MakeHuman kept 59
   // folded faces after three rounds, with 3 none.
   int rings = 3;
+  // Rings added, once, to retry a round that was undone (0: stop there). The MakeHuman suit
+  // onto the walking body: 33 flipped triangles left without, 22 with 3; onto the female body
+  // 2 and 0.
+  int widen_rings = 3;
   // Relaxation iterations per round, of the flagged patch alone. On the SMPL tee onto MakeHuman:
   // with 15 the first round left more abnormal vertices than it found (undone), with 20 the tee
   // kept 94.9% of its edges within 10%, with 30 95.4%. A patch of 1,400 vertices takes ~60 ms.
@@ -54,7 +59,7 @@ struct AbnormalityRepairReport {
   int seeds_before = 0;
   int seeds_after = 0;
   int rounds = 0;            // rounds run
-  int kept = 0;              // rounds kept (a round that leaves no fewer is undone, and the last)
+  int kept = 0;              // rounds kept (a round that leaves no fewer is undone)
   std::vector<int> flagged;  // per round run, the vertices re-solved
 };
 

@@ -227,10 +227,10 @@ TEST(FitJobTest, MakeHumanSuitAgainstTheMhcloRefit) {
   // shape. So the two differ by about the size change: the female macro changes the suit's girth
   // scales by 3-6% (~10-15 mm on a 250 mm torso radius; measured mean 18.5 mm), the waist target
   // only the waist (measured 4.0 mm), the walk pose where the suit's rest shape meets the bent
-  // hips and knees (measured 12.8 mm). Means: those plus a quarter; max: the largest clearance of
+  // hips and knees (measured 13.7 mm). Means: those plus a quarter; max: the largest clearance of
   // the suit over the skin (45 mm, binding_test) plus the size change. Inside and flipped: a
-  // skin-tight suit on a walking body creases at the hips and the armpits; measured 0-0.5% inside
-  // and 0-33 flipped of 4.2k faces, bounds 1% and 1% of the faces.
+  // skin-tight suit on a walking body creases at the hips and the armpits; measured 0-0.4% inside
+  // and 0-22 flipped of 4.2k faces, bounds 1% and 1% of the faces.
   struct Case {
     const char* name;
     mesh::Positions full;
