@@ -106,6 +106,10 @@ TEST(AbnormalityRepairTest, LeavesASoundGarmentAloneAndRejectsBadInput) {
   bad.max_stretch = 1.0;
   EXPECT_EQ(RepairAbnormalities(sheet.rest, p, body, {}, bad).status().code(),
             absl::StatusCode::kInvalidArgument);
+  bad = {};
+  bad.widen_rings = -1;
+  EXPECT_EQ(RepairAbnormalities(sheet.rest, p, body, {}, bad).status().code(),
+            absl::StatusCode::kInvalidArgument);
 }
 
 }  // namespace
