@@ -9,9 +9,11 @@
 //  1. flags the vertices still abnormal: on an edge stretched past max_stretch or shrunk below
 //     1 / max_stretch of its rest length (a tear, a collapse), or on a flipped triangle (turned
 //     over against a neighbour, fit_quality.h), grown by `rings` rings;
-//  2. re-solves their translation from C_R as the smoothest field that agrees with every other
-//     vertex (field_smoothing.h: the paper's rule for invalid vertices, so the region is
-//     rebuilt from its sound surroundings instead of from its folded self);
+//  2. lays them out again from their sound surroundings instead of from their folded selves: the
+//     one-ring rotations from C_R measured on the patch's sound border are interpolated
+//     harmonically into it, and the positions fit C_R's edges turned by them (least squares, the
+//     border fixed). The paper's rule for invalid vertices, a smooth translation field
+//     (field_smoothing.h), cannot turn: a walking leg's patch came out 316 mm off with it;
 //  3. pushes the flagged vertices out of the body (penetration.h) and relaxes them for
 //     `iterations` (cloth_relaxation.h) as a patch of their own: the faces they touch, their
 //     sound neighbours pinned. The sound rest of the garment stays as the main relaxation left
@@ -37,8 +39,8 @@ struct AbnormalityRepairOptions {
   // span 60-140%); a relaxed garment's edges reach it only where a fold or a crease pinned them.
   double max_stretch = 1.5;
   // Rings grown around the flagged vertices. 3 (about 3 cm on a 1 cm garment mesh) gives the
-  // field room to unfold a sleeve's underarm: with 1 ring the SMPL tee onto MakeHuman kept 59
-  // folded faces after three rounds, with 3 none.
+  // patch room to unfold a sleeve's underarm: the SMPL tee onto MakeHuman keeps 35 flipped
+  // triangles with 1 ring, 10 with 3.
   int rings = 3;
   // Rings added, once, to retry a round that was undone (0: stop there). The MakeHuman suit
   // onto the walking body: 33 flipped triangles left without, 22 with 3; onto the female body

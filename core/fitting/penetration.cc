@@ -50,9 +50,9 @@ double SkinUnder(const geometry::TriangleIndex& body, const Eigen::Vector3d& que
       body.face_normal(hit->face).dot(*garment_normal) < 0) {
     // Crease: the closest skin faces the garment's inside. Take the closest skin facing its way,
     // unless that is much farther than the crease (the far side of a limb is no better).
-    // Skin facing the garment's way (n_f . n > 0), filtered inside the tree: a predicate would
-    // visit every face of the crease's far side closer than the answer.
-    // Only within reach: the search stops there.
+    // Skin facing the garment's way (n_f . n > 0) and within reach, both filtered inside the
+    // tree: a predicate would visit every face of the crease's far side closer than the answer,
+    // and the search would walk on past the reach.
     const double reach = 4.0 * std::abs(distance) + kCreaseReachFloor;
     geometry::TriangleIndex::FaceFilter facing_way;
     facing_way.facing = garment_normal->normalized();
