@@ -26,14 +26,14 @@ Eigen::Vector3d FaceNormal(const mesh::Positions& p, const mesh::Triangles& face
   return (p.row(faces(f, 1)).transpose() - a).cross(p.row(faces(f, 2)).transpose() - a);
 }
 
-}  // namespace
-
 // Cosine of the angle between two face normals at `p` (0 when either face is degenerate).
 double NormalCosine(const mesh::Positions& p, const mesh::Triangles& faces, int f, int g) {
   const Eigen::Vector3d m = FaceNormal(p, faces, f), n = FaceNormal(p, faces, g);
   const double norms = m.norm() * n.norm();
   return norms > 0 ? m.dot(n) / norms : 0.0;
 }
+
+}  // namespace
 
 std::vector<std::array<int, 2>> FoldCandidates(const mesh::TriMesh& rest,
                                                const FitQualityOptions& options) {

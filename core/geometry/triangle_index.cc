@@ -201,7 +201,7 @@ TriangleIndex::Hit TriangleIndex::Search(const Eigen::Vector3d& query, int hint,
   Hit best;
   // Strictly below the bound from here on: nudged up by one ulp so that faces at exactly the
   // bound (or the hint's distance, so ties keep the hint) are still visited.
-  best.squared_distance = bound < kInfinity ? std::nextafter(bound, kInfinity) : kInfinity;
+  best.squared_distance = std::nextafter(bound, kInfinity);
   if (nodes_.empty()) return best;
   if (hint >= 0 && hint < num_faces() && admit_face(-1 - hint)) {
     const Hit at_hint = FaceHit(query, hint);
@@ -309,10 +309,8 @@ TriangleIndex::Hit TriangleIndex::ClosestIf(const Eigen::Vector3d& query, const 
     const Eigen::Vector3d& n = slot < 0 ? face_normals_[-1 - slot] : slot_normals_[slot];
     return !facing || n.dot(d) > filter.min_cosine;
   };
-  const double bound = filter.max_distance < std::numeric_limits<double>::infinity()
-                           ? filter.max_distance * filter.max_distance
-                           : std::numeric_limits<double>::infinity();
-  return Search(query, hint, admit_node, admit_face, true, bound);
+  return Search(query, hint, admit_node, admit_face, true,
+                filter.max_distance * filter.max_distance);
 }
 
 double TriangleIndex::SignedDistance(const Eigen::Vector3d& query, Hit* hit) const {

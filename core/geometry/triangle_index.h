@@ -44,8 +44,8 @@ class TriangleIndex {
     // Nonzero: faces of group -1 or of a group g in [0, 64) with bit g set, in place of `group`
     // (a set of groups, e.g. every face-part mask that contains one body part).
     uint64_t group_set = 0;
-    // Faces farther from the query than this are not admitted: the search starts with this bound
-    // (a caller that rejects far answers anyway saves the whole walk to them).
+    // Faces farther from the query than this (>= 0) are not admitted: the search starts with this
+    // bound (a caller that rejects far answers anyway saves the whole walk to them).
     double max_distance = std::numeric_limits<double>::infinity();
   };
 
@@ -91,9 +91,9 @@ class TriangleIndex {
   int Build(int begin, int end, std::vector<Eigen::Vector3d>& centroids);
   // Depth-first search with the nearer box first. `admit_node(id)` may skip a subtree,
   // `admit_face(slot)` (a position in order_) a face; `check_before_distance`: admit_face is
-  // cheap and runs before the face's distance is computed, else only for closer faces.
+  // cheap and runs before the face's distance is computed, else only for closer faces. `bound`:
+  // squared distance beyond which nothing is admitted (+inf: no bound).
   template <typename AdmitNode, typename AdmitFace>
-  // `bound`: squared distance beyond which nothing is admitted (+inf: none).
   Hit Search(const Eigen::Vector3d& query, int hint, const AdmitNode& admit_node,
              const AdmitFace& admit_face, bool check_before_distance,
              double bound = std::numeric_limits<double>::infinity()) const;
