@@ -9,6 +9,7 @@
 #include "core/fitting/cloth_relaxation.h"
 #include "core/fitting/field_smoothing.h"
 #include "core/fitting/fit_quality.h"
+#include "core/fitting/fold_opening.h"
 #include "core/fitting/garment_binding.h"
 #include "core/fitting/penetration.h"
 #include "core/geometry/triangle_index.h"
@@ -231,6 +232,18 @@ absl::StatusOr<FitJobOutput> RunFitJob(const FitJobInput& input, const FitJobOpt
         stats.Set("abnormal_after", report.seeds_after);
         stats.Set("rounds", report.rounds);
         stats.Set("rounds_kept", report.kept);
+        return absl::OkStatus();
+      }));
+      RETURN_IF_ERROR(runner.Run("unfold", [&](StageStats& stats) -> absl::Status {
+        fitting::FoldOpeningOptions unfold;
+        unfold.clearance = options.clearance_mm;
+        ASSIGN_OR_RETURN(fitting::FoldOpeningReport report,
+                         fitting::OpenFolds(garment, positions, &target_parts->surface(), unfold,
+                                            runner.cancel()));
+        stats.Set("flipped_before", report.flipped_before);
+        stats.Set("flipped_after", report.flipped_after);
+        stats.Set("rounds", report.rounds);
+        stats.Set("regions_kept", report.kept);
         return absl::OkStatus();
       }));
     }

@@ -34,7 +34,8 @@ namespace tryon::jobs {
 struct FitJobOptions {
   fitting::MatchMode matching = fitting::MatchMode::kSizePreserving;
   int relaxation_steps = 30;  // < 0: no relaxation (and no repair)
-  // Rounds of abnormality repair after the relaxation (abnormality_repair.h); 0: none.
+  // Rounds of abnormality repair after the relaxation (abnormality_repair.h), then the fold
+  // opening (fold_opening.h); 0: neither.
   int repair_rounds = 4;
   double clearance_mm = 2.0;  // gap kept between garment and skin
   // A garment whose mean distance to the reference body exceeds this is not draped on it.

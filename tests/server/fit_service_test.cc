@@ -69,7 +69,7 @@ TEST(FitServiceTest, TeeOntoAWiderBodyThroughTheRpc) {
   ASSERT_TRUE(status.ok()) << status.error_message();
   EXPECT_THAT(testing::FinishedStages(events),
               ::testing::ElementsAre("decode", "validate", "segment", "transfer", "smooth_field",
-                                     "push_out", "relax", "repair", "quality", "encode"));
+                                     "push_out", "relax", "repair", "unfold", "quality", "encode"));
   const v1::JobResult& result = events.back().result();
   ASSERT_EQ(result.meshes_size(), 1);
   EXPECT_EQ(result.meshes(0).name(), "garment");
@@ -92,6 +92,7 @@ TEST(FitServiceTest, TeeOntoAWiderBodyThroughTheRpc) {
   const std::vector<std::string> stages = testing::FinishedStages(events);
   EXPECT_EQ(std::count(stages.begin(), stages.end(), "relax"), 0);
   EXPECT_EQ(std::count(stages.begin(), stages.end(), "repair"), 0);
+  EXPECT_EQ(std::count(stages.begin(), stages.end(), "unfold"), 0);
   v1::JobRequest no_repair = FitRequest(m);
   no_repair.mutable_fit()->mutable_options()->set_repair_rounds(-1);
   events.clear();
@@ -100,6 +101,7 @@ TEST(FitServiceTest, TeeOntoAWiderBodyThroughTheRpc) {
   const std::vector<std::string> without = testing::FinishedStages(events);
   EXPECT_EQ(std::count(without.begin(), without.end(), "relax"), 1);
   EXPECT_EQ(std::count(without.begin(), without.end(), "repair"), 0);
+  EXPECT_EQ(std::count(without.begin(), without.end(), "unfold"), 0);
 
   v1::JobRequest bad = FitRequest(m);
   bad.mutable_fit()->mutable_options()->set_clearance_mm(100);

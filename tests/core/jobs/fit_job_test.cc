@@ -62,7 +62,7 @@ FitJobOutput Fit(const TeeOnSmpl& on, std::shared_ptr<const mesh::TriMesh> targe
   std::printf("  degenerate %g\n", Quality(*out, "degenerate_triangles"));
   for (const StageReport& r : observer.reports) {
     std::printf("  %-13s %7.1f ms", r.name.c_str(), r.wall_ms);
-    if (r.name == "repair") {
+    if (r.name == "repair" || r.name == "unfold") {
       for (const auto& [k, v] : r.stats) std::printf(" %s=%g", k.c_str(), v);
     }
     std::printf("\n");
@@ -130,15 +130,14 @@ TEST(FitJobTest, RefitBackOntoTheReferenceGivesTheGarmentBack) {
 }
 
 // Other topology, other pose (T-pose -> MakeHuman's A-pose), a loose kimono-sleeved tee. The
-// issue's bounds: inside <= 0.5% and >= 95% of the edges within 10% are met (measured 0% and
-// 95.4%; the job is deterministic); no flipped triangle and a refit back within 1% of the height
-// are NOT: measured 10 flipped of 22.6k faces (85 before the abnormality repair, all in the
-// sleeve fabric that the lowered arms squeeze into the armpits) and 3.7% of the tee's height off
-// the original after fitting it back onto the SMPL body. The repair also took the worst edge
-// from 9.6x its rest length to 2.7x. Guarded here: flipped <= 30 and worst edge <= 4x (the
-// repair's outcome in these creases moved between 7 and 20 flips and 2.5x and 4.5x as its
-// parameters were tuned; beyond that it did not help), no degenerate triangle (the result must
-// be a valid input again), back within 5% of the height. docs/ALGORITHMS.md says what is missing.
+// issue's bounds: inside <= 0.5%, >= 95% of the edges within 10% and no flipped triangle are met
+// (measured 0%, 95.9% and 0 of 22.6k faces; the job is deterministic). The flips are the hard
+// part: the lowered arms crumple the sleeves' undersides, 85 flipped triangles are left after the
+// relaxation, 10 after the abnormality repair and none after the fold opening, which also takes
+// the worst edge from 2.7x its rest length to 1.8x. Guarded: the worst edge at most 2.5x (a tear
+// beyond that shows), no degenerate triangle (the result must be a valid input again). The refit
+// back within 1% of the height is NOT met across topologies: measured 3.7% (the same-mesh case
+// above meets it), bound 5%. docs/ALGORITHMS.md says what is missing.
 TEST(FitJobTest, TeeFromTheSmplBodyOntoTheMakeHumanBodyAndBack) {
   TRYON_REQUIRE_DATA(kSmplBody);
   TRYON_REQUIRE_DATA(testing::kTeesDir);
@@ -149,8 +148,8 @@ TEST(FitJobTest, TeeFromTheSmplBodyOntoTheMakeHumanBodyAndBack) {
   const FitJobOutput out = Fit(on, target, "MakeHuman");
   EXPECT_LE(Quality(out, "inside_share"), 0.005);
   EXPECT_GE(Quality(out, "stretch_within_10pct_share"), 0.95);
-  EXPECT_LE(Quality(out, "flipped_triangles"), 30);
-  EXPECT_LE(Quality(out, "stretch_max"), 4.0);
+  EXPECT_EQ(Quality(out, "flipped_triangles"), 0);
+  EXPECT_LE(Quality(out, "stretch_max"), 2.5);
   EXPECT_EQ(Quality(out, "degenerate_triangles"), 0);
   const TeeOnSmpl fitted{target, std::make_shared<const mesh::TriMesh>(out.garment)};
   const FitJobOutput back = Fit(fitted, on.body, "the SMPL body again");
@@ -230,7 +229,7 @@ TEST(FitJobTest, MakeHumanSuitAgainstTheMhcloRefit) {
   // hips and knees (measured 13.7 mm). Means: those plus a quarter; max: the largest clearance of
   // the suit over the skin (45 mm, binding_test) plus the size change. Inside and flipped: a
   // skin-tight suit on a walking body creases at the hips and the armpits; measured 0-0.4% inside
-  // and 0-22 flipped of 4.2k faces, bounds 1% and 1% of the faces.
+  // and 0-20 flipped of 4.2k faces, bounds 1% and 1% of the faces.
   struct Case {
     const char* name;
     mesh::Positions full;
