@@ -9,18 +9,19 @@
 //  1. flags the vertices still abnormal: on an edge stretched past max_stretch or shrunk below
 //     1 / max_stretch of its rest length (a tear, a collapse), or on a flipped triangle (turned
 //     over against a neighbour, fit_quality.h), grown by `rings` rings;
-//  2. lays them out again from their sound surroundings instead of from their folded selves: the
-//     one-ring rotations from C_R measured on the patch's sound border are interpolated
-//     harmonically into it, and the positions fit C_R's edges turned by them (least squares, the
-//     border fixed). The paper's rule for invalid vertices, a smooth translation field
+//  2. lays them out again from their sound surroundings instead of from their folded selves
+//     (patch_layout.h: the border's ring rotations interpolated into the patch, C_R's edges fitted
+//     turned by them). The paper's rule for invalid vertices, a smooth translation field
 //     (field_smoothing.h), cannot turn: a walking leg's patch came out 316 mm off with it;
 //  3. pushes the flagged vertices out of the body (penetration.h) and relaxes them for
 //     `iterations` (cloth_relaxation.h) as a patch of their own: the faces they touch, their
 //     sound neighbours pinned. The sound rest of the garment stays as the main relaxation left
 //     it (relaxing all of it again moved the MakeHuman suit 2 mm further from its .mhclo refit).
-// A round is kept only when it leaves fewer abnormal vertices than before. The first round that
-// does not is retried once with a wider patch (widen_rings); the repair stops at the next one
-// that does not, when nothing is abnormal, or after max_rounds. A garment that needs no repair
+// A round is kept only when it leaves fewer abnormal vertices than before, and its worst edge is
+// at most twice the worst before (or twice max_stretch): not by gathering the abnormal vertices
+// into one deep tear. The first round that is not is retried once with a wider patch
+// (widen_rings); the repair stops at the next one that is not, when nothing is abnormal, or
+// after max_rounds. A garment that needs no repair
 // costs one scan of its edges and faces.
 
 #include <cstdint>

@@ -8,6 +8,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/fitting/fit_quality.h"
+#include "core/fitting/patch_layout.h"
 #include "core/fitting/penetration.h"
 #include "core/geometry/mesh_normals.h"
 #include "core/geometry/vertex_adjacency.h"
@@ -190,6 +191,22 @@ class RegionProjector {
         if (h.c >= 0 && (free_[h.c] || free_[h.d])) hinges_.push_back(h);
       }
     }
+    // The faces around the corners (some outside the region), each once, for the normals.
+    std::vector<int> face_slot(rest.num_faces(), -1);
+    corner_face_offsets_.push_back(0);
+    for (int c : corners_) {
+      for (int k = constraints.face_offsets[c]; k < constraints.face_offsets[c + 1]; ++k) {
+        const int f = constraints.incident_faces[k];
+        if (face_slot[f] < 0) {
+          face_slot[f] = static_cast<int>(normal_faces_.size());
+          normal_faces_.push_back(f);
+        }
+        corner_faces_.push_back(face_slot[f]);
+      }
+      corner_face_offsets_.push_back(static_cast<int>(corner_faces_.size()));
+    }
+    face_cross_.resize(normal_faces_.size());
+    normal_.resize(corners_.size());
     // A hinge is listed by both its faces: keep it once.
     std::sort(hinges_.begin(), hinges_.end(),
               [](const Hinge& a, const Hinge& b) { return a.c != b.c ? a.c < b.c : a.d < b.d; });
@@ -201,17 +218,20 @@ class RegionProjector {
 
   // One Gauss-Seidel sweep: edges, then hinges, then areas (each projection sees the moves of
   // the ones before it).
-  void Sweep(mesh::Positions& x) {
+  // Returns the longest single move it made (a sweep that moves nothing more has converged).
+  double Sweep(mesh::Positions& x) {
+    moved_ = 0;
     for (const Edge& e : edges_) ProjectDistance(x, e.a, e.b, e.length, /*at_least=*/false);
     for (const Hinge& h : hinges_) ProjectDistance(x, h.c, h.d, h.min_distance, /*at_least=*/true);
     // The local surface orientation per corner, for the signed areas: the area-weighted normal of
-    // its incident faces.
-    normal_.resize(corners_.size());
+    // its incident faces (each face's cross product computed once).
+    for (size_t i = 0; i < normal_faces_.size(); ++i) {
+      face_cross_[i] = FaceCross(rest_.faces, x, normal_faces_[i]);
+    }
     for (size_t i = 0; i < corners_.size(); ++i) {
-      const int v = corners_[i];
       Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-      for (int k = constraints_.face_offsets[v]; k < constraints_.face_offsets[v + 1]; ++k) {
-        sum += FaceCross(rest_.faces, x, constraints_.incident_faces[k]);
+      for (int k = corner_face_offsets_[i]; k < corner_face_offsets_[i + 1]; ++k) {
+        sum += face_cross_[corner_faces_[k]];
       }
       normal_[i] = sum;
     }
@@ -219,8 +239,18 @@ class RegionProjector {
     // Last, so that a sweep always ends outside the skin's planes.
     for (const Contact& c : contacts_) {
       const double height = (Row(x, c.vertex) - c.point).dot(c.outward);
-      if (height < clearance_) x.row(c.vertex) += ((clearance_ - height) * c.outward).transpose();
+      if (height < clearance_) {
+        x.row(c.vertex) += ((clearance_ - height) * c.outward).transpose();
+        moved_ = std::max(moved_, clearance_ - height);
+      }
     }
+    return moved_;
+  }
+
+  double MeanRestEdge() const {
+    double sum = 0;
+    for (const Edge& e : edges_) sum += e.length;
+    return edges_.empty() ? 0.0 : sum / static_cast<double>(edges_.size());
   }
 
   // The body near each region vertex, as the plane of the skin under it (penetration.h's
@@ -245,7 +275,7 @@ class RegionProjector {
   };
 
   // Moves the free ends of (i, j) to put them `length` apart (or at least that far).
-  void ProjectDistance(mesh::Positions& x, int i, int j, double length, bool at_least) const {
+  void ProjectDistance(mesh::Positions& x, int i, int j, double length, bool at_least) {
     const double wi = free_[i] ? 1.0 : 0.0, wj = free_[j] ? 1.0 : 0.0;
     if (wi + wj == 0) return;
     const Eigen::Vector3d delta = Row(x, i) - Row(x, j);
@@ -256,6 +286,7 @@ class RegionProjector {
     const Eigen::Vector3d step = (violation / ((wi + wj) * current)) * delta;
     x.row(i) -= (wi * step).transpose();
     x.row(j) += (wj * step).transpose();
+    moved_ = std::max(moved_, std::abs(violation) / (wi + wj));
   }
 
   // Signed area along m (the mean corner normal) at least face.min_area: the gradient of
@@ -280,7 +311,10 @@ class RegionProjector {
     if (!(weighted > 1e-24)) return;
     for (int k = 0; k < 3; ++k) {
       const int v = rest_.faces(f, k);
-      if (free_[v]) x.row(v) -= ((violation / weighted) * gradient[k]).transpose();
+      if (!free_[v]) continue;
+      const Eigen::Vector3d step = (violation / weighted) * gradient[k];
+      x.row(v) -= step.transpose();
+      moved_ = std::max(moved_, step.norm());
     }
   }
 
@@ -291,6 +325,10 @@ class RegionProjector {
   std::vector<Hinge> hinges_;
   std::vector<FaceFloor> faces_;
   std::vector<int> corners_;
+  std::vector<int> normal_faces_;  // the faces around the corners
+  std::vector<Eigen::Vector3d> face_cross_;
+  std::vector<int> corner_face_offsets_, corner_faces_;  // corner -> slots in normal_faces_
+  double moved_ = 0;
   std::vector<Eigen::Vector3d> normal_;
   std::vector<int> corner_index_;  // vertex -> its index in corners_, or -1
   std::vector<Contact> contacts_;
@@ -327,9 +365,16 @@ std::vector<std::vector<int>> Clusters(const geometry::VertexAdjacency& adjacenc
 struct LocalCounts {
   int flipped = 0;
   int torn = 0;
-  int inside = 0;                        // region vertices inside the body
   double longest = 1.0, shortest = 1.0;  // extreme edge ratios, current / rest
 };
+
+// Fewer flipped triangles, no more torn edges and no deeper tear (an edge may move within the
+// bounds); the caller adds the body (no more vertices inside).
+bool Improves(const LocalCounts& after, const LocalCounts& before, double max_stretch) {
+  return after.flipped < before.flipped && after.torn <= before.torn &&
+         after.longest <= std::max(before.longest, max_stretch) &&
+         after.shortest * max_stretch >= std::min(before.shortest * max_stretch, 1.0);
+}
 
 }  // namespace
 
@@ -421,6 +466,9 @@ absl::StatusOr<FoldOpeningReport> OpenFolds(const mesh::TriMesh& rest, mesh::Pos
     return count;
   };
 
+  // Groups that no attempt opened in the last pass, the vertices moved in it and in this one.
+  std::vector<std::vector<int>> failed_before;
+  std::vector<uint8_t> moved_before(n, 0), moved(n, 0);
   while (Count(flipped) > 0 && report.rounds < options.max_rounds) {
     ++report.rounds;
     std::vector<uint8_t> corners(n, 0);
@@ -430,37 +478,64 @@ absl::StatusOr<FoldOpeningReport> OpenFolds(const mesh::TriMesh& rest, mesh::Pos
     }
     // Each group of folds on its own: one that cannot be opened does not hold back the others.
     bool any = false;
-    for (const std::vector<int>& cluster : Clusters(adjacency, corners)) {
+    std::vector<std::vector<int>> failed;
+    for (std::vector<int>& cluster : Clusters(adjacency, corners)) {
       RETURN_IF_ERROR(cancel.Check());
-      for (int rings = options.rings; rings <= options.max_rings; ++rings) {
-        const Region region = GrowRegion(constraints, cluster, rings);
-        LocalCounts before = count(positions, region);
-        if (before.flipped == 0) break;  // opened by a neighbouring group's region
-        mesh::Positions trial = positions;
-        RegionProjector projector(rest, constraints, region);
-        if (collide) {
-          projector.SetContacts(contacts(positions, region), options.clearance);
-          before.inside = inside(positions, region);
-        }
-        // A projection travels about one ring per sweep: wider regions get more sweeps.
-        const int sweeps = options.sweeps_per_ring * (rings + 1);
-        for (int sweep = 0; sweep < sweeps; ++sweep) projector.Sweep(trial);
-        LocalCounts after = count(trial, region);
-        if (collide) after.inside = inside(trial, region);
-        if (after.flipped < before.flipped && after.torn <= before.torn &&
-            after.inside <= before.inside &&
-            after.longest <= std::max(before.longest, options.max_stretch) &&
-            after.shortest * options.max_stretch >=
-                std::min(before.shortest * options.max_stretch, 1.0)) {
-          for (int v : region.vertices) positions.row(v) = trial.row(v);
-          any = true;
-          ++report.kept;
-          break;
+      // The same group failed last pass and nothing within its reach has moved since: the
+      // attempts would repeat exactly.
+      if (std::find(failed_before.begin(), failed_before.end(), cluster) != failed_before.end()) {
+        const Region reach = GrowRegion(constraints, cluster, options.max_rings + 1);
+        if (std::none_of(reach.vertices.begin(), reach.vertices.end(),
+                         [&](int v) { return moved[v] || moved_before[v]; })) {
+          failed.push_back(std::move(cluster));
+          continue;
         }
       }
+      bool opened = false;
+      for (int rings = options.rings; rings <= options.max_rings && !opened; ++rings) {
+        const Region region = GrowRegion(constraints, cluster, rings);
+        const LocalCounts before = count(positions, region);
+        if (before.flipped == 0) {  // opened by a neighbouring group's region
+          opened = true;
+          break;
+        }
+        RegionProjector projector(rest, constraints, region);
+        // Converged: no move over a thousandth of the region's mean rest edge in a sweep.
+        const double converged = 1e-3 * projector.MeanRestEdge();
+        if (collide) projector.SetContacts(contacts(positions, region), options.clearance);
+        // Two starts: the region as it is, then laid out again from its border (patch_layout.h),
+        // which unfolds what the projections alone would only push about.
+        bool improved = false;
+        mesh::Positions trial;
+        for (int start = 0; start < 2 && !improved; ++start) {
+          trial = positions;
+          if (start == 1) RETURN_IF_ERROR(LayOutFromBorder(rest, adjacency, region.free, trial));
+          // A projection travels about one ring per sweep: wider regions get more sweeps.
+          const int sweeps = options.sweeps_per_ring * (rings + 1);
+          for (int sweep = 0; sweep < sweeps; ++sweep) {
+            if (projector.Sweep(trial) < converged) break;
+          }
+          const LocalCounts after = count(trial, region);
+          improved = Improves(after, before, options.max_stretch);
+          // The body queries last, and only for an attempt that passed the rest.
+          if (improved && collide) improved = inside(trial, region) <= inside(positions, region);
+        }
+        if (improved) {
+          for (int v : region.vertices) {
+            positions.row(v) = trial.row(v);
+            moved[v] = 1;
+          }
+          any = opened = true;
+          ++report.kept;
+        }
+      }
+      if (!opened) failed.push_back(std::move(cluster));
     }
     flipped = FlippedFaces(rest, constraints.fold_candidates, positions);
     if (!any) break;
+    failed_before = std::move(failed);
+    moved_before.swap(moved);
+    std::fill(moved.begin(), moved.end(), 0);
   }
   report.flipped_after = Count(flipped);
   return report;

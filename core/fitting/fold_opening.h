@@ -20,7 +20,9 @@
 //    over by its neighbours is turned back;
 //  - the body: each vertex stays `clearance` above the plane of the skin under it (penetration.h's
 //    SkinUnder with the crease rule, found once per attempt).
-// An attempt is kept only when its region then has fewer flipped triangles, no more torn edges
+// Each region is tried from two starts: as it is, and laid out again from its border
+// (patch_layout.h), which unfolds what the projections alone only push about. An attempt is kept
+// only when its region then has fewer flipped triangles, no more torn edges
 // (beyond max_stretch of their rest length, or below its inverse), no tear deeper than the
 // deepest before (an edge may move within the bounds), and no more vertices
 // inside the body; otherwise the region grows by a ring and is tried again, up to max_rings. Each
@@ -39,15 +41,16 @@ namespace tryon::fitting {
 
 struct FoldOpeningOptions {
   // Interior angle a hinge is kept at, at least. Flipped means under 60 degrees; 80 leaves a
-  // margin.
+  // margin (the SMPL tee onto MakeHuman, its inputs moved by 1 um in 16 runs: 70 left 2.5 times
+  // as many folds, 90 1.4 times).
   double min_hinge_degrees = 80.0;
   // A triangle keeps at least this share of its rest area, signed along the surface around it.
-  double min_area_share = 0.3;
+  double min_area_share = 0.5;
   // Region: the flipped faces' corners grown by `rings` rings, then by one more per failed
-  // attempt up to max_rings. On the SMPL tee onto MakeHuman a fold at a torn armhole seam needed
-  // 5 rings (10 flipped triangles left 2 with at most 4 rings, none with 6).
+  // attempt up to max_rings. A fold at a torn armhole seam of the SMPL tee onto MakeHuman needed
+  // 5 rings.
   int rings = 1;
-  int max_rings = 6;
+  int max_rings = 8;
   // Gauss-Seidel sweeps per attempt: this times (rings + 1), as a projection's effect travels
   // about one ring per sweep. With a fixed 20 sweeps the 5-ring region above did not settle.
   int sweeps_per_ring = 10;

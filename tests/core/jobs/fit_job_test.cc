@@ -6,6 +6,8 @@
 
 #include <cstdio>
 #include <memory>
+#include <random>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -158,6 +160,44 @@ TEST(FitJobTest, TeeFromTheSmplBodyOntoTheMakeHumanBodyAndBack) {
   std::printf("refit back across topologies: mean deviation %.1f mm = %.1f%% of the height\n",
               deviation, 100 * deviation / height);
   EXPECT_LE(deviation, 0.05 * height);
+}
+
+// The same fit with every input coordinate rounded to float32 (what the RPC carries) and moved by
+// up to 1 um: a job whose outcome hung on the last digits would not be one to ship. The
+// crumpled sleeves make the path there chaotic (85 flipped triangles after the relaxation on the
+// exact inputs, 66 to 102 on these), and what the repair and the fold opening leave is
+// measured, per input (seed 0 is the rounding alone), 4 / 0 / 2 / 0 / 0 / 0 / 4 / 0 flipped of
+// 22.6k (16 such inputs: 12 with none, mean 1.2; before the fold opening's second start and the
+// repair's tear guard 4 with none, mean 3.5, and seed 7 left a worst edge of 16x). Guarded on
+// each: the inside and stretch bounds, the worst edge within 3x (the tear guard), at most
+// 10 flipped triangles (0.05%).
+TEST(FitJobTest, TeeOntoMakeHumanHoldsUnderMicronNoise) {
+  TRYON_REQUIRE_DATA(kSmplBody);
+  TRYON_REQUIRE_DATA(testing::kTeesDir);
+  const body::BodyTemplate* mh = testing::SharedMakeHumanTemplate();
+  ASSERT_NE(mh, nullptr);
+  const TeeOnSmpl exact = LoadTeeOnSmpl();
+  for (int seed = 0; seed < 8; ++seed) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> noise(-1e-3, 1e-3);
+    auto perturbed = [&](const mesh::TriMesh& m) {
+      auto copy = std::make_shared<mesh::TriMesh>(m);
+      for (int v = 0; v < copy->num_vertices(); ++v) {
+        for (int k = 0; k < 3; ++k) {
+          const double x = copy->positions(v, k) + (seed > 0 ? noise(rng) : 0.0);
+          copy->positions(v, k) = static_cast<double>(static_cast<float>(x));
+        }
+      }
+      return std::shared_ptr<const mesh::TriMesh>(copy);
+    };
+    const TeeOnSmpl on{perturbed(*exact.body), perturbed(*exact.tee)};
+    const std::string what = "MakeHuman, inputs float32, noise seed " + std::to_string(seed);
+    const FitJobOutput out = Fit(on, perturbed(mh->mesh), what.c_str());
+    EXPECT_LE(Quality(out, "inside_share"), 0.005) << what;
+    EXPECT_GE(Quality(out, "stretch_within_10pct_share"), 0.95) << what;
+    EXPECT_LE(Quality(out, "stretch_max"), 3.0) << what;
+    EXPECT_LE(Quality(out, "flipped_triangles"), 10) << what;
+  }
 }
 
 // One garment onto several bodies (a shop's catalogue): the second job takes the garment's
