@@ -1,64 +1,56 @@
 #include "core/geometry/vertex_adjacency.h"
 
 #include <algorithm>
-#include <cstdint>
-#include <utility>
 
 namespace tryon::geometry {
-namespace {
-
-// Compresses per-vertex neighbour lists given as (vertex, neighbour) pairs into CSR form.
-void ToCompressedRows(int num_vertices, std::vector<std::pair<int, int>>& pairs,
-                      std::vector<int>& offsets, std::vector<int>& neighbors) {
-  std::sort(pairs.begin(), pairs.end());
-  pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
-  offsets.assign(num_vertices + 1, 0);
-  neighbors.resize(pairs.size());
-  for (size_t k = 0; k < pairs.size(); ++k) {
-    ++offsets[pairs[k].first + 1];
-    neighbors[k] = pairs[k].second;
-  }
-  for (int v = 0; v < num_vertices; ++v) offsets[v + 1] += offsets[v];
-}
-
-}  // namespace
 
 VertexAdjacency BuildVertexAdjacency(int num_vertices, const mesh::Triangles& faces) {
-  VertexAdjacency adjacency;
+  // Every valid face side (a, b) as an entry b in a's row and a in b's, then each row sorted: a
+  // neighbour's run length is the number of face sides on that edge (1: an open border). Rows are
+  // a dozen entries long, so sorting them one by one beats sorting all the edges at once (the
+  // previous way: two sorts of ~100k pairs, 8 ms for an 11k-vertex garment).
   const int num_faces = static_cast<int>(faces.rows());
-  // Undirected edges as (min, max) keys, one entry per face side.
-  std::vector<std::pair<int, int>> edges;
-  edges.reserve(static_cast<size_t>(num_faces) * 3);
+  auto valid = [&](int a, int b) {
+    return a >= 0 && b >= 0 && a < num_vertices && b < num_vertices && a != b;
+  };
+  std::vector<int> start(num_vertices + 1, 0);
   for (int f = 0; f < num_faces; ++f) {
     for (int k = 0; k < 3; ++k) {
-      const int a = faces(f, k);
-      const int b = faces(f, (k + 1) % 3);
-      if (a < 0 || b < 0 || a >= num_vertices || b >= num_vertices || a == b) continue;
-      edges.emplace_back(std::min(a, b), std::max(a, b));
+      const int a = faces(f, k), b = faces(f, (k + 1) % 3);
+      if (!valid(a, b)) continue;
+      ++start[a + 1];
+      ++start[b + 1];
     }
   }
-  std::sort(edges.begin(), edges.end());
+  for (int v = 0; v < num_vertices; ++v) start[v + 1] += start[v];
+  std::vector<int> entries(start[num_vertices]);
+  std::vector<int> fill(start.begin(), start.end() - 1);
+  for (int f = 0; f < num_faces; ++f) {
+    for (int k = 0; k < 3; ++k) {
+      const int a = faces(f, k), b = faces(f, (k + 1) % 3);
+      if (!valid(a, b)) continue;
+      entries[fill[a]++] = b;
+      entries[fill[b]++] = a;
+    }
+  }
 
-  std::vector<std::pair<int, int>> pairs;
-  std::vector<std::pair<int, int>> boundary_pairs;
-  pairs.reserve(edges.size() * 2);
-  for (size_t k = 0; k < edges.size();) {
-    size_t end = k + 1;
-    while (end < edges.size() && edges[end] == edges[k]) ++end;
-    const auto [a, b] = edges[k];
-    pairs.emplace_back(a, b);
-    pairs.emplace_back(b, a);
-    if (end - k == 1) {
-      boundary_pairs.emplace_back(a, b);
-      boundary_pairs.emplace_back(b, a);
-    }
-    k = end;
-  }
-  ToCompressedRows(num_vertices, pairs, adjacency.offsets, adjacency.neighbors);
-  ToCompressedRows(num_vertices, boundary_pairs, adjacency.boundary_offsets,
-                   adjacency.boundary_neighbors);
+  VertexAdjacency adjacency;
+  adjacency.offsets.assign(num_vertices + 1, 0);
+  adjacency.boundary_offsets.assign(num_vertices + 1, 0);
   adjacency.on_boundary.assign(num_vertices, false);
+  adjacency.neighbors.reserve(entries.size() / 2 + num_vertices);
   for (int v = 0; v < num_vertices; ++v) {
+    const auto begin = entries.begin() + start[v], end = entries.begin() + start[v + 1];
+    std::sort(begin, end);
+    for (auto it = begin; it != end;) {
+      auto run = it + 1;
+      while (run != end && *run == *it) ++run;
+      adjacency.neighbors.push_back(*it);
+      if (run - it == 1) adjacency.boundary_neighbors.push_back(*it);
+      it = run;
+    }
+    adjacency.offsets[v + 1] = static_cast<int>(adjacency.neighbors.size());
+    adjacency.boundary_offsets[v + 1] = static_cast<int>(adjacency.boundary_neighbors.size());
     adjacency.on_boundary[v] = adjacency.boundary_offsets[v + 1] > adjacency.boundary_offsets[v];
   }
   return adjacency;
