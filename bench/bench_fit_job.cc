@@ -1,4 +1,5 @@
-// The whole `fit` job (validate, segment, transfer, smooth_field, push_out, relax, quality) on
+// The whole `fit` job (validate, segment, transfer, smooth_field, push_out, relax, repair,
+// unfold, quality) on
 // real data: the Korosteleva tee (11.4k vertices, draped on the SMPL template body, 6.9k
 // vertices) onto
 //  - BM_FitJob/0: the same body 8% wider and deeper (shared topology: the direct vertex match);
@@ -10,7 +11,8 @@
 // A second argument of 1 passes a relaxation cache (the server's): every iteration after the
 // first takes the garment's prepared relaxation from it, as a shop's next body would.
 // Goal (issue 4): <= 0.5 s for a 10k-vertex garment and 13-20k-vertex bodies; the paper's Table 1
-// gives 8.4-14.8 s. Counters: each stage's wall time in ms (of the last iteration).
+// gives 8.4-14.8 s. Counters: each stage's wall time in ms (of the last iteration), and the
+// flipped triangles before and after the fold opening.
 
 #include <cstdio>
 #include <memory>
@@ -106,7 +108,15 @@ void BM_FitJob(benchmark::State& state) {
     }
     benchmark::DoNotOptimize(out->garment.positions.data());
   }
-  for (const jobs::StageReport& r : observer.reports) state.counters[r.name] = r.wall_ms;
+  for (const jobs::StageReport& r : observer.reports) {
+    state.counters[r.name] = r.wall_ms;
+    // What the repair stages found and left: the flips behind their cost.
+    if (r.name == "unfold") {
+      for (const auto& [key, value] : r.stats) {
+        if (key == "flipped_before" || key == "flipped_after") state.counters[key] = value;
+      }
+    }
+  }
   state.counters["relaxation_cache_hits"] = static_cast<double>(cache.stats().hits);
   state.counters["garment_vertices"] = input.garment->num_vertices();
   state.counters["target_vertices"] = input.target_body->num_vertices();

@@ -37,31 +37,45 @@ double NormalCosine(const mesh::Positions& p, const mesh::Triangles& faces, int 
 
 std::vector<std::array<int, 2>> FoldCandidates(const mesh::TriMesh& rest,
                                                const FitQualityOptions& options) {
-  // Face edges as (lo, hi, face), sorted: an interior manifold edge is a run of exactly two.
-  struct FaceEdge {
-    int lo, hi, face;
-    bool operator<(const FaceEdge& o) const { return lo != o.lo ? lo < o.lo : hi < o.hi; }
-  };
-  std::vector<FaceEdge> edges;
-  edges.reserve(3 * rest.num_faces());
+  // Face sides bucketed by their lower vertex (counting sort), each bucket sorted by the higher
+  // one: an interior manifold edge is a run of exactly two. Buckets are a few entries long, so
+  // this is several times faster than sorting all the sides at once.
+  const int n = rest.num_vertices();
+  std::vector<int> start(n + 1, 0);
   for (int f = 0; f < rest.num_faces(); ++f) {
     for (int k = 0; k < 3; ++k) {
       const int a = rest.faces(f, k), b = rest.faces(f, (k + 1) % 3);
-      if (a != b) edges.push_back({std::min(a, b), std::max(a, b), f});
+      if (a != b) ++start[std::min(a, b) + 1];
     }
   }
-  std::sort(edges.begin(), edges.end());
-  std::vector<std::array<int, 2>> candidates;
-  for (size_t i = 0; i < edges.size();) {
-    size_t j = i + 1;
-    while (j < edges.size() && edges[j].lo == edges[i].lo && edges[j].hi == edges[i].hi) ++j;
-    if (j - i == 2) {
-      const int f = edges[i].face, g = edges[i + 1].face;
-      if (NormalCosine(rest.positions, rest.faces, f, g) > options.fold_rest_cosine) {
-        candidates.push_back({f, g});
-      }
+  for (int v = 0; v < n; ++v) start[v + 1] += start[v];
+  struct Side {
+    int hi, face;
+    bool operator<(const Side& o) const { return hi != o.hi ? hi < o.hi : face < o.face; }
+  };
+  std::vector<Side> sides(start[n]);
+  std::vector<int> fill(start.begin(), start.end() - 1);
+  for (int f = 0; f < rest.num_faces(); ++f) {
+    for (int k = 0; k < 3; ++k) {
+      const int a = rest.faces(f, k), b = rest.faces(f, (k + 1) % 3);
+      if (a != b) sides[fill[std::min(a, b)]++] = {std::max(a, b), f};
     }
-    i = j;
+  }
+  std::vector<std::array<int, 2>> candidates;
+  for (int v = 0; v < n; ++v) {
+    const auto begin = sides.begin() + start[v], end = sides.begin() + start[v + 1];
+    std::sort(begin, end);
+    for (auto it = begin; it != end;) {
+      auto run = it + 1;
+      while (run != end && run->hi == it->hi) ++run;
+      if (run - it == 2) {
+        const int f = it->face, g = (it + 1)->face;
+        if (NormalCosine(rest.positions, rest.faces, f, g) > options.fold_rest_cosine) {
+          candidates.push_back({f, g});
+        }
+      }
+      it = run;
+    }
   }
   return candidates;
 }

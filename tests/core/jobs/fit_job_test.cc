@@ -166,11 +166,11 @@ TEST(FitJobTest, TeeFromTheSmplBodyOntoTheMakeHumanBodyAndBack) {
 // up to 1 um: a job whose outcome hung on the last digits would not be one to ship. The
 // crumpled sleeves make the path there chaotic (85 flipped triangles after the relaxation on the
 // exact inputs, 66 to 102 on these), and what the repair and the fold opening leave is
-// measured, per input (seed 0 is the rounding alone), 4 / 0 / 2 / 0 / 0 / 0 / 4 / 0 flipped of
-// 22.6k (16 such inputs: 12 with none, mean 1.2; before the fold opening's second start and the
-// repair's tear guard 4 with none, mean 3.5, and seed 7 left a worst edge of 16x). Guarded on
-// each: the inside and stretch bounds, the worst edge within 3x (the tear guard), at most
-// 10 flipped triangles (0.05%).
+// measured, per input (seed 0 is the rounding alone), 4 / 0 / 2 / 0 / 0 / 0 / 4 / 2 flipped of
+// 22.6k (32 such inputs: 23 with none, mean 1.1, at most 9; before the fold opening's second
+// start and the repair's tear guard 7 with none, mean 4.0, and seed 7 left a worst edge of 16x).
+// Guarded on each: the inside and stretch bounds, the worst edge within 3x (the tear
+// guard), at most 10 flipped triangles (0.05%).
 TEST(FitJobTest, TeeOntoMakeHumanHoldsUnderMicronNoise) {
   TRYON_REQUIRE_DATA(kSmplBody);
   TRYON_REQUIRE_DATA(testing::kTeesDir);
