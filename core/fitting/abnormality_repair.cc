@@ -133,6 +133,7 @@ absl::StatusOr<AbnormalityRepairReport> RepairAbnormalities(
   ClothRelaxationOptions relax = relax_options;
   relax.iterations = options.iterations;
   relax.clearance = options.clearance;
+  relax.crease_rule = false;  // see the header
   PenetrationOptions push;
   push.clearance = options.clearance;
   push.threads = options.threads;

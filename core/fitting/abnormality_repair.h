@@ -15,7 +15,12 @@
 //     (field_smoothing.h), cannot turn: a walking leg's patch came out 316 mm off with it;
 //  3. pushes the flagged vertices out of the body (penetration.h) and relaxes them for
 //     `iterations` (cloth_relaxation.h) as a patch of their own: the faces they touch, their
-//     sound neighbours pinned. The sound rest of the garment stays as the main relaxation left
+//     sound neighbours pinned. Against the plain closest skin, not the crease rule: a crumpled
+//     patch's normals are noise, and with the rule its relaxation left tears of up to 3x and
+//     twice the folds (the SMPL tee onto MakeHuman, 32 fits with 1 um input noise: 12 flipped
+//     triangles after the repair on average and worst edges to 4x with it, 5 and 1.5x without),
+//     and re-queried every crease vertex every iteration (the repair took 290-410 ms, now
+//     80-105 ms). The sound rest of the garment stays as the main relaxation left
 //     it (relaxing all of it again moved the MakeHuman suit 2 mm further from its .mhclo refit).
 // A round is kept only when it leaves fewer abnormal vertices than before, and its worst edge is
 // at most twice the worst before (or twice max_stretch): not by gathering the abnormal vertices

@@ -328,17 +328,24 @@ absl::StatusOr<ClothRelaxationResult> ClothRelaxation::Relax(
   // Query the body for vertex v at x.row(v) and refresh its cache.
   // Outward garment normals for the crease rule (penetration.h), refreshed every iteration; the
   // winding's orientation is voted once.
+  // Without the crease rule (options.crease_rule false) no normals are needed: plain closest
+  // points.
+  const bool crease_rule = collide && options.crease_rule;
   mesh::Positions normals;
   double orientation = 1.0;
-  if (collide) {
+  if (crease_rule) {
     normals = geometry::VertexNormals(x, faces_);
     orientation = GarmentOrientation(*body, x, normals);
   }
+  auto garment_normal = [&](int v) -> Eigen::Vector3d {
+    return crease_rule ? Eigen::Vector3d(orientation * normals.row(v).transpose())
+                       : Eigen::Vector3d::Zero();
+  };
   auto query = [&](int v) {
     ContactCache& c = cache[v];
     geometry::TriangleIndex::Hit hit;
     c.query = x.row(v).transpose();
-    const Eigen::Vector3d normal = orientation * normals.row(v).transpose();
+    const Eigen::Vector3d normal = garment_normal(v);
     c.signed_distance = SkinUnder(*body, c.query, &normal, &hit, &c.outward, &c.crease);
     c.surface = hit.point;
     if (hit.face < 0) c.signed_distance = 1e300;  // nothing to collide with
@@ -450,7 +457,7 @@ absl::StatusOr<ClothRelaxationResult> ClothRelaxation::Relax(
     x = solution;
     // Collisions against remembered contact planes, re-querying vertices that moved far.
     if (collide) {
-      normals = geometry::VertexNormals(x, faces_);
+      if (crease_rule) normals = geometry::VertexNormals(x, faces_);
       ForChunks(n, threads, [&](int v) {
         if (is_pinned(v)) return;
         ContactCache& c = cache[v];
@@ -480,7 +487,7 @@ absl::StatusOr<ClothRelaxationResult> ClothRelaxation::Relax(
   // Final exact pass: no vertex is left inside because of the plane approximation.
   if (collide && options.final_projection) {
     std::vector<uint8_t> pushed(n, 0);
-    normals = geometry::VertexNormals(x, faces_);
+    if (crease_rule) normals = geometry::VertexNormals(x, faces_);
     std::atomic<int64_t> final_queries{0};
     ForChunks(n, threads, [&](int v) {
       if (is_pinned(v)) return;
@@ -490,7 +497,7 @@ absl::StatusOr<ClothRelaxationResult> ClothRelaxation::Relax(
       if (!c.crease && c.signed_distance - moved >= options.clearance) return;
       final_queries.fetch_add(1, std::memory_order_relaxed);
       Eigen::Vector3d target;
-      const Eigen::Vector3d normal = orientation * normals.row(v).transpose();
+      const Eigen::Vector3d normal = garment_normal(v);
       if (ProjectOutside(*body, x.row(v).transpose(), options.clearance, &target, nullptr,
                          &normal)) {
         x.row(v) = target.transpose();

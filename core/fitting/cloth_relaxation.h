@@ -87,7 +87,12 @@ struct ClothRelaxationOptions {
   int refactor_interval = 8;
   double refactor_share = 0.05;
   double requery_distance = 4.0;  // see the header comment; body units
-  bool final_projection = true;   // the last exact collision pass (see the header comment)
+  // The crease rule (penetration.h) picks the skin by the garment's normals. false: the plain
+  // closest skin. A crumpled patch's normals are noise, and the rule then picks skins across the
+  // crease whose planes throw vertices through the fold: the abnormality repair relaxes its
+  // patches without it (see abnormality_repair.h).
+  bool crease_rule = true;
+  bool final_projection = true;  // the last exact collision pass (see the header comment)
   int threads = 2;
 };
 

@@ -253,8 +253,10 @@ class RegionProjector {
     return edges_.empty() ? 0.0 : sum / static_cast<double>(edges_.size());
   }
 
-  // The body near each region vertex, as the plane of the skin under it (penetration.h's
-  // SkinUnder, with the crease rule): a sweep keeps the vertex `clearance` above it.
+  // The body near each region vertex, as the plane of the closest skin (penetration.h's
+  // SkinUnder without the crease rule: a folded region's normals are noise, and the skins the
+  // rule chose by them threw vertices through the fold: 23 of 32 noisy tee fits ended without a
+  // fold with it, 31 without): a sweep keeps the vertex `clearance` above it.
   struct Contact {
     int vertex;
     Eigen::Vector3d point, outward;
@@ -368,12 +370,17 @@ struct LocalCounts {
   double longest = 1.0, shortest = 1.0;  // extreme edge ratios, current / rest
 };
 
+// Shrinking is not tearing: cloth takes compression by buckling, and the area floor keeps
+// triangles from collapsing, so an edge may shrink to half its rest length (the exact tee onto
+// MakeHuman's last fold opened only with one edge going from 0.63 to 0.56 of its length).
+constexpr double kShortest = 0.5;
+
 // Fewer flipped triangles, no more torn edges and no deeper tear (an edge may move within the
-// bounds); the caller adds the body (no more vertices inside).
+// bounds, and shrink to kShortest); the caller adds the body (no more vertices inside).
 bool Improves(const LocalCounts& after, const LocalCounts& before, double max_stretch) {
   return after.flipped < before.flipped && after.torn <= before.torn &&
          after.longest <= std::max(before.longest, max_stretch) &&
-         after.shortest * max_stretch >= std::min(before.shortest * max_stretch, 1.0);
+         after.shortest >= std::min(before.shortest, kShortest);
 }
 
 }  // namespace
@@ -406,11 +413,6 @@ absl::StatusOr<FoldOpeningReport> OpenFolds(const mesh::TriMesh& rest, mesh::Pos
   const RestConstraints constraints = BuildRestConstraints(rest, std::move(candidates), options);
   const geometry::VertexAdjacency& adjacency = constraints.adjacency;
   const bool collide = body != nullptr && body->num_faces() > 0;
-  double orientation = 1.0;
-  if (collide) {
-    orientation =
-        GarmentOrientation(*body, positions, geometry::VertexNormals(positions, rest.faces));
-  }
 
   const double fold_cosine = FitQualityOptions().fold_cosine;
   auto count = [&](const mesh::Positions& x, const Region& region) {
@@ -440,22 +442,12 @@ absl::StatusOr<FoldOpeningReport> OpenFolds(const mesh::TriMesh& rest, mesh::Pos
     }
     return counts;
   };
-  // Outward unit normal of the garment at v (the crease rule's side test).
-  auto outward_normal = [&](const mesh::Positions& x, int v) {
-    Eigen::Vector3d normal = Eigen::Vector3d::Zero();
-    for (int k = constraints.face_offsets[v]; k < constraints.face_offsets[v + 1]; ++k) {
-      normal += FaceCross(rest.faces, x, constraints.incident_faces[k]);
-    }
-    return normal.squaredNorm() > 0 ? Eigen::Vector3d(orientation * normal.normalized())
-                                    : Eigen::Vector3d::Zero();
-  };
   auto contacts = [&](const mesh::Positions& x, const Region& region) {
     std::vector<RegionProjector::Contact> found;
     for (int v : region.vertices) {
-      const Eigen::Vector3d normal = outward_normal(x, v);
       geometry::TriangleIndex::Hit hit;
       Eigen::Vector3d outward;
-      SkinUnder(*body, Row(x, v), &normal, &hit, &outward);
+      SkinUnder(*body, Row(x, v), /*garment_normal=*/nullptr, &hit, &outward);
       if (hit.face >= 0 && outward.allFinite()) found.push_back({v, hit.point, outward});
     }
     return found;

@@ -133,13 +133,13 @@ TEST(FitJobTest, RefitBackOntoTheReferenceGivesTheGarmentBack) {
 
 // Other topology, other pose (T-pose -> MakeHuman's A-pose), a loose kimono-sleeved tee. The
 // issue's bounds: inside <= 0.5%, >= 95% of the edges within 10% and no flipped triangle are met
-// (measured 0%, 95.9% and 0 of 22.6k faces; the job is deterministic). The flips are the hard
+// (measured 0%, 95.6% and 0 of 22.6k faces; the job is deterministic). The flips are the hard
 // part: the lowered arms crumple the sleeves' undersides, 85 flipped triangles are left after the
-// relaxation, 10 after the abnormality repair and none after the fold opening, which also takes
-// the worst edge from 2.7x its rest length to 1.8x. Guarded: the worst edge at most 2.5x (a tear
-// beyond that shows), no degenerate triangle (the result must be a valid input again). The refit
-// back within 1% of the height is NOT met across topologies: measured 3.7% (the same-mesh case
-// above meets it), bound 5%. docs/ALGORITHMS.md says what is missing.
+// relaxation, 6 after the abnormality repair and none after the fold opening; the worst edge
+// ends at 1.28x its rest length (9.6x after the relaxation). Guarded: the worst edge at most 2x
+// (the repair's tear bound is 1.5x), no degenerate triangle (the result must be a valid input
+// again). The refit back within 1% of the height is NOT met across topologies: measured 3.7%
+// (the same-mesh case above meets it), bound 5%. docs/ALGORITHMS.md says what is missing.
 TEST(FitJobTest, TeeFromTheSmplBodyOntoTheMakeHumanBodyAndBack) {
   TRYON_REQUIRE_DATA(kSmplBody);
   TRYON_REQUIRE_DATA(testing::kTeesDir);
@@ -151,7 +151,7 @@ TEST(FitJobTest, TeeFromTheSmplBodyOntoTheMakeHumanBodyAndBack) {
   EXPECT_LE(Quality(out, "inside_share"), 0.005);
   EXPECT_GE(Quality(out, "stretch_within_10pct_share"), 0.95);
   EXPECT_EQ(Quality(out, "flipped_triangles"), 0);
-  EXPECT_LE(Quality(out, "stretch_max"), 2.5);
+  EXPECT_LE(Quality(out, "stretch_max"), 2.0);
   EXPECT_EQ(Quality(out, "degenerate_triangles"), 0);
   const TeeOnSmpl fitted{target, std::make_shared<const mesh::TriMesh>(out.garment)};
   const FitJobOutput back = Fit(fitted, on.body, "the SMPL body again");
@@ -165,12 +165,12 @@ TEST(FitJobTest, TeeFromTheSmplBodyOntoTheMakeHumanBodyAndBack) {
 // The same fit with every input coordinate rounded to float32 (what the RPC carries) and moved by
 // up to 1 um: a job whose outcome hung on the last digits would not be one to ship. The
 // crumpled sleeves make the path there chaotic (85 flipped triangles after the relaxation on the
-// exact inputs, 66 to 102 on these), and what the repair and the fold opening leave is
-// measured, per input (seed 0 is the rounding alone), 4 / 0 / 2 / 0 / 0 / 0 / 4 / 2 flipped of
-// 22.6k (32 such inputs: 23 with none, mean 1.1, at most 9; before the fold opening's second
-// start and the repair's tear guard 7 with none, mean 4.0, and seed 7 left a worst edge of 16x).
-// Guarded on each: the inside and stretch bounds, the worst edge within 3x (the tear
-// guard), at most 10 flipped triangles (0.05%).
+// exact inputs, 66 to 102 on these), and the repair's rounds take different turns from there.
+// Measured on these 8 inputs (seed 0 is the rounding alone): no flipped triangle, worst edge
+// 1.48x at most; over 32 such inputs 29 end with none, the others with 2 (before the repair
+// relaxed its patches against the plain closest skin and the fold opening got its second start:
+// 7 with none, 4.0 on average, and seed 7 left a worst edge of 16x). Guarded on each: the
+// issue's inside and stretch bounds, the worst edge within 2x, at most 4 flipped triangles.
 TEST(FitJobTest, TeeOntoMakeHumanHoldsUnderMicronNoise) {
   TRYON_REQUIRE_DATA(kSmplBody);
   TRYON_REQUIRE_DATA(testing::kTeesDir);
@@ -195,8 +195,8 @@ TEST(FitJobTest, TeeOntoMakeHumanHoldsUnderMicronNoise) {
     const FitJobOutput out = Fit(on, perturbed(mh->mesh), what.c_str());
     EXPECT_LE(Quality(out, "inside_share"), 0.005) << what;
     EXPECT_GE(Quality(out, "stretch_within_10pct_share"), 0.95) << what;
-    EXPECT_LE(Quality(out, "stretch_max"), 3.0) << what;
-    EXPECT_LE(Quality(out, "flipped_triangles"), 10) << what;
+    EXPECT_LE(Quality(out, "stretch_max"), 2.0) << what;
+    EXPECT_LE(Quality(out, "flipped_triangles"), 4) << what;
   }
 }
 
@@ -269,7 +269,7 @@ TEST(FitJobTest, MakeHumanSuitAgainstTheMhcloRefit) {
   // hips and knees (measured 13.7 mm). Means: those plus a quarter; max: the largest clearance of
   // the suit over the skin (45 mm, binding_test) plus the size change. Inside and flipped: a
   // skin-tight suit on a walking body creases at the hips and the armpits; measured 0-0.4% inside
-  // and 0-20 flipped of 4.2k faces, bounds 1% and 1% of the faces.
+  // and 0-25 flipped of 4.2k faces, bounds 1% and 1% of the faces.
   struct Case {
     const char* name;
     mesh::Positions full;
