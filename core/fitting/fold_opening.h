@@ -18,17 +18,19 @@
 //  - triangles: the area signed along the local surface orientation (the mean of the corners'
 //    vertex normals) stays at least min_area_share of the rest area (inequality): a sliver turned
 //    over by its neighbours is turned back;
-//  - the body: each vertex stays `clearance` above the plane of the skin under it (penetration.h's
-//    SkinUnder with the crease rule, found once per attempt).
+//  - the body: each vertex stays `clearance` above the plane of its closest skin (penetration.h's
+//    SkinUnder without the crease rule, whose garment normals are noise over a fold; found once
+//    per attempt).
 // Each region is tried from two starts: as it is, and laid out again from its border
 // (patch_layout.h), which unfolds what the projections alone only push about. An attempt is kept
-// only when its region then has fewer flipped triangles, no more torn edges
-// (beyond max_stretch of their rest length, or below its inverse), no tear deeper than the
-// deepest before (an edge may move within the bounds), and no more vertices
-// inside the body; otherwise the region grows by a ring and is tried again, up to max_rings. Each
-// group is tried on its own, so one that cannot be opened does not hold back the others; passes
-// repeat over what is left while any attempt was kept. Nothing is ever made worse by these
-// measures.
+// only when its region then has fewer flipped triangles, no more torn edges (beyond max_stretch
+// of their rest length, or below its inverse), no edge longer than the longest before (or
+// max_stretch) nor shorter than the shortest before (or half its rest length: cloth buckles), and
+// no more vertices inside the body; otherwise the region grows by a ring and is tried again, up
+// to max_rings. Each group is tried on its own, so one that cannot be opened does not hold back
+// the others; a group that failed is tried again only once something within its reach moved;
+// passes repeat over what is left while any attempt was kept. Nothing is ever made worse by
+// these measures.
 
 #include <cstdint>
 
