@@ -136,6 +136,7 @@ absl::StatusOr<AbnormalityRepairReport> RepairAbnormalities(
   relax.crease_rule = false;  // see the header
   PenetrationOptions push;
   push.clearance = options.clearance;
+  push.crease_rule = false;
   push.threads = options.threads;
   const geometry::VertexAdjacency adjacency =
       geometry::BuildVertexAdjacency(rest.num_vertices(), rest.faces);

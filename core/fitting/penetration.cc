@@ -147,7 +147,7 @@ absl::StatusOr<PenetrationReport> PushOutOfBody(const geometry::TriangleIndex& b
   }
   PenetrationReport report;
   if (n == 0 || body.num_faces() == 0) return report;
-  const mesh::Positions normals = garment_faces.rows() > 0
+  const mesh::Positions normals = options.crease_rule && garment_faces.rows() > 0
                                       ? OutwardGarmentNormals(body, garment_faces, positions)
                                       : mesh::Positions();
 

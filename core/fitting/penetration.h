@@ -36,6 +36,10 @@ struct PenetrationOptions {
   double max_depth = 1e30;
   // Threads for the queries (each vertex is independent).
   int threads = 2;
+  // The crease rule above, with the garment's normals from its faces. false: the plain closest
+  // skin (a garment whose normals are noise, crumpled by a transfer, is better served by it; see
+  // the fit job).
+  bool crease_rule = true;
 };
 
 struct PenetrationReport {

@@ -174,9 +174,18 @@ absl::StatusOr<FitJobOutput> RunFitJob(const FitJobInput& input, const FitJobOpt
     return absl::OkStatus();
   }));
 
+  // Push-out and relaxation hold the garment against the plain closest skin, not the crease rule
+  // (penetration.h): the rule reads the skin off the garment's normals, and a transfer across a
+  // pose change crumples the garment so that they are noise. Measured on the SMPL tee onto
+  // MakeHuman with its inputs moved by 1 um, 32 fits: with the rule in both, 3 fits kept a fold
+  // the fold opening could not open; without, none did, 96.0% of the edges end within 10%
+  // (95.7%), and the relaxation needs no normals and re-queries no crease vertex every
+  // iteration. The MakeHuman suits, whose creases the rule was
+  // made for, end the same (walking: 23 flipped of 4.2k, 25 with it).
   RETURN_IF_ERROR(runner.Run("push_out", [&](StageStats& stats) -> absl::Status {
     fitting::PenetrationOptions push;
     push.clearance = options.clearance_mm;
+    push.crease_rule = false;
     ASSIGN_OR_RETURN(fitting::PenetrationReport report,
                      fitting::PushOutOfBody(target_parts->surface(), garment.faces, positions, push,
                                             {}, runner.cancel()));
@@ -191,6 +200,7 @@ absl::StatusOr<FitJobOutput> RunFitJob(const FitJobInput& input, const FitJobOpt
     fitting::ClothRelaxationOptions relax;
     if (options.relaxation_steps > 0) relax.iterations = options.relaxation_steps;
     relax.clearance = options.clearance_mm;
+    relax.crease_rule = false;  // see push_out
     std::shared_ptr<const fitting::ClothRelaxation> prepared;
     RETURN_IF_ERROR(runner.Run("relax", [&](StageStats& stats) -> absl::Status {
       // What Prepare depends on: the rest garment and the stiffnesses.

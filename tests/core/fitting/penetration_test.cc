@@ -106,6 +106,48 @@ TEST(PenetrationTest, CreaseVertexGoesToTheSkinItsGarmentFaces) {
   EXPECT_LT((same - plain).norm(), 1e-12);
 }
 
+// Without the crease rule each vertex goes to its plain closest skin, whatever its faces say
+// (CreaseVertexGoesToTheSkinItsGarmentFaces shows where the rule sends one instead). In two
+// spheres' crease, a garment of two sheets 1 mm inside the left sphere, the smaller one wound the
+// other way round as a crumpled garment's folded part is: every vertex lands exactly where
+// ProjectOutside without a normal puts it, 2 mm out of the left sphere.
+TEST(PenetrationTest, WithoutTheCreaseRuleEachVertexTakesItsClosestSkin) {
+  const mesh::TriMesh a = geometry::MakeSubdividedIcosphere(4, 100.0);
+  mesh::TriMesh body;
+  body.positions.resize(2 * a.num_vertices(), 3);
+  body.positions << (a.positions.rowwise() + Eigen::RowVector3d(-105, 0, 0)),
+      (a.positions.rowwise() + Eigen::RowVector3d(105, 0, 0));
+  body.faces.resize(2 * a.num_faces(), 3);
+  body.faces << a.faces, (a.faces.array() + a.num_vertices()).matrix();
+  const geometry::TriangleIndex index(body.positions, body.faces);
+  // Grids in the plane x = -6: (y, z) from the grid's (x, y); the second one mirrored.
+  auto sheet = [](int cells, double size, double z0, bool mirrored) {
+    mesh::TriMesh grid = geometry::MakeGrid(cells, cells, size, size);
+    for (int v = 0; v < grid.num_vertices(); ++v) {
+      const double u = grid.positions(v, 0), w = grid.positions(v, 1);
+      grid.positions.row(v) << -6, mirrored ? -u : u, z0 + w;
+    }
+    return grid;
+  };
+  const mesh::TriMesh big = sheet(4, 20.0, -10.0, false), small = sheet(2, 6.0, 11.0, true);
+  mesh::TriMesh garment;
+  garment.positions.resize(big.num_vertices() + small.num_vertices(), 3);
+  garment.positions << big.positions, small.positions;
+  garment.faces.resize(big.num_faces() + small.num_faces(), 3);
+  garment.faces << big.faces, (small.faces.array() + big.num_vertices()).matrix();
+  mesh::Positions plain = garment.positions;
+  PenetrationOptions options;
+  options.crease_rule = false;
+  ASSERT_TRUE(PushOutOfBody(index, garment.faces, plain, options).ok());
+  for (int v = 0; v < garment.num_vertices(); ++v) {
+    Eigen::Vector3d expected;
+    ASSERT_TRUE(ProjectOutside(index, garment.positions.row(v).transpose(), 2.0, &expected));
+    EXPECT_LT((plain.row(v).transpose() - expected).norm(), 1e-12) << "vertex " << v;
+    EXPECT_LT(plain(v, 0), 0.0) << "vertex " << v;
+    EXPECT_NEAR(index.SignedDistance(plain.row(v).transpose()), 2.0, 0.1) << "vertex " << v;
+  }
+}
+
 TEST(PenetrationTest, GarmentNormalsAreOrientedAwayFromTheBody) {
   const mesh::TriMesh body = geometry::MakeSubdividedIcosphere(3, 100.0);
   const geometry::TriangleIndex index(body.positions, body.faces);

@@ -146,6 +146,22 @@ TEST(ClothRelaxationTest, TooSmallSphereIsStretchedOverTheBody) {
   EXPECT_NEAR(q->mean_body_distance, 2.0, 0.1);
 }
 
+// Where the garment's normals agree with the skin under it (a sphere in a sphere), the crease
+// rule chooses the closest skin anyway: the plain closest skin (crease_rule false) gives the
+// same garment, and computes no normals for it.
+TEST(ClothRelaxationTest, WithoutTheCreaseRuleAnAgreeingGarmentEndsTheSame) {
+  const mesh::TriMesh body = geometry::MakeSubdividedIcosphere(4, 105.0);
+  const geometry::TriangleIndex index(body.positions, body.faces);
+  const mesh::TriMesh garment = geometry::MakeSubdividedIcosphere(3, 100.0);
+  ClothRelaxationOptions plain;
+  plain.crease_rule = false;
+  auto with = RelaxCloth(garment, garment.positions, &index);
+  auto without = RelaxCloth(garment, garment.positions, &index, plain);
+  ASSERT_TRUE(with.ok() && without.ok());
+  EXPECT_EQ(with->positions, without->positions);
+  EXPECT_EQ(with->body_queries, without->body_queries);
+}
+
 // A 100 x 40 mm grid folded by 90 degrees along its middle (x = 50), as the rest garment too.
 mesh::TriMesh FoldedGrid() {
   const mesh::TriMesh flat = geometry::MakeGrid(10, 4, 100.0, 40.0);

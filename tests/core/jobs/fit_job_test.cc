@@ -133,12 +133,12 @@ TEST(FitJobTest, RefitBackOntoTheReferenceGivesTheGarmentBack) {
 
 // Other topology, other pose (T-pose -> MakeHuman's A-pose), a loose kimono-sleeved tee. The
 // issue's bounds: inside <= 0.5%, >= 95% of the edges within 10% and no flipped triangle are met
-// (measured 0%, 95.6% and 0 of 22.6k faces; the job is deterministic). The flips are the hard
-// part: the lowered arms crumple the sleeves' undersides, 85 flipped triangles are left after the
-// relaxation, 6 after the abnormality repair and none after the fold opening; the worst edge
-// ends at 1.28x its rest length (9.6x after the relaxation). Guarded: the worst edge at most 2x
+// (measured 0%, 96.0% and 0 of 22.6k faces; the job is deterministic). The flips are the hard
+// part: the lowered arms crumple the sleeves' undersides; the relaxation leaves 89 abnormal
+// vertices (on a fold or a tear), the abnormality repair 7 flipped triangles and the fold
+// opening none; the worst edge ends at 1.39x its rest length. Guarded: the worst edge at most 2x
 // (the repair's tear bound is 1.5x), no degenerate triangle (the result must be a valid input
-// again). The refit back within 1% of the height is NOT met across topologies: measured 3.7%
+// again). The refit back within 1% of the height is NOT met across topologies: measured 3.5%
 // (the same-mesh case above meets it), bound 5%. docs/ALGORITHMS.md says what is missing.
 TEST(FitJobTest, TeeFromTheSmplBodyOntoTheMakeHumanBodyAndBack) {
   TRYON_REQUIRE_DATA(kSmplBody);
@@ -167,10 +167,11 @@ TEST(FitJobTest, TeeFromTheSmplBodyOntoTheMakeHumanBodyAndBack) {
 // crumpled sleeves make the path there chaotic (85 flipped triangles after the relaxation on the
 // exact inputs, 66 to 102 on these), and the repair's rounds take different turns from there.
 // Measured on these 8 inputs (seed 0 is the rounding alone): no flipped triangle, worst edge
-// 1.48x at most; over 32 such inputs 29 end with none, the others with 2 (before the repair
-// relaxed its patches against the plain closest skin and the fold opening got its second start:
-// 7 with none, 4.0 on average, and seed 7 left a worst edge of 16x). Guarded on each: the
-// issue's inside and stretch bounds, the worst edge within 2x, at most 4 flipped triangles.
+// 1.39x at most, 95.8-96.2% of the edges within 10%; over 32 such inputs none keeps a fold.
+// Before this session's fold opening and the plain closest skin in the push-out, relaxation and
+// repair (the crease rule reads the skin off the crumpled garment's normals), 7 of 32 ended
+// without a fold, 4.0 flipped on average, and seed 7 left a worst edge of 16x. Guarded on each:
+// the inside and stretch bounds, the worst edge within 2x, at most 4 flipped triangles.
 TEST(FitJobTest, TeeOntoMakeHumanHoldsUnderMicronNoise) {
   TRYON_REQUIRE_DATA(kSmplBody);
   TRYON_REQUIRE_DATA(testing::kTeesDir);
@@ -266,10 +267,10 @@ TEST(FitJobTest, MakeHumanSuitAgainstTheMhcloRefit) {
   // shape. So the two differ by about the size change: the female macro changes the suit's girth
   // scales by 3-6% (~10-15 mm on a 250 mm torso radius; measured mean 18.5 mm), the waist target
   // only the waist (measured 4.0 mm), the walk pose where the suit's rest shape meets the bent
-  // hips and knees (measured 13.7 mm). Means: those plus a quarter; max: the largest clearance of
+  // hips and knees (measured 12.7 mm). Means: those plus a quarter; max: the largest clearance of
   // the suit over the skin (45 mm, binding_test) plus the size change. Inside and flipped: a
   // skin-tight suit on a walking body creases at the hips and the armpits; measured 0-0.4% inside
-  // and 0-25 flipped of 4.2k faces, bounds 1% and 1% of the faces.
+  // and 0-29 flipped of 4.2k faces, bounds 1% and 1% of the faces.
   struct Case {
     const char* name;
     mesh::Positions full;
