@@ -75,9 +75,8 @@ TEST(PenetrationTest, MovableFlagsAndDepthLimitAreRespected) {
   EXPECT_EQ(report->inside_after, 2);
 }
 
-TEST(PenetrationTest, CreaseVertexGoesToTheSkinItsGarmentFaces) {
-  // Two spheres 10 mm apart (a crease): a vertex 1 mm inside the left one, on the side facing the
-  // right one, whose garment normal says it belongs to the right sphere's garment (normal -x).
+// Two spheres of radius 100 mm centred at x = -105 and x = 105: a crease 10 mm wide at x = 0.
+mesh::TriMesh TwoSpheresTenMillimetresApart() {
   const mesh::TriMesh a = geometry::MakeSubdividedIcosphere(4, 100.0);
   mesh::TriMesh body;
   body.positions.resize(2 * a.num_vertices(), 3);
@@ -85,6 +84,13 @@ TEST(PenetrationTest, CreaseVertexGoesToTheSkinItsGarmentFaces) {
       (a.positions.rowwise() + Eigen::RowVector3d(105, 0, 0));
   body.faces.resize(2 * a.num_faces(), 3);
   body.faces << a.faces, (a.faces.array() + a.num_vertices()).matrix();
+  return body;
+}
+
+TEST(PenetrationTest, CreaseVertexGoesToTheSkinItsGarmentFaces) {
+  // Two spheres 10 mm apart (a crease): a vertex 1 mm inside the left one, on the side facing the
+  // right one, whose garment normal says it belongs to the right sphere's garment (normal -x).
+  const mesh::TriMesh body = TwoSpheresTenMillimetresApart();
   const geometry::TriangleIndex index(body.positions, body.faces);
   const Eigen::Vector3d q(-6.0, 0, 0);
   ASSERT_LT(index.SignedDistance(q), 0.0);
@@ -112,13 +118,7 @@ TEST(PenetrationTest, CreaseVertexGoesToTheSkinItsGarmentFaces) {
 // other way round as a crumpled garment's folded part is: every vertex lands exactly where
 // ProjectOutside without a normal puts it, 2 mm out of the left sphere.
 TEST(PenetrationTest, WithoutTheCreaseRuleEachVertexTakesItsClosestSkin) {
-  const mesh::TriMesh a = geometry::MakeSubdividedIcosphere(4, 100.0);
-  mesh::TriMesh body;
-  body.positions.resize(2 * a.num_vertices(), 3);
-  body.positions << (a.positions.rowwise() + Eigen::RowVector3d(-105, 0, 0)),
-      (a.positions.rowwise() + Eigen::RowVector3d(105, 0, 0));
-  body.faces.resize(2 * a.num_faces(), 3);
-  body.faces << a.faces, (a.faces.array() + a.num_vertices()).matrix();
+  const mesh::TriMesh body = TwoSpheresTenMillimetresApart();
   const geometry::TriangleIndex index(body.positions, body.faces);
   // Grids in the plane x = -6: (y, z) from the grid's (x, y); the second one mirrored.
   auto sheet = [](int cells, double size, double z0, bool mirrored) {
