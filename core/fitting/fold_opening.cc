@@ -10,7 +10,6 @@
 #include "core/fitting/fit_quality.h"
 #include "core/fitting/patch_layout.h"
 #include "core/fitting/penetration.h"
-#include "core/geometry/mesh_normals.h"
 #include "core/geometry/vertex_adjacency.h"
 #include "core/status_macros.h"
 
