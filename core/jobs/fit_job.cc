@@ -174,18 +174,21 @@ absl::StatusOr<FitJobOutput> RunFitJob(const FitJobInput& input, const FitJobOpt
     return absl::OkStatus();
   }));
 
-  // Push-out and relaxation hold the garment against the plain closest skin, not the crease rule
-  // (penetration.h): the rule reads the skin off the garment's normals, and a transfer across a
-  // pose change crumples the garment so that they are noise. Measured on the SMPL tee onto
-  // MakeHuman with its inputs moved by 1 um, 32 fits: with the rule in both, 3 fits kept a fold
-  // the fold opening could not open; without, none did, 96.0% of the edges end within 10%
-  // (95.7%), and the relaxation needs no normals and re-queries no crease vertex every
-  // iteration. The MakeHuman suits, whose creases the rule was
-  // made for, end the same (walking: 23 flipped of 4.2k, 25 with it).
+  // The crease rule (penetration.h) reads the skin a vertex rests on off the garment's normals.
+  // Those are sound when the garment moved with the body's own vertices (shared topology), and
+  // noise after a transfer across topologies and poses, which crumples it: there the push-out
+  // and the relaxation hold it against the plain closest skin. Measured: the SMPL tee onto
+  // MakeHuman with its inputs moved by 1 um, 32 fits: with the rule 3 kept a fold the fold
+  // opening could not open, without none did, and 96.0% of the edges end within 10% (95.7%);
+  // the relaxation then needs no normals and re-queries no crease vertex every iteration. The
+  // MakeHuman suit (shared topology) onto the female body, subdivided, keeps 2 flipped triangles
+  // without the rule and none with it. (The repair and the fold opening always use the plain
+  // skin: their patches are crumpled by definition.)
+  const bool crease_rule = shared_topology;
   RETURN_IF_ERROR(runner.Run("push_out", [&](StageStats& stats) -> absl::Status {
     fitting::PenetrationOptions push;
     push.clearance = options.clearance_mm;
-    push.crease_rule = false;
+    push.crease_rule = crease_rule;
     ASSIGN_OR_RETURN(fitting::PenetrationReport report,
                      fitting::PushOutOfBody(target_parts->surface(), garment.faces, positions, push,
                                             {}, runner.cancel()));
@@ -200,7 +203,7 @@ absl::StatusOr<FitJobOutput> RunFitJob(const FitJobInput& input, const FitJobOpt
     fitting::ClothRelaxationOptions relax;
     if (options.relaxation_steps > 0) relax.iterations = options.relaxation_steps;
     relax.clearance = options.clearance_mm;
-    relax.crease_rule = false;  // see push_out
+    relax.crease_rule = crease_rule;
     std::shared_ptr<const fitting::ClothRelaxation> prepared;
     RETURN_IF_ERROR(runner.Run("relax", [&](StageStats& stats) -> absl::Status {
       // What Prepare depends on: the rest garment and the stiffnesses.

@@ -267,12 +267,12 @@ TEST(FitJobTest, MakeHumanSuitAgainstTheMhcloRefit) {
   // shape. So the two differ by about the size change: the female macro changes the suit's girth
   // scales by 3-6% (~10-15 mm on a 250 mm torso radius; measured mean 18.5 mm), the male macro
   // widens the shoulders and chest beyond the suit, which the fit then stretches instead of
-  // resizing (measured mean 18.6 mm, max 62.6; 82.5% of its edges within 10%, worst 2.2x: a small
+  // resizing (measured mean 18.6 mm, max 62.6; 82.2% of its edges within 10%, worst 2.2x: a small
   // garment on a large body is tight, as the issue wants it shown), the waist target only the
   // waist (measured 4.0 mm), the walk pose where the suit's rest shape meets the bent hips and
-  // knees (measured 12.7 mm). Means: those plus a quarter; max: the largest clearance of the suit
+  // knees (measured 13.9 mm). Means: those plus a quarter; max: the largest clearance of the suit
   // over the skin (45 mm, binding_test) plus the size change. Inside and flipped: a skin-tight
-  // suit on a walking body creases at the hips and the armpits; measured 0-0.05% inside and 0-29
+  // suit on a walking body creases at the hips and the armpits; measured 0-0.09% inside and 0-20
   // flipped of 4.2k faces, bounds 1% and 1% of the faces.
   struct Case {
     const char* name;
