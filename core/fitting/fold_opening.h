@@ -43,14 +43,14 @@ namespace tryon::fitting {
 
 struct FoldOpeningOptions {
   // Interior angle a hinge is kept at, at least. Flipped means under 60 degrees; 80 leaves a
-  // margin (the SMPL tee onto MakeHuman, its inputs moved by 1 um in 16 runs: 70 left 2.5 times
-  // as many folds, 90 1.4 times).
+  // margin (the SMPL tee onto MakeHuman, its inputs moved by 1 um in 16 runs, while the crease
+  // rule still chose the contacts: 70 left 2.5 times as many folds, 90 1.4 times).
   double min_hinge_degrees = 80.0;
   // A triangle keeps at least this share of its rest area, signed along the surface around it.
   double min_area_share = 0.5;
   // Region: the flipped faces' corners grown by `rings` rings, then by one more per failed
   // attempt up to max_rings. A fold at a torn armhole seam of the SMPL tee onto MakeHuman needed
-  // 5 rings.
+  // 5 rings (before the repair stopped tearing such seams).
   int rings = 1;
   int max_rings = 8;
   // Gauss-Seidel sweeps per attempt: this times (rings + 1), as a projection's effect travels
