@@ -53,16 +53,7 @@ std::vector<uint8_t> Abnormal(const mesh::TriMesh& rest, const geometry::VertexA
   }
   found->seeds = 0;
   for (uint8_t f : flagged) found->seeds += f;
-  for (int ring = 0; ring < options.rings; ++ring) {
-    std::vector<uint8_t> grown = flagged;
-    for (int v = 0; v < n; ++v) {
-      if (!flagged[v]) continue;
-      for (int i = adjacency.offsets[v]; i < adjacency.offsets[v + 1]; ++i) {
-        grown[adjacency.neighbors[i]] = 1;
-      }
-    }
-    flagged = std::move(grown);
-  }
+  geometry::GrowByRings(adjacency, options.rings, flagged);
   return flagged;
 }
 

@@ -131,24 +131,10 @@ struct Region {
 };
 
 Region GrowRegion(const RestConstraints& constraints, const std::vector<int>& seeds, int rings) {
-  const geometry::VertexAdjacency& adjacency = constraints.adjacency;
   Region region;
-  region.free.assign(adjacency.num_vertices(), 0);
-  for (int v : seeds) {
-    if (!region.free[v]) region.free[v] = 1, region.vertices.push_back(v);
-  }
-  size_t ring_begin = 0;
-  for (int ring = 0; ring < rings; ++ring) {
-    const size_t ring_end = region.vertices.size();
-    for (size_t k = ring_begin; k < ring_end; ++k) {
-      const int v = region.vertices[k];
-      for (int i = adjacency.offsets[v]; i < adjacency.offsets[v + 1]; ++i) {
-        const int w = adjacency.neighbors[i];
-        if (!region.free[w]) region.free[w] = 1, region.vertices.push_back(w);
-      }
-    }
-    ring_begin = ring_end;
-  }
+  region.free.assign(constraints.adjacency.num_vertices(), 0);
+  for (int v : seeds) region.free[v] = 1;
+  region.vertices = geometry::GrowByRings(constraints.adjacency, rings, region.free);
   std::sort(region.vertices.begin(), region.vertices.end());  // a fixed sweep order
   for (int v : region.vertices) {
     for (int i = constraints.face_offsets[v]; i < constraints.face_offsets[v + 1]; ++i) {
@@ -336,31 +322,6 @@ class RegionProjector {
   double clearance_ = 0;
 };
 
-// The connected groups of flagged vertices (over mesh edges).
-std::vector<std::vector<int>> Clusters(const geometry::VertexAdjacency& adjacency,
-                                       const std::vector<uint8_t>& flags) {
-  std::vector<std::vector<int>> clusters;
-  std::vector<uint8_t> seen(flags.size(), 0);
-  for (int seed = 0; seed < adjacency.num_vertices(); ++seed) {
-    if (!flags[seed] || seen[seed]) continue;
-    clusters.emplace_back();
-    std::vector<int>& cluster = clusters.back();
-    seen[seed] = 1;
-    cluster.push_back(seed);
-    for (size_t k = 0; k < cluster.size(); ++k) {
-      const int v = cluster[k];
-      for (int i = adjacency.offsets[v]; i < adjacency.offsets[v + 1]; ++i) {
-        const int w = adjacency.neighbors[i];
-        if (flags[w] && !seen[w]) {
-          seen[w] = 1;
-          cluster.push_back(w);
-        }
-      }
-    }
-  }
-  return clusters;
-}
-
 // What a region's acceptance compares: the flipped faces among the faces it touches and its torn
 // edges (the only ones its vertices' moves can change).
 struct LocalCounts {
@@ -470,7 +431,7 @@ absl::StatusOr<FoldOpeningReport> OpenFolds(const mesh::TriMesh& rest, mesh::Pos
     // Each group of folds on its own: one that cannot be opened does not hold back the others.
     bool any = false;
     std::vector<std::vector<int>> failed;
-    for (std::vector<int>& cluster : Clusters(adjacency, corners)) {
+    for (std::vector<int>& cluster : geometry::FlaggedGroups(adjacency, corners)) {
       RETURN_IF_ERROR(cancel.Check());
       // The same group failed last pass and nothing within its reach has moved since: the
       // attempts would repeat exactly.

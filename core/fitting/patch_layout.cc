@@ -1,5 +1,7 @@
 #include "core/fitting/patch_layout.h"
 
+#include <algorithm>
+
 #include <Eigen/OrderingMethods>
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
@@ -18,32 +20,22 @@ using Solver = Eigen::SimplicialLDLT<SparseMatrix, Eigen::Lower, Eigen::AMDOrder
 std::vector<int> Unknowns(const geometry::VertexAdjacency& adjacency,
                           const std::vector<uint8_t>& flagged, int* count) {
   const int n = adjacency.num_vertices();
-  std::vector<int> patch(n, -1), index(n, -1);
-  std::vector<uint8_t> anchored;
-  std::vector<int> stack;
-  for (int seed = 0; seed < n; ++seed) {
-    if (!flagged[seed] || patch[seed] >= 0) continue;
-    const int id = static_cast<int>(anchored.size());
-    anchored.push_back(0);
-    patch[seed] = id;
-    stack.push_back(seed);
-    while (!stack.empty()) {
-      const int v = stack.back();
-      stack.pop_back();
+  std::vector<uint8_t> unknown(n, 0);
+  for (const std::vector<int>& group : geometry::FlaggedGroups(adjacency, flagged)) {
+    // Anchored: some vertex of the group has a sound neighbour.
+    const bool anchored = std::any_of(group.begin(), group.end(), [&](int v) {
       for (int i = adjacency.offsets[v]; i < adjacency.offsets[v + 1]; ++i) {
-        const int w = adjacency.neighbors[i];
-        if (!flagged[w]) {
-          anchored[id] = 1;
-        } else if (patch[w] < 0) {
-          patch[w] = id;
-          stack.push_back(w);
-        }
+        if (!flagged[adjacency.neighbors[i]]) return true;
       }
-    }
+      return false;
+    });
+    if (!anchored) continue;
+    for (int v : group) unknown[v] = 1;
   }
+  std::vector<int> index(n, -1);
   *count = 0;
   for (int v = 0; v < n; ++v) {
-    if (patch[v] >= 0 && anchored[patch[v]]) index[v] = (*count)++;
+    if (unknown[v]) index[v] = (*count)++;
   }
   return index;
 }

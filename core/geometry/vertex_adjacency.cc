@@ -56,4 +56,51 @@ VertexAdjacency BuildVertexAdjacency(int num_vertices, const mesh::Triangles& fa
   return adjacency;
 }
 
+std::vector<int> GrowByRings(const VertexAdjacency& adjacency, int rings,
+                             std::vector<uint8_t>& flags) {
+  std::vector<int> reached;
+  for (int v = 0; v < adjacency.num_vertices(); ++v) {
+    if (flags[v]) reached.push_back(v);
+  }
+  size_t ring_begin = 0;
+  for (int ring = 0; ring < rings; ++ring) {
+    const size_t ring_end = reached.size();
+    for (size_t k = ring_begin; k < ring_end; ++k) {
+      const int v = reached[k];
+      for (int i = adjacency.offsets[v]; i < adjacency.offsets[v + 1]; ++i) {
+        const int w = adjacency.neighbors[i];
+        if (!flags[w]) {
+          flags[w] = 1;
+          reached.push_back(w);
+        }
+      }
+    }
+    ring_begin = ring_end;
+  }
+  return reached;
+}
+
+std::vector<std::vector<int>> FlaggedGroups(const VertexAdjacency& adjacency,
+                                            const std::vector<uint8_t>& flags) {
+  std::vector<std::vector<int>> groups;
+  std::vector<uint8_t> seen(flags.size(), 0);
+  for (int seed = 0; seed < adjacency.num_vertices(); ++seed) {
+    if (!flags[seed] || seen[seed]) continue;
+    std::vector<int>& group = groups.emplace_back();
+    seen[seed] = 1;
+    group.push_back(seed);
+    for (size_t k = 0; k < group.size(); ++k) {
+      const int v = group[k];
+      for (int i = adjacency.offsets[v]; i < adjacency.offsets[v + 1]; ++i) {
+        const int w = adjacency.neighbors[i];
+        if (flags[w] && !seen[w]) {
+          seen[w] = 1;
+          group.push_back(w);
+        }
+      }
+    }
+  }
+  return groups;
+}
+
 }  // namespace tryon::geometry

@@ -2,6 +2,7 @@
 // Vertex-to-vertex adjacency of a triangle mesh (the one-ring over face edges), in compressed
 // row form, plus the boundary edges (edges used by exactly one face).
 
+#include <cstdint>
 #include <vector>
 
 #include "core/mesh/tri_mesh.h"
@@ -28,5 +29,15 @@ struct VertexAdjacency {
 // Builds the adjacency from `faces`. Faces with an index outside [0, num_vertices) and repeated
 // indices within a face contribute only their valid, distinct edges; validation is the caller's.
 VertexAdjacency BuildVertexAdjacency(int num_vertices, const mesh::Triangles& faces);
+
+// Grows `flags` (one per vertex) by `rings` rings of neighbours, in place, and returns the
+// flagged vertices: the seeds in vertex order, then each ring in the order it was reached.
+std::vector<int> GrowByRings(const VertexAdjacency& adjacency, int rings,
+                             std::vector<uint8_t>& flags);
+
+// The connected groups of the flagged vertices (joined by the edges between flagged vertices),
+// ordered by their lowest vertex; each group's vertices in breadth-first order from that vertex.
+std::vector<std::vector<int>> FlaggedGroups(const VertexAdjacency& adjacency,
+                                            const std::vector<uint8_t>& flags);
 
 }  // namespace tryon::geometry

@@ -62,6 +62,31 @@ TEST(ConnectedComponentsTest, VertexAdjacencyOfGridHasBorder) {
             (std::vector<int>{1, 4}));
 }
 
+// Rings on the 4 x 3 grid (vertex x + 4 y): corner 0, then its ring {1, 4, 5} in adjacency
+// order, then the next ring.
+TEST(ConnectedComponentsTest, GrowByRingsReachesRingAfterRing) {
+  const mesh::TriMesh grid = MakeGrid(3, 2, 3.0, 2.0);
+  const VertexAdjacency adjacency = BuildVertexAdjacency(grid.num_vertices(), grid.faces);
+  std::vector<uint8_t> flags(12, 0);
+  flags[0] = 1;
+  EXPECT_EQ(GrowByRings(adjacency, 0, flags), (std::vector<int>{0}));
+  EXPECT_EQ(GrowByRings(adjacency, 1, flags), (std::vector<int>{0, 1, 4, 5}));
+  const std::vector<int> two = GrowByRings(adjacency, 1, flags);  // one more ring
+  EXPECT_EQ(std::vector<int>(two.begin(), two.begin() + 4), (std::vector<int>{0, 1, 4, 5}));
+  EXPECT_EQ(two.size(), 9u);  // all but the column x = 3
+  EXPECT_EQ(flags[3] + flags[7] + flags[11], 0);
+}
+
+// Flagged 0, 2, 3 and 11: 2 and 3 share an edge, 0 and 11 stand alone.
+TEST(ConnectedComponentsTest, FlaggedGroupsJoinFlaggedNeighboursOnly) {
+  const mesh::TriMesh grid = MakeGrid(3, 2, 3.0, 2.0);
+  const VertexAdjacency adjacency = BuildVertexAdjacency(grid.num_vertices(), grid.faces);
+  std::vector<uint8_t> flags(12, 0);
+  for (int v : {0, 2, 3, 11}) flags[v] = 1;
+  EXPECT_EQ(FlaggedGroups(adjacency, flags), (std::vector<std::vector<int>>{{0}, {2, 3}, {11}}));
+  EXPECT_TRUE(FlaggedGroups(adjacency, std::vector<uint8_t>(12, 0)).empty());
+}
+
 TEST(ConnectedComponentsTest, VertexAdjacencyOfIcosphereIsClosed) {
   const mesh::TriMesh sphere = MakeSubdividedIcosphere(2, 1.0);
   const VertexAdjacency adjacency = BuildVertexAdjacency(sphere.num_vertices(), sphere.faces);
