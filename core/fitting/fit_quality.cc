@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "core/geometry/mesh_normals.h"
 #include "core/util/parallel_for.h"
 
 namespace tryon::fitting {
@@ -21,14 +22,10 @@ double Quantile(const std::vector<double>& sorted, double q) {
   return sorted[std::min(i, sorted.size() - 1)];
 }
 
-Eigen::Vector3d FaceNormal(const mesh::Positions& p, const mesh::Triangles& faces, int f) {
-  const Eigen::Vector3d a = p.row(faces(f, 0)).transpose();
-  return (p.row(faces(f, 1)).transpose() - a).cross(p.row(faces(f, 2)).transpose() - a);
-}
-
 // Cosine of the angle between two face normals at `p` (0 when either face is degenerate).
 double NormalCosine(const mesh::Positions& p, const mesh::Triangles& faces, int f, int g) {
-  const Eigen::Vector3d m = FaceNormal(p, faces, f), n = FaceNormal(p, faces, g);
+  const Eigen::Vector3d m = geometry::FaceAreaVector(p, faces, f),
+                        n = geometry::FaceAreaVector(p, faces, g);
   const double norms = m.norm() * n.norm();
   return norms > 0 ? m.dot(n) / norms : 0.0;
 }
@@ -80,12 +77,17 @@ std::vector<std::array<int, 2>> FoldCandidates(const mesh::TriMesh& rest,
   return candidates;
 }
 
+bool PairFlipped(const mesh::Triangles& faces, const mesh::Positions& fitted,
+                 const std::array<int, 2>& pair, const FitQualityOptions& options) {
+  return NormalCosine(fitted, faces, pair[0], pair[1]) < options.fold_cosine;
+}
+
 std::vector<uint8_t> FlippedFaces(const mesh::TriMesh& rest,
                                   const std::vector<std::array<int, 2>>& candidates,
                                   const mesh::Positions& fitted, const FitQualityOptions& options) {
   std::vector<uint8_t> flipped(rest.num_faces(), 0);
   for (const auto& [f, g] : candidates) {
-    if (NormalCosine(fitted, rest.faces, f, g) < options.fold_cosine) flipped[f] = flipped[g] = 1;
+    if (PairFlipped(rest.faces, fitted, {f, g}, options)) flipped[f] = flipped[g] = 1;
   }
   return flipped;
 }
@@ -171,8 +173,8 @@ absl::StatusOr<FitQuality> MeasureFitQuality(const mesh::TriMesh& rest,
 
   // Turned relative to the reference configuration; flipped against a neighbour.
   for (int f = 0; f < rest.num_faces(); ++f) {
-    const Eigen::Vector3d now = FaceNormal(fitted, rest.faces, f),
-                          before = FaceNormal(reference, rest.faces, f);
+    const Eigen::Vector3d now = geometry::FaceAreaVector(fitted, rest.faces, f),
+                          before = geometry::FaceAreaVector(reference, rest.faces, f);
     if (!(now.squaredNorm() > 0) || !(before.squaredNorm() > 0)) {
       ++q.degenerate;
     } else if (now.dot(before) < 0) {

@@ -66,6 +66,10 @@ std::vector<uint8_t> FlippedFaces(const mesh::TriMesh& rest,
                                   const std::vector<std::array<int, 2>>& candidates,
                                   const mesh::Positions& fitted,
                                   const FitQualityOptions& options = {});
+// Whether one fold candidate pair (faces of `faces`) is flipped at `fitted`: the test above, for
+// a caller that measures a part of the garment (the fold opening's regions).
+bool PairFlipped(const mesh::Triangles& faces, const mesh::Positions& fitted,
+                 const std::array<int, 2>& pair, const FitQualityOptions& options = {});
 
 // `rest` is C_R (topology and rest lengths), `fitted` and `reference` have rest.num_vertices()
 // rows (pass rest.positions as the reference when nothing better is known). `body` may be nullptr

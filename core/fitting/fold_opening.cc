@@ -10,6 +10,7 @@
 #include "core/fitting/fit_quality.h"
 #include "core/fitting/patch_layout.h"
 #include "core/fitting/penetration.h"
+#include "core/geometry/mesh_normals.h"
 #include "core/geometry/vertex_adjacency.h"
 #include "core/status_macros.h"
 
@@ -38,12 +39,6 @@ struct RestConstraints {
 };
 
 Eigen::Vector3d Row(const mesh::Positions& p, int v) { return p.row(v).transpose(); }
-
-// Twice the area vector of face f at x.
-Eigen::Vector3d FaceCross(const mesh::Triangles& faces, const mesh::Positions& x, int f) {
-  const Eigen::Vector3d a = Row(x, faces(f, 0));
-  return (Row(x, faces(f, 1)) - a).cross(Row(x, faces(f, 2)) - a);
-}
 
 RestConstraints BuildRestConstraints(const mesh::TriMesh& rest,
                                      std::vector<std::array<int, 2>> fold_candidates,
@@ -94,9 +89,8 @@ RestConstraints BuildRestConstraints(const mesh::TriMesh& rest,
   r.min_area.resize(rest.num_faces());
   r.face_offsets.assign(n + 1, 0);
   for (int f = 0; f < rest.num_faces(); ++f) {
-    const Eigen::Vector3d a = Row(x, rest.faces(f, 0));
-    r.min_area[f] = 0.5 * options.min_area_share *
-                    (Row(x, rest.faces(f, 1)) - a).cross(Row(x, rest.faces(f, 2)) - a).norm();
+    r.min_area[f] =
+        0.5 * options.min_area_share * geometry::FaceAreaVector(x, rest.faces, f).norm();
     for (int k = 0; k < 3; ++k) ++r.face_offsets[rest.faces(f, k) + 1];
   }
   for (int v = 0; v < n; ++v) r.face_offsets[v + 1] += r.face_offsets[v];
@@ -211,7 +205,7 @@ class RegionProjector {
     // The local surface orientation per corner, for the signed areas: the area-weighted normal of
     // its incident faces (each face's cross product computed once).
     for (size_t i = 0; i < normal_faces_.size(); ++i) {
-      face_cross_[i] = FaceCross(rest_.faces, x, normal_faces_[i]);
+      face_cross_[i] = geometry::FaceAreaVector(x, rest_.faces, normal_faces_[i]);
     }
     for (size_t i = 0; i < corners_.size(); ++i) {
       Eigen::Vector3d sum = Eigen::Vector3d::Zero();
@@ -285,7 +279,7 @@ class RegionProjector {
     const double norm = m.norm();
     if (!(norm > 0)) return;
     m /= norm;
-    const double area = 0.5 * m.dot(FaceCross(rest_.faces, x, f));
+    const double area = 0.5 * m.dot(geometry::FaceAreaVector(x, rest_.faces, f));
     const double violation = area - face.min_area;
     if (violation >= 0) return;
     std::array<Eigen::Vector3d, 3> gradient;
@@ -374,15 +368,11 @@ absl::StatusOr<FoldOpeningReport> OpenFolds(const mesh::TriMesh& rest, mesh::Pos
   const geometry::VertexAdjacency& adjacency = constraints.adjacency;
   const bool collide = body != nullptr && body->num_faces() > 0;
 
-  const double fold_cosine = FitQualityOptions().fold_cosine;
   auto count = [&](const mesh::Positions& x, const Region& region) {
     LocalCounts counts;
     for (int f : region.faces) {
       for (int i = constraints.pair_offsets[f]; i < constraints.pair_offsets[f + 1]; ++i) {
-        const auto& [g, h] = constraints.fold_candidates[constraints.face_pairs[i]];
-        const Eigen::Vector3d m = FaceCross(rest.faces, x, g), o = FaceCross(rest.faces, x, h);
-        const double norms = m.norm() * o.norm();
-        if (norms > 0 && m.dot(o) < fold_cosine * norms) {
+        if (PairFlipped(rest.faces, x, constraints.fold_candidates[constraints.face_pairs[i]])) {
           ++counts.flipped;
           break;
         }

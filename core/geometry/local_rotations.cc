@@ -1,7 +1,5 @@
 #include "core/geometry/local_rotations.h"
 
-#include <algorithm>
-
 #include <Eigen/SVD>
 
 #include "core/geometry/mesh_normals.h"
@@ -12,30 +10,6 @@ namespace tryon::geometry {
 namespace {
 
 Eigen::Vector3d Row(const mesh::Positions& x, int v) { return x.row(v).transpose(); }
-
-// geometry::VertexNormals, for the flagged vertices only when `only` is given (the same sums in
-// the same order, so the same values; a patch border's normals need not cost the whole mesh's).
-mesh::Positions NormalsFor(const mesh::Positions& p, const mesh::Triangles& faces,
-                           const std::vector<uint8_t>* only) {
-  if (only == nullptr) return VertexNormals(p, faces);
-  const Eigen::Index n = p.rows();
-  mesh::Positions normals = mesh::Positions::Zero(n, 3);
-  for (Eigen::Index f = 0; f < faces.rows(); ++f) {
-    const int a = faces(f, 0), b = faces(f, 1), c = faces(f, 2);
-    if (std::min({a, b, c}) < 0 || std::max({a, b, c}) >= n) continue;
-    if (!(*only)[a] && !(*only)[b] && !(*only)[c]) continue;
-    const Eigen::RowVector3d area_normal = (p.row(b) - p.row(a)).cross(p.row(c) - p.row(a));
-    for (int v : {a, b, c}) {
-      if ((*only)[v]) normals.row(v) += area_normal;
-    }
-  }
-  for (Eigen::Index v = 0; v < n; ++v) {
-    if (!(*only)[v]) continue;
-    const double length = normals.row(v).norm();
-    if (length > 0) normals.row(v) /= length;
-  }
-  return normals;
-}
 
 }  // namespace
 
@@ -58,8 +32,8 @@ std::vector<Eigen::Matrix3d> LocalRotations(const VertexAdjacency& adjacency,
                                             const mesh::Positions& from, const mesh::Positions& to,
                                             const std::vector<uint8_t>* only) {
   const int n = static_cast<int>(from.rows());
-  const mesh::Positions normals_from = NormalsFor(from, faces, only);
-  const mesh::Positions normals_to = NormalsFor(to, faces, only);
+  const mesh::Positions normals_from = VertexNormals(from, faces, only);
+  const mesh::Positions normals_to = VertexNormals(to, faces, only);
   std::vector<Eigen::Matrix3d> rotation(n, Eigen::Matrix3d::Identity());
   util::ParallelFor(n, 2, [&](int v) {
     const int degree = adjacency.degree(v);
