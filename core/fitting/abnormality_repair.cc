@@ -8,6 +8,7 @@
 #include "core/fitting/patch_layout.h"
 #include "core/fitting/penetration.h"
 #include "core/geometry/vertex_adjacency.h"
+#include "core/mesh/validate.h"
 #include "core/status_macros.h"
 
 namespace tryon::fitting {
@@ -114,6 +115,7 @@ absl::StatusOr<AbnormalityRepairReport> RepairAbnormalities(
         absl::StrCat("mesh '", rest.name, "': abnormality repair got ", positions.rows(),
                      " positions for ", rest.num_vertices(), " vertices (or non-finite)"));
   }
+  RETURN_IF_ERROR(mesh::ValidateStructure(rest));  // faces in range before anything indexes them
   if (!(options.max_stretch > 1) || options.rings < 0 || options.widen_rings < 0 ||
       options.iterations < 0 || options.max_rounds < 0 || !(options.clearance >= 0)) {
     return absl::InvalidArgumentError(

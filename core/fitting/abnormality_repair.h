@@ -72,12 +72,14 @@ struct AbnormalityRepairReport {
 };
 
 // Per vertex of `rest` (C_R), 1 when abnormal at `positions` (step 1 above, `rings` included).
+// The caller checks sizes and face indices.
 std::vector<uint8_t> AbnormalVertices(const mesh::TriMesh& rest, const mesh::Positions& positions,
                                       const AbnormalityRepairOptions& options = {});
 
 // Repairs `positions` (rest.num_vertices() x 3, the relaxed garment on `body`) in place.
 // `relax_options`: the main relaxation's (stiffnesses; iterations and clearance come from
-// `options`). INVALID_ARGUMENT for sizes that do not fit, non-finite positions or bad options;
+// `options`). INVALID_ARGUMENT for sizes that do not fit, faces out of range
+// (mesh::ValidateStructure), non-finite positions or bad options;
 // CANCELLED/DEADLINE_EXCEEDED from `cancel`.
 absl::StatusOr<AbnormalityRepairReport> RepairAbnormalities(
     const mesh::TriMesh& rest, mesh::Positions& positions, const geometry::TriangleIndex& body,

@@ -12,6 +12,7 @@
 #include "core/fitting/penetration.h"
 #include "core/geometry/mesh_normals.h"
 #include "core/geometry/vertex_adjacency.h"
+#include "core/mesh/validate.h"
 #include "core/status_macros.h"
 
 namespace tryon::fitting {
@@ -348,6 +349,7 @@ absl::StatusOr<FoldOpeningReport> OpenFolds(const mesh::TriMesh& rest, mesh::Pos
         absl::StrCat("mesh '", rest.name, "': fold opening got ", positions.rows(),
                      " positions for ", rest.num_vertices(), " vertices (or non-finite)"));
   }
+  RETURN_IF_ERROR(mesh::ValidateStructure(rest));  // faces in range before anything indexes them
   if (!(options.min_hinge_degrees > 0 && options.min_hinge_degrees < 180) ||
       !(options.min_area_share >= 0 && options.min_area_share <= 1) || options.rings < 0 ||
       options.max_rings < options.rings || options.sweeps_per_ring < 0 || options.max_rounds < 0 ||

@@ -69,9 +69,9 @@ struct FoldOpeningReport {
 };
 
 // Opens the folds of `positions` (rest.num_vertices() x 3, the garment on `body`) in place.
-// `body` may be nullptr (no body constraint). INVALID_ARGUMENT for sizes that do not fit,
-// non-finite positions or bad options; CANCELLED/DEADLINE_EXCEEDED from `cancel` (checked every
-// pass).
+// `body` may be nullptr (no body constraint). INVALID_ARGUMENT for sizes that do not fit, faces
+// out of range (mesh::ValidateStructure), non-finite positions or bad options;
+// CANCELLED/DEADLINE_EXCEEDED from `cancel` (checked every pass).
 absl::StatusOr<FoldOpeningReport> OpenFolds(
     const mesh::TriMesh& rest, mesh::Positions& positions, const geometry::TriangleIndex* body,
     const FoldOpeningOptions& options = {},

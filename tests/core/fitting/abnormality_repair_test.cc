@@ -110,6 +110,10 @@ TEST(AbnormalityRepairTest, LeavesASoundGarmentAloneAndRejectsBadInput) {
   bad.widen_rings = -1;
   EXPECT_EQ(RepairAbnormalities(sheet.rest, p, body, {}, bad).status().code(),
             absl::StatusCode::kInvalidArgument);
+  mesh::TriMesh broken = sheet.rest;
+  broken.faces(3, 1) = broken.num_vertices();  // one past the last vertex
+  EXPECT_EQ(RepairAbnormalities(broken, p, body, {}).status().code(),
+            absl::StatusCode::kInvalidArgument);
 }
 
 }  // namespace

@@ -183,6 +183,9 @@ TEST(FoldOpeningTest, BadInputsAreInvalidArgumentAndCancelStops) {
               absl::StatusCode::kInvalidArgument);
   }
   p(sheet.VertexAt(100, 100), 0) += 15.0;
+  mesh::TriMesh broken = sheet.rest;
+  broken.faces(3, 1) = broken.num_vertices();  // one past the last vertex
+  EXPECT_EQ(OpenFolds(broken, p, nullptr).status().code(), absl::StatusCode::kInvalidArgument);
   jobs::CancelToken cancelled;
   cancelled.Cancel();
   EXPECT_EQ(OpenFolds(sheet.rest, p, nullptr, {}, cancelled).status().code(),
