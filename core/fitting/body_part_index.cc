@@ -3,6 +3,7 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "core/mesh/validate.h"
 
 namespace tryon::fitting {
 
@@ -21,11 +22,7 @@ absl::StatusOr<std::unique_ptr<const BodyPartIndex>> BodyPartIndex::Build(
           absl::StrCat("mesh '", body.name, "': segmentation has a part value ", int{part}));
     }
   }
-  if (body.num_faces() > 0 &&
-      (body.faces.minCoeff() < 0 || body.faces.maxCoeff() >= body.num_vertices())) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("mesh '", body.name, "': a face index is out of range"));
-  }
+  if (absl::Status s = mesh::ValidateStructure(body); !s.ok()) return s;  // faces in range
   std::vector<int> masks(body.num_faces(), 0);
   for (int f = 0; f < body.num_faces(); ++f) {
     for (int k = 0; k < 3; ++k) masks[f] |= 1 << segmentation.vertex_part[body.faces(f, k)];

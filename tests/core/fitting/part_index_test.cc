@@ -48,6 +48,11 @@ TEST(BodyPartIndexTest, RejectsASegmentationThatDoesNotFit) {
   grid.segmentation.vertex_part.push_back(kNumBodyParts);
   EXPECT_EQ(BodyPartIndex::Build(grid.body, grid.segmentation).status().code(),
             absl::StatusCode::kInvalidArgument);
+  grid.segmentation.vertex_part.back() = 0;
+  ASSERT_TRUE(BodyPartIndex::Build(grid.body, grid.segmentation).ok());
+  grid.body.faces(0, 2) = grid.body.num_vertices();  // one past the last vertex
+  EXPECT_EQ(BodyPartIndex::Build(grid.body, grid.segmentation).status().code(),
+            absl::StatusCode::kInvalidArgument);
 }
 
 }  // namespace
