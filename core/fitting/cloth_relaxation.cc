@@ -243,8 +243,8 @@ absl::StatusOr<std::unique_ptr<ClothRelaxation>> ClothRelaxation::Prepare(
   std::vector<Eigen::Triplet<double, int>> triplets;
   triplets.reserve(n + 4 * self->springs_in_matrix_);
   for (int v = 0; v < n; ++v) {
-    const bool pin = !self->pinned_.empty() && self->pinned_[v] != 0;
-    triplets.emplace_back(v, v, self->inertia_weight_ + (pin ? self->pin_weight_ : 0.0));
+    const double pin = self->is_pinned(v) ? self->pin_weight_ : 0.0;
+    triplets.emplace_back(v, v, self->inertia_weight_ + pin);
   }
   for (int s = 0; s < self->springs_in_matrix_; ++s) {
     const int a = self->spring_a_[s], b = self->spring_b_[s];
@@ -298,7 +298,6 @@ absl::StatusOr<ClothRelaxationResult> ClothRelaxation::Relax(
   const int springs = num_springs();
   const int threads = std::max(1, options.threads);
 
-  auto is_pinned = [&](int v) { return !pinned_.empty() && pinned_[v] != 0; };
   ClothRelaxationResult result;
   result.stretch_springs = num_stretch_;
   result.bending_springs = springs - num_stretch_;

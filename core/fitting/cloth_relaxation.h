@@ -145,6 +145,7 @@ class ClothRelaxation {
   double inertia_weight_ = 0;
   double pin_weight_ = 0;
   std::vector<uint8_t> pinned_;  // empty: none
+  bool is_pinned(int v) const { return !pinned_.empty() && pinned_[v] != 0; }
   // Springs: endpoints, rest length, weight. The first num_stretch_ are edges.
   std::vector<int> spring_a_, spring_b_;
   std::vector<double> rest_length_, weight_;
