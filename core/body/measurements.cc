@@ -215,6 +215,42 @@ std::pair<Eigen::Vector3d, Eigen::Vector3d> PlaneBasis(const Eigen::Vector3d& n)
   return {u, n.cross(u)};
 }
 
+bool InsideHull(const std::vector<Eigen::Vector2d>& hull, const Eigen::Vector2d& q) {
+  if (hull.size() < 3) return false;
+  for (size_t i = 0; i < hull.size(); ++i) {
+    const Eigen::Vector2d& a = hull[i];
+    const Eigen::Vector2d& b = hull[(i + 1) % hull.size()];
+    if ((b.x() - a.x()) * (q.y() - a.y()) - (b.y() - a.y()) * (q.x() - a.x()) < 0.0) return false;
+  }
+  return true;
+}
+
+// The closed piece of `cut` whose convex hull contains c (in the plane (c, n)), the largest such
+// when several do; -1 when none does. The tape is laid round that loop alone: a plane across a
+// limb may cut the same part elsewhere too (a heel, a hand), which a hull over every cut point
+// would swallow.
+int SurroundingPiece(const PlaneCut& cut, const Eigen::Vector3d& c, const Eigen::Vector3d& n) {
+  const auto [u, v] = PlaneBasis(n);
+  int best = -1;
+  double best_girth = 0.0;
+  for (int piece = 0; piece < cut.num_pieces; ++piece) {
+    if (!cut.piece_closed[piece]) continue;
+    std::vector<Eigen::Vector2d> flat;
+    for (size_t i = 0; i < cut.points.size(); ++i) {
+      if (cut.piece[i] != piece) continue;
+      flat.emplace_back(u.dot(cut.positions[i] - c), v.dot(cut.positions[i] - c));
+    }
+    std::vector<Eigen::Vector2d> hull;
+    const double girth = ConvexHullPerimeter(flat, &hull);
+    if (!InsideHull(hull, Eigen::Vector2d::Zero())) continue;
+    if (best < 0 || girth > best_girth) {
+      best = piece;
+      best_girth = girth;
+    }
+  }
+  return best;
+}
+
 double HullGirth(const std::vector<Eigen::Vector3d>& points, const Eigen::Vector3d& center,
                  const Eigen::Vector3d& normal, std::vector<Eigen::Vector3d>* hull3 = nullptr) {
   const auto [u, v] = PlaneBasis(normal);
@@ -439,14 +475,21 @@ absl::StatusOr<CrossSection> MeasureGirth(const mesh::Positions& positions,
   }
   CrossSection section;
   GirthPlane(positions, girth, section.center, section.normal);
-  PlaneCut cut =
+  const PlaneCut cut =
       CutTriangles(positions, set.faces, girth.triangles, section.center, section.normal);
-  if (cut.points.size() < 3) {
+  const int piece = SurroundingPiece(cut, section.center, section.normal);
+  if (piece < 0) {
     return absl::InvalidArgumentError(
-        absl::StrCat("the girth plane misses the body (", cut.points.size(), " cut points)"));
+        absl::StrCat("the girth plane has no closed cross-section round the ring's centre (",
+                     cut.points.size(), " cut points in ", cut.num_pieces, " pieces)"));
   }
-  section.girth = HullGirth(cut.positions, section.center, section.normal, &section.hull);
-  section.points = std::move(cut.points);
+  std::vector<Eigen::Vector3d> loop;
+  for (size_t i = 0; i < cut.points.size(); ++i) {
+    if (cut.piece[i] != piece) continue;
+    section.points.push_back(cut.points[i]);
+    loop.push_back(cut.positions[i]);
+  }
+  section.girth = HullGirth(loop, section.center, section.normal, &section.hull);
   return section;
 }
 
@@ -522,8 +565,6 @@ namespace {
 
 // MakeHuman's base body is 1666 mm tall; search windows below scale with the template's height.
 constexpr double kReferenceHeight = 1666.0;
-// Half-width of a girth's patch: triangles within this distance of the template ring.
-constexpr double kPatchRadius = 35.0;
 
 struct Context {
   const BodyTemplate& body;
@@ -638,16 +679,6 @@ int ArgMax(const Context& ctx, Accept accept, Score score) {
   return best;
 }
 
-bool InsideHull(const std::vector<Eigen::Vector2d>& hull, const Eigen::Vector2d& q) {
-  if (hull.size() < 3) return false;
-  for (size_t i = 0; i < hull.size(); ++i) {
-    const Eigen::Vector2d& a = hull[i];
-    const Eigen::Vector2d& b = hull[(i + 1) % hull.size()];
-    if ((b.x() - a.x()) * (q.y() - a.y()) - (b.y() - a.y()) * (q.x() - a.x()) < 0.0) return false;
-  }
-  return true;
-}
-
 // The closed loop of the section of `parts` by the plane (c, n) that surrounds c (the largest
 // such loop). Returns the loop's points and girth; false when no closed loop surrounds c.
 struct Loop {
@@ -658,27 +689,16 @@ struct Loop {
 bool SurroundingLoop(const Context& ctx, const std::vector<int>& triangles,
                      const Eigen::Vector3d& c, const Eigen::Vector3d& n, Loop& loop) {
   const PlaneCut cut = CutTriangles(ctx.positions, ctx.faces, triangles, c, n);
-  const auto [u, v] = PlaneBasis(n);
-  bool found = false;
-  for (int piece = 0; piece < cut.num_pieces; ++piece) {
-    if (!cut.piece_closed[piece]) continue;
-    Loop candidate;
-    std::vector<Eigen::Vector2d> flat;
-    for (size_t i = 0; i < cut.points.size(); ++i) {
-      if (cut.piece[i] != piece) continue;
-      candidate.points.push_back(cut.points[i]);
-      candidate.positions.push_back(cut.positions[i]);
-      flat.emplace_back(u.dot(cut.positions[i] - c), v.dot(cut.positions[i] - c));
-    }
-    std::vector<Eigen::Vector2d> hull;
-    candidate.girth = ConvexHullPerimeter(flat, &hull);
-    if (!InsideHull(hull, Eigen::Vector2d::Zero())) continue;
-    if (!found || candidate.girth > loop.girth) {
-      loop = std::move(candidate);
-      found = true;
-    }
+  const int piece = SurroundingPiece(cut, c, n);
+  if (piece < 0) return false;
+  loop = Loop();
+  for (size_t i = 0; i < cut.points.size(); ++i) {
+    if (cut.piece[i] != piece) continue;
+    loop.points.push_back(cut.points[i]);
+    loop.positions.push_back(cut.positions[i]);
   }
-  return found;
+  loop.girth = HullGirth(loop.positions, c, n);
+  return true;
 }
 
 // A girth instance from the template's loop round c in the plane (c, n).
@@ -704,31 +724,10 @@ absl::StatusOr<GirthInstance> MakeGirth(const Context& ctx, std::string_view wha
     center[e.v1] += w * e.lambda;
   }
   girth.center.terms.assign(center.begin(), center.end());
-  // The patch: triangles of the parts with every vertex near the ring.
-  Eigen::Vector3d lo = loop.positions[0], hi = loop.positions[0];
-  for (const Eigen::Vector3d& p : loop.positions) {
-    lo = lo.cwiseMin(p);
-    hi = hi.cwiseMax(p);
-  }
-  const double radius = kPatchRadius * ctx.k;
-  lo.array() -= radius;
-  hi.array() += radius;
-  std::vector<char> near(ctx.positions.rows(), 0);
-  for (int v = 0; v < ctx.positions.rows(); ++v) {
-    const Eigen::Vector3d p = ctx.P(v);
-    if ((p.array() < lo.array()).any() || (p.array() > hi.array()).any()) continue;
-    for (const Eigen::Vector3d& q : loop.positions) {
-      if ((p - q).squaredNorm() <= radius * radius) {
-        near[v] = 1;
-        break;
-      }
-    }
-  }
-  for (int f : triangles) {
-    if (near[ctx.faces(f, 0)] && near[ctx.faces(f, 1)] && near[ctx.faces(f, 2)]) {
-      girth.triangles.push_back(f);
-    }
-  }
+  // Every triangle of the parts: on any body the plane cuts them all and the loop round the
+  // ring's centre is measured (SurroundingPiece), so a ring that moves or tilts with the body
+  // is never cut short by a patch that stayed where the template had it.
+  girth.triangles = triangles;
   return girth;
 }
 

@@ -16,11 +16,13 @@
 // never joins a chest section) is the girth's RING: fixed points on mesh edges, the paper's
 // feature points P_G. On any body the plane passes through the ring's centroid and is horizontal
 // (torso) or the least-squares plane of the ring's points (limbs, neck: on the template exactly
-// the plane across the bone), and it cuts the girth's PATCH: the triangles of its parts within
-// 35 mm (scaled with the height) of the template ring. So a girth is measured at the same place
-// of the body after any deformation (found once on the template, then kept), and the tape
-// bridges concave parts (the convex hull). Limb girths are measured on both sides and reported
-// as the mean (ANSUR II measures the right side; the template is symmetric).
+// the plane across the bone); it cuts the triangles of the girth's parts, and the tape is laid
+// round the closed loop whose hull contains the ring's centre (the largest, when several do), as
+// on the template. So a girth is measured at the same place of the body after any deformation
+// (found once on the template, then kept), the tape bridges concave parts (the convex hull), and
+// a tilted plane that also cuts a heel or a hand elsewhere on the part does not swallow it. Limb
+// girths are measured on both sides and reported as the mean (ANSUR II measures the right side; the
+// template is symmetric).
 //
 // Landmark rules (H = the template's height, windows scale with H/1666 mm; +x is the body's
 // left, +z its front, as in MakeHuman):
@@ -174,7 +176,7 @@ struct GirthInstance {
   // across the local bone that defined the ring).
   bool horizontal = false;
   Eigen::Vector3d template_normal = Eigen::Vector3d::UnitY();  // the template plane's normal
-  std::vector<int> triangles;                                  // the patch cut by the plane
+  std::vector<int> triangles;   // the triangles of `parts`: what the plane cuts
   std::vector<BodyPart> parts;  // the body parts the patch was taken from
 };
 

@@ -15,6 +15,7 @@
 #include "core/body/anthropometric_survey.h"
 #include "core/body/makehuman_template.h"
 #include "core/body/morph_target.h"
+#include "tests/core/body/independent_body_measures.h"
 #include "tests/test_data.h"
 
 namespace tryon::body {
@@ -171,7 +172,7 @@ TEST_F(BodyAdaptationTest, AdaptsTwentySurveySubjects) {
   const mesh::Triangles& faces = female_->mesh.faces;
   const double template_quality = MeanTriangleQuality(female_->mesh.positions, faces);
   double worst_girth = 0.0, worst_length = 0.0, sum_girth = 0.0, sum_length = 0.0;
-  double worst_quality_change = 0.0, max_abduction = 0.0;
+  double worst_quality_change = 0.0, max_abduction = 0.0, sum_template_error = 0.0;
   int girths = 0, lengths = 0, max_iterations = 0;
   for (int row = 0; row < 20; ++row) {
     MeasurementMap targets;
@@ -183,7 +184,17 @@ TEST_F(BodyAdaptationTest, AdaptsTwentySurveySubjects) {
     auto result = adapter().Adapt(targets);
     ASSERT_TRUE(result.ok()) << "subject " << row << ": " << result.status();
     for (const auto& [name, value] : targets) {
-      const double error = std::abs(result->measured.at(name) - value);
+      // The test's own tape at the place the definition names (independent_body_measures.h);
+      // the adapter's own figure must agree with it.
+      const double tape =
+          testing::IndependentMeasure(result->positions, faces, adapter().measurements(), name);
+      EXPECT_NEAR(result->measured.at(name), tape, 1.0) << "subject " << row << " " << name;
+      const double error = std::abs(tape - value);
+      const double template_error =
+          std::abs(testing::IndependentMeasure(female_->mesh.positions, faces,
+                                               adapter().measurements(), name) -
+                   value);
+      sum_template_error += template_error;
       if (Definition(name).kind == MeasurementKind::kGirth) {
         EXPECT_LE(error, 5.0) << "subject " << row << " " << name;
         worst_girth = std::max(worst_girth, error);
@@ -209,10 +220,17 @@ TEST_F(BodyAdaptationTest, AdaptsTwentySurveySubjects) {
     ASSERT_TRUE(check.UpdateJoints(result->positions).ok());
     EXPECT_LT((check.bone(0).head - result->skeleton.bone(0).head).norm(), 1e-9);
   }
-  // What the loop reaches (its tolerances are 0.5 mm for girths and 0.3 mm for lengths): well
-  // inside the 5 mm / 3 mm.
+  // What the loop reaches (its tolerances are 0.5 mm for girths and 0.3 mm for lengths), read by
+  // the test's own tape: measured worst 0.10 mm (girths) and 0.22 mm (lengths), well inside the
+  // issue's 5 mm / 3 mm; bounds 1 mm. The template itself (an adapter that does nothing) is off
+  // by 58.6 mm on average over the same targets, bound >= 10 mm so the comparison means
+  // something. (The tape found the calf and ankle read short by 1% and up to 23% before
+  // MeasureGirth measured the whole loop round the ring's centre.)
   EXPECT_LE(worst_girth, 1.0);
   EXPECT_LE(worst_length, 1.0);
+  std::cout << "  the template itself: mean error " << sum_template_error / (girths + lengths)
+            << " mm over the same targets\n";
+  EXPECT_GE(sum_template_error / (girths + lengths), 10.0);
   EXPECT_LE(worst_quality_change, 0.05);
   std::cout << "  20 subjects: girth error mean " << sum_girth / girths << " max " << worst_girth
             << " mm; length error mean " << sum_length / lengths << " max " << worst_length
@@ -237,7 +255,13 @@ TEST_F(BodyAdaptationTest, AdaptsTheBaseTemplateToMaleSubjects) {
     auto result = (*base_adapter)->Adapt(targets);
     ASSERT_TRUE(result.ok()) << result.status();
     for (const auto& [name, value] : targets) {
-      EXPECT_NEAR(result->measured.at(name), value, 1.0) << "subject " << row << " " << name;
+      // By the test's own tape (the 5 mm for girths, 3 mm for lengths); the template
+      // is off by 20-200 mm on these subjects.
+      const double tape = testing::IndependentMeasure(result->positions, base_->mesh.faces,
+                                                      (*base_adapter)->measurements(), name);
+      const double limit = Definition(name).kind == MeasurementKind::kGirth ? 5.0 : 3.0;
+      EXPECT_NEAR(tape, value, limit) << "subject " << row << " " << name;
+      EXPECT_NEAR(result->measured.at(name), tape, 1.0) << "subject " << row << " " << name;
     }
     EXPECT_EQ(FlippedTriangles(base_->mesh.positions, result->positions, base_->mesh.faces), 0);
   }

@@ -1,7 +1,9 @@
 #include "core/body/measurements.h"
 
+#include <algorithm>
 #include <cmath>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <string>
 #include <vector>
@@ -13,6 +15,7 @@
 #include "core/body/makehuman_template.h"
 #include "core/body/morph_target.h"
 #include "core/geometry/primitives.h"
+#include "tests/core/body/independent_body_measures.h"
 #include "tests/shared_data_fixtures.h"
 #include "tests/test_data.h"
 
@@ -20,6 +23,8 @@ namespace tryon::body {
 namespace {
 
 using ::testing::HasSubstr;
+
+constexpr double kInfinity = std::numeric_limits<double>::infinity();
 
 // --- Geometry helpers (no data needed).
 
@@ -99,46 +104,53 @@ class MakeHumanMeasurementsTest : public ::testing::Test {
 MeasurementSet* MakeHumanMeasurementsTest::set_ = nullptr;
 
 TEST_F(MakeHumanMeasurementsTest, TemplateValuesArePlausible) {
-  // The MakeHuman base body as measured by these definitions (mm). It is a slim, androgynous
-  // body of 1666 mm; the ranges bracket the values with a few percent to spare and each lies
-  // within the ANSUR II adult range of its column (scaled to this stature where it is a length).
-  const std::map<std::string, std::pair<double, double>> expected = {
-      {"neckcircumference", {295, 335}},           // 314.8
-      {"chestcircumference", {750, 820}},          // 785.8 (a flat, male-like chest)
-      {"underbustcircumference", {680, 750}},      // 713.7
-      {"waistcircumference", {750, 820}},          // 785.2 (at the navel)
-      {"buttockcircumference", {910, 1000}},       // 954.6
-      {"thighcircumference", {510, 575}},          // 542.1
-      {"lowerthighcircumference", {325, 365}},     // 345.5
-      {"calfcircumference", {330, 370}},           // 350.3
-      {"anklecircumference", {145, 175}},          // 158.6
-      {"bicepscircumferenceflexed", {240, 275}},   // 256.6
-      {"forearmcircumferenceflexed", {205, 240}},  // 221.6
-      {"wristcircumference", {118, 140}},          // 128.0
-      {"stature", {1665, 1667}},                   // 1665.9 (16.66 dm as shipped)
-      {"crotchheight", {750, 800}},                // 774.8
-      {"cervicaleheight", {1390, 1430}},           // 1410.9
-      {"tibialheight", {435, 475}},                // 456.7
-      {"lateralmalleolusheight", {55, 80}},        // 68.2
-      {"biacromialbreadth", {355, 395}},           // 375.9
-      {"shoulderelbowlength", {235, 270}},         // 252.1 (MakeHuman's upper arm is short)
-      {"radialestylionlength", {225, 260}},        // 241.9
-      {"thighlength", {300, 340}},                 // 318.0
-      {"calflength", {370, 410}},                  // 388.6
-  };
+  // The MakeHuman base body (a slim, androgynous body of 1666 mm) as measured by these
+  // definitions, judged against the survey, not against itself: each measurement with an ANSUR
+  // II column lies within the range of the survey's 6,068 adults (both genders), lengths and
+  // heights as a share of the subject's stature (the template is one stature). The values
+  // themselves are checked against the test's own tape in TheTestsOwnTapeReadsTheSameValues. A
+  // wrong landmark (the waist at the chest, the crotch at the knee) or a section cut short (the
+  // ankle read as half its loop, 159 mm before this check) leaves these ranges or the tape.
+  TRYON_REQUIRE_DATA("ansur2/ANSUR_II_FEMALE_train.csv");
+  const AnthropometricSurvey* survey = testing::SharedAnsurSurvey();
+  ASSERT_NE(survey, nullptr);
   auto measured = MeasureBody(body_->mesh.positions, *set_);
   ASSERT_TRUE(measured.ok()) << measured.status();
-  EXPECT_EQ(measured->size(), expected.size());
-  for (const auto& [name, range] : expected) {
-    ASSERT_TRUE(measured->count(name)) << name;
-    const double value = measured->at(name);
-    EXPECT_GE(value, range.first) << name;
-    EXPECT_LE(value, range.second) << name;
-    const int d = set_->Find(name);
-    ASSERT_GE(d, 0) << name;
-    EXPECT_DOUBLE_EQ(set_->definitions[d].template_value, value) << name;
-    std::cout << "  template " << name << " = " << value << " mm\n";
+  EXPECT_EQ(measured->size(), set_->definitions.size());
+  const double stature = measured->at("stature");
+  int judged = 0;
+  for (const MeasurementDefinition& d : set_->definitions) {
+    ASSERT_TRUE(measured->count(d.name)) << d.name;
+    const double value = measured->at(d.name);
+    EXPECT_DOUBLE_EQ(d.template_value, value) << d.name;
+    if (d.ansur_column.empty() || d.kind == MeasurementKind::kDerived) continue;
+    const bool per_stature = d.kind != MeasurementKind::kGirth && d.name != "stature";
+    double lo = kInfinity, hi = -kInfinity;
+    for (Gender gender : {Gender::kFemale, Gender::kMale}) {
+      const SurveyTable& table = survey->table(gender);
+      const int column = table.ColumnIndex(d.ansur_column);
+      const int height = table.ColumnIndex("stature");
+      ASSERT_GE(column, 0) << d.ansur_column;
+      for (int row = 0; row < table.num_subjects(); ++row) {
+        const double x =
+            table.values(row, column) / (per_stature ? table.values(row, height) : 1.0);
+        lo = std::min(lo, x);
+        hi = std::max(hi, x);
+      }
+    }
+    // The one exception, documented in measurements.h: MakeHuman's upper arm is short, and ANSUR
+    // measures this length with the elbow bent to its underside (252 mm here, survey 305-381 at
+    // this stature); the adapter stretches the arm when the length is given.
+    if (d.name == "shoulderelbowlength") continue;
+    const double x = per_stature ? value / stature : value;
+    std::cout << "  template " << d.name << " = " << value << " mm; survey range "
+              << (per_stature ? lo * stature : lo) << " .. " << (per_stature ? hi * stature : hi)
+              << (per_stature ? " (at this stature)" : "") << "\n";
+    EXPECT_GE(x, lo) << d.name;
+    EXPECT_LE(x, hi) << d.name;
+    ++judged;
   }
+  EXPECT_GE(judged, 17);
   // The body is symmetric: both sides measure the same.
   auto instances = MeasureInstances(body_->mesh.positions, *set_);
   ASSERT_TRUE(instances.ok());
@@ -153,6 +165,21 @@ TEST_F(MakeHumanMeasurementsTest, TemplateValuesArePlausible) {
               measured->at("crotchheight") - measured->at("tibialheight"), 1e-9);
   EXPECT_NEAR(measured->at("calflength"),
               measured->at("tibialheight") - measured->at("lateralmalleolusheight"), 1e-9);
+}
+
+// Every measurement of the template read again by the test's own tape and ruler at the places
+// the definitions name (independent_body_measures.h): the plane cut, patch, hull and averaging
+// of MeasureBody must give what a tape laid round the whole body there gives.
+TEST_F(MakeHumanMeasurementsTest, TheTestsOwnTapeReadsTheSameValues) {
+  auto measured = MeasureBody(body_->mesh.positions, *set_);
+  ASSERT_TRUE(measured.ok()) << measured.status();
+  for (const MeasurementDefinition& d : set_->definitions) {
+    const double tape =
+        testing::IndependentMeasure(body_->mesh.positions, body_->mesh.faces, *set_, d.name);
+    std::cout << "  " << d.name << ": MeasureBody " << measured->at(d.name) << " mm, tape " << tape
+              << " mm\n";
+    EXPECT_NEAR(measured->at(d.name), tape, 1.0) << d.name;
+  }
 }
 
 TEST_F(MakeHumanMeasurementsTest, DefinitionsAreTiedToTheTemplate) {
