@@ -2,6 +2,7 @@
 // fitted onto that body 8% wider (shared topology, the direct correspondence path).
 
 #include <algorithm>
+#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -11,6 +12,7 @@
 #include "core/mesh/draco_codec.h"
 #include "core/mesh/obj_io.h"
 #include "core/pattern/vertex_labels.h"
+#include "tests/independent_measures.h"
 #include "tests/server/test_server.h"
 #include "tests/test_data.h"
 
@@ -47,6 +49,11 @@ FitMeshes Load() {
   return m;
 }
 
+// The decoded garment's distance to the wider body, by the test's own measure: measured 29.0 mm
+// mean and 131.6 mm p95 (the loose tee keeps its clearance); the tee moved 1 m away is 546 / 769
+// mm off, the tee left unchanged 27.2 / 127.1 mm but 33% inside, which the inside bound catches.
+constexpr double kFitMeanMm = 40, kFitP95Mm = 160;
+
 v1::JobRequest FitRequest(const FitMeshes& m) {
   v1::JobRequest request;
   v1::FitJob* fit = request.mutable_fit();
@@ -77,10 +84,25 @@ TEST(FitServiceTest, TeeOntoAWiderBodyThroughTheRpc) {
   ASSERT_TRUE(fitted.ok());
   EXPECT_EQ(fitted->num_vertices(), m.tee.num_vertices());  // the garment's order and count
   EXPECT_EQ(fitted->faces, m.tee.faces);
-  // The bounds, as in FitJobTest (core/jobs), now through decode and encode: nothing
-  // inside the body, the tee not resized (>= 95% of its edges within 10%), no flip.
-  EXPECT_LE(result.quality().at("inside_share"), 0.005);
-  EXPECT_GE(result.quality().at("stretch_within_10pct_share"), 0.95);
+  // The decoded garment measured by the test's own code (tests/independent_measures.h), against
+  // the wider body: the bounds of FitJobTest.TeeOntoALargerBodyOfTheSameMesh (core/jobs), now
+  // through decode and encode, which that test explains. The server's own figures are only
+  // checked to agree with the measure.
+  const testing::SurfaceProbe wider(m.wider.positions, m.wider.faces);
+  const testing::DistanceSummary on_body = testing::MeasureAgainstSurface(fitted->positions, wider);
+  const testing::StretchSummary stretch =
+      testing::MeasureStretch(m.tee.positions, fitted->positions, m.tee.faces);
+  const testing::DistanceSummary unchanged = testing::MeasureAgainstSurface(m.tee.positions, wider);
+  std::printf(
+      "fitted: distance mean %.1f mm, p95 %.1f mm, inside %.2f%%, edges within 10%% "
+      "%.1f%%; the garment unchanged: mean %.1f, p95 %.1f mm, inside %.1f%%\n",
+      on_body.mean, on_body.p95, 100 * on_body.inside_share, 100 * stretch.within_10pct_share,
+      unchanged.mean, unchanged.p95, 100 * unchanged.inside_share);
+  EXPECT_LE(on_body.mean, kFitMeanMm);
+  EXPECT_LE(on_body.p95, kFitP95Mm);
+  EXPECT_LE(on_body.inside_share, 0.005);
+  EXPECT_GE(stretch.within_10pct_share, 0.95);
+  EXPECT_NEAR(result.quality().at("stretch_within_10pct_share"), stretch.within_10pct_share, 0.01);
   EXPECT_EQ(result.quality().at("flipped_triangles"), 0);
 
   // Without relaxation the stage is skipped; a bad option names its field.

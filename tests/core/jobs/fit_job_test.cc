@@ -15,6 +15,7 @@
 #include "core/body/morph_target.h"
 #include "core/geometry/primitives.h"
 #include "core/mesh/obj_io.h"
+#include "tests/independent_measures.h"
 #include "tests/shared_data_fixtures.h"
 #include "tests/test_data.h"
 
@@ -45,23 +46,52 @@ TeeOnSmpl LoadTeeOnSmpl() {
   return {std::make_shared<const mesh::TriMesh>(*std::move(smpl)), tee};
 }
 
-FitJobOutput Fit(const TeeOnSmpl& on, std::shared_ptr<const mesh::TriMesh> target,
-                 const char* what) {
+// The test's own figures of a garment on a body (tests/independent_measures.h: its own distance,
+// inside test and edge lengths, never the job's quality figures).
+struct OnBody {
+  testing::DistanceSummary distance;
+  testing::ClearanceChange clearance;  // against the input garment on its reference body
+  testing::StretchSummary stretch;     // against the input garment's edge lengths
+  testing::FoldSummary folds;
+};
+
+OnBody MeasureOnBody(const mesh::TriMesh& garment, const testing::SurfaceProbe& reference,
+                     const mesh::Positions& positions, const testing::SurfaceProbe& body) {
+  return {testing::MeasureAgainstSurface(positions, body),
+          testing::MeasureClearanceChange(garment.positions, reference, positions, body),
+          testing::MeasureStretch(garment.positions, positions, garment.faces),
+          testing::MeasureFolds(positions, garment.faces, 1e-6)};
+}
+
+void PrintOnBody(const char* what, const OnBody& m) {
+  std::printf(
+      "  %-15s distance to the body mean %6.1f mm, p95 %6.1f mm, max %6.1f mm; clearance "
+      "change mean %6.1f mm, p95 %6.1f mm; inside %5.2f%%; edges within 10%% %5.1f%%, stretch "
+      "%.2f..%.2f; folded faces %d, degenerate %d\n",
+      what, m.distance.mean, m.distance.p95, m.distance.max, m.clearance.mean, m.clearance.p95,
+      100 * m.distance.inside_share, 100 * m.stretch.within_10pct_share, m.stretch.min,
+      m.stretch.max, m.folds.folded_faces, m.folds.degenerate);
+}
+
+// A fit and the test's own measure of it, beside two results it must beat: the garment left
+// where it was (a fit that does nothing) and the garment moved 1 m up (a fit that throws it
+// away: inside nothing, unstretched, unfolded, so it passes every bound but distance).
+struct Fitted {
+  FitJobOutput out;
+  OnBody fitted, unchanged, moved_away;
+};
+
+Fitted Fit(const TeeOnSmpl& on, std::shared_ptr<const mesh::TriMesh> target, const char* what) {
   RecordingObserver observer;
   StageRunner runner(observer, NeverCancelled());
-  auto out = RunFitJob({on.body, on.tee, std::move(target)}, {}, runner);
+  auto out = RunFitJob({on.body, on.tee, target}, {}, runner);
   EXPECT_TRUE(out.ok()) << out.status();
   if (!out.ok()) return {};
   EXPECT_EQ(out->garment.num_vertices(), on.tee->num_vertices());
   std::printf(
-      "%s -> %s: inside %.2f%% (after the transfer %.2f%%), edges within 10%% %.1f%% (after "
-      "the transfer %.1f%%), stretch %.2f..%.2f, flipped %g, distance to body %.1f mm (%.1f)\n",
+      "%s -> %s: the job's own figures: inside %.2f%%, edges within 10%% %.1f%%, flipped %g\n",
       on.tee->name.c_str(), what, 100 * Quality(*out, "inside_share"),
-      100 * Quality(*out, "inside_share_before"), 100 * Quality(*out, "stretch_within_10pct_share"),
-      100 * Quality(*out, "stretch_within_10pct_share_before"), Quality(*out, "stretch_min"),
-      Quality(*out, "stretch_max"), Quality(*out, "flipped_triangles"),
-      Quality(*out, "mean_body_distance_mm"), Quality(*out, "mean_body_distance_before_mm"));
-  std::printf("  degenerate %g\n", Quality(*out, "degenerate_triangles"));
+      100 * Quality(*out, "stretch_within_10pct_share"), Quality(*out, "flipped_triangles"));
   for (const StageReport& r : observer.reports) {
     std::printf("  %-13s %7.1f ms", r.name.c_str(), r.wall_ms);
     if (r.name == "repair" || r.name == "unfold") {
@@ -69,7 +99,55 @@ FitJobOutput Fit(const TeeOnSmpl& on, std::shared_ptr<const mesh::TriMesh> targe
     }
     std::printf("\n");
   }
-  return *std::move(out);
+  const testing::SurfaceProbe body(target->positions, target->faces);
+  const testing::SurfaceProbe reference(on.body->positions, on.body->faces);
+  Fitted f;
+  f.fitted = MeasureOnBody(*on.tee, reference, out->garment.positions, body);
+  f.unchanged = MeasureOnBody(*on.tee, reference, on.tee->positions, body);
+  mesh::Positions up = on.tee->positions;
+  up.col(1).array() += 1000.0;
+  f.moved_away = MeasureOnBody(*on.tee, reference, up, body);
+  PrintOnBody("fitted", f.fitted);
+  PrintOnBody("do-nothing", f.unchanged);
+  PrintOnBody("moved 1 m away", f.moved_away);
+  f.out = *std::move(out);
+  return f;
+}
+
+// The tee on its target body, by the test's own measure (Fit() prints the fit, the garment left
+// unchanged and the garment moved 1 m away). The bounds sit between the fit and both of those.
+struct OnBodyBounds {
+  double mean_mm, p95_mm;  // distance of the garment's vertices to the body's surface
+  double inside_share;     // vertices inside the body
+  double within_10pct;     // edges within +-10% of their input length
+  double clearance_mean_mm, clearance_p95_mm;  // change of each vertex's signed clearance
+};
+// Onto the SMPL body 8% wider (and back): the loose tee keeps its clearance, so the distance to
+// the body alone cannot tell the fit (29.0 mm mean, 131.6 p95) from the tee left unchanged (27.2,
+// 127.1), which sits 33% inside; moved 1 m away it is 546 / 769 mm off. Bounds 40 / 160 mm catch
+// that; inside <= 0.5% (the issue's; measured 0) catches the unchanged tee; the clearance change
+// (fit 2.6 mean / 7.2 p95 mm, unchanged 7.8 / 13.1, away 514 / 761) bounds 5 / 10 mm catch
+// both. Stretch >= 95% within 10% (the issue's; measured 99.9%). The fit back onto the
+// reference (fit 4.6 / 11.7, the fitted tee left where it is 7.8 / 13.2) gets 6.5 / 12.5.
+constexpr OnBodyBounds kWiderBounds{40, 160, 0.005, 0.95, 5, 10};
+constexpr OnBodyBounds kWiderBackBounds{45, 160, 0.005, 0.95, 6.5, 12.5};
+// SMPL -> MakeHuman (other topology and pose, A-pose arms): measured 29.1-29.6 mm mean, 78.3-82.1
+// p95 over the noise seeds and the holed body, clearance change 17.7-18.3 / 49.7-50.7; the tee
+// left where it is 70.3 / 190.3 (13.8% inside; clearance 50.1 / 133.5), moved 1 m away 284 / 506.
+// Bounds 40 / 110, clearance 30 / 80: a third above the fit, well below the do-nothing. Back onto
+// the SMPL body: 30.4 / 125.0, clearance 17.9 / 54.8, the MakeHuman fit left in place 72.9 /
+// 171.7 (clearance 57.8 / 151.9): bounds 40 / 150, clearance 30 / 90; 95.3% of its edges within
+// 10% of the original tee's after two fits, bound 90%.
+constexpr OnBodyBounds kAcrossBounds{40, 110, 0.005, 0.95, 30, 80};
+constexpr OnBodyBounds kAcrossBackBounds{40, 150, 0.005, 0.90, 30, 90};
+
+void ExpectOnTheBody(const Fitted& f, const OnBodyBounds& b, const std::string& what = "") {
+  EXPECT_LE(f.fitted.distance.mean, b.mean_mm) << what;
+  EXPECT_LE(f.fitted.distance.p95, b.p95_mm) << what;
+  EXPECT_LE(f.fitted.distance.inside_share, b.inside_share) << what;
+  EXPECT_GE(f.fitted.stretch.within_10pct_share, b.within_10pct) << what;
+  EXPECT_LE(f.fitted.clearance.mean, b.clearance_mean_mm) << what;
+  EXPECT_LE(f.fitted.clearance.p95, b.clearance_p95_mm) << what;
 }
 
 // The same body 8% wider and deeper (a larger person of the same height).
@@ -90,7 +168,9 @@ TEST(FitJobTest, TeeOntoALargerBodyOfTheSameMesh) {
   const TeeOnSmpl on = LoadTeeOnSmpl();
   // The same body 8% wider and deeper (a larger person of the same height): the direct vertex
   // correspondence path. The tee is tight on it, which is the point: it must not be resized.
-  const FitJobOutput out = Fit(on, WiderBody(*on.body), "a wider body");
+  const Fitted f = Fit(on, WiderBody(*on.body), "a wider body");
+  const FitJobOutput& out = f.out;
+  ExpectOnTheBody(f, kWiderBounds);
   // The issue's bounds. Inside <= 0.5%: the push-out and the relaxation's collisions leave no
   // vertex inside on their own; what may remain are vertices pressed into concave skin (armpits),
   // a handful in 11k. Edges within +-10% >= 95%: an 8% wider body stretches the tee's girth by
@@ -112,7 +192,8 @@ double GarmentHeight(const mesh::TriMesh& garment) {
 }
 
 // The paper's Fig. 12: fit onto a target, then back onto the reference (the fitted garment as the
-// garment, the target as the reference body). The issue's bound: a mean deviation from the
+// garment, the target as the reference body). Both fits must land on their body (a fit that did
+// nothing would pass the round trip alone). The issue's bound: a mean deviation from the
 // original of at most 1% of the garment's height. Same mesh here (the wider body): every stage
 // but the relaxation is invertible, and the relaxation settles the garment at its rest lengths
 // both ways. Measured 2.7 mm, 0.48% of the tee's 569 mm.
@@ -121,11 +202,13 @@ TEST(FitJobTest, RefitBackOntoTheReferenceGivesTheGarmentBack) {
   TRYON_REQUIRE_DATA(testing::kTeesDir);
   const TeeOnSmpl on = LoadTeeOnSmpl();
   const auto wider = WiderBody(*on.body);
-  const FitJobOutput there = Fit(on, wider, "a wider body");
-  const TeeOnSmpl fitted{wider, std::make_shared<const mesh::TriMesh>(there.garment)};
-  const FitJobOutput back = Fit(fitted, on.body, "the reference again");
+  const Fitted there = Fit(on, wider, "a wider body");
+  ExpectOnTheBody(there, kWiderBounds);
+  const TeeOnSmpl fitted{wider, std::make_shared<const mesh::TriMesh>(there.out.garment)};
+  const Fitted back = Fit(fitted, on.body, "the reference again");
+  ExpectOnTheBody(back, kWiderBackBounds);
   const double height = GarmentHeight(*on.tee);
-  const double deviation = MeanDeviation(back.garment.positions, on.tee->positions);
+  const double deviation = MeanDeviation(back.out.garment.positions, on.tee->positions);
   std::printf("refit back: mean deviation %.2f mm = %.2f%% of the garment's height (%.0f mm)\n",
               deviation, 100 * deviation / height, height);
   EXPECT_LE(deviation, 0.01 * height);
@@ -147,16 +230,19 @@ TEST(FitJobTest, TeeFromTheSmplBodyOntoTheMakeHumanBodyAndBack) {
   ASSERT_NE(mh, nullptr);
   const TeeOnSmpl on = LoadTeeOnSmpl();
   auto target = std::make_shared<const mesh::TriMesh>(mh->mesh);
-  const FitJobOutput out = Fit(on, target, "MakeHuman");
+  const Fitted f = Fit(on, target, "MakeHuman");
+  const FitJobOutput& out = f.out;
+  ExpectOnTheBody(f, kAcrossBounds);
   EXPECT_LE(Quality(out, "inside_share"), 0.005);
   EXPECT_GE(Quality(out, "stretch_within_10pct_share"), 0.95);
   EXPECT_EQ(Quality(out, "flipped_triangles"), 0);
   EXPECT_LE(Quality(out, "stretch_max"), 2.0);
   EXPECT_EQ(Quality(out, "degenerate_triangles"), 0);
   const TeeOnSmpl fitted{target, std::make_shared<const mesh::TriMesh>(out.garment)};
-  const FitJobOutput back = Fit(fitted, on.body, "the SMPL body again");
+  const Fitted back = Fit(fitted, on.body, "the SMPL body again");
+  ExpectOnTheBody(back, kAcrossBackBounds);
   const double height = GarmentHeight(*on.tee);
-  const double deviation = MeanDeviation(back.garment.positions, on.tee->positions);
+  const double deviation = MeanDeviation(back.out.garment.positions, on.tee->positions);
   std::printf("refit back across topologies: mean deviation %.1f mm = %.1f%% of the height\n",
               deviation, 100 * deviation / height);
   EXPECT_LE(deviation, 0.05 * height);
@@ -193,7 +279,9 @@ TEST(FitJobTest, TeeOntoMakeHumanHoldsUnderMicronNoise) {
     };
     const TeeOnSmpl on{perturbed(*exact.body), perturbed(*exact.tee)};
     const std::string what = "MakeHuman, inputs float32, noise seed " + std::to_string(seed);
-    const FitJobOutput out = Fit(on, perturbed(mh->mesh), what.c_str());
+    const Fitted f = Fit(on, perturbed(mh->mesh), what.c_str());
+    const FitJobOutput& out = f.out;
+    ExpectOnTheBody(f, kAcrossBounds, what);
     EXPECT_LE(Quality(out, "inside_share"), 0.005) << what;
     EXPECT_GE(Quality(out, "stretch_within_10pct_share"), 0.95) << what;
     EXPECT_LE(Quality(out, "stretch_max"), 2.0) << what;
@@ -261,42 +349,71 @@ TEST(FitJobTest, MakeHumanSuitAgainstTheMhcloRefit) {
   };
   const mesh::Positions* walk = testing::SharedWalkPose();
   ASSERT_NE(walk, nullptr);
-  // Bounds. The .mhclo refit is another model: it scales the suit's offsets with the body's
-  // extents (the suit grows and shrinks with the body), while the fit keeps the suit's size and
-  // the relaxation returns it to its rest lengths and, through its shape term, to its rest
-  // shape. So the two differ by about the size change: the female macro changes the suit's girth
-  // scales by 3-6% (~10-15 mm on a 250 mm torso radius; measured mean 18.5 mm), the male macro
-  // widens the shoulders and chest beyond the suit, which the fit then stretches instead of
-  // resizing (measured mean 18.6 mm, max 62.6; 82.2% of its edges within 10%, worst 2.2x: a small
-  // garment on a large body is tight, as the issue wants it shown), the waist target only the
-  // waist (measured 4.0 mm), the walk pose where the suit's rest shape meets the bent hips and
-  // knees (measured 13.9 mm). Means: those plus a quarter; max: the largest clearance of the suit
-  // over the skin (45 mm, binding_test) plus the size change. Inside and flipped: a skin-tight
-  // suit on a walking body creases at the hips and the armpits; measured 0-0.09% inside and 0-20
-  // flipped of 4.2k faces, bounds 1% and 1% of the faces.
+  // Bounds, against the .mhclo refit. The refit is another model: it scales the suit's offsets
+  // with the body's extents (the suit grows and shrinks with the body), while the fit keeps the
+  // suit's size and the relaxation returns it to its rest lengths and, through its shape term,
+  // to its rest shape. So the two differ by about the size change: the female macro changes the
+  // suit's girth scales by 3-6% (~10-15 mm on a 250 mm torso radius; measured mean 18.5 mm), the
+  // male macro widens the shoulders and chest beyond the suit, which the fit then stretches
+  // instead of resizing (measured mean 18.6 mm, max 62.6; 82.2% of its edges within 10%, worst
+  // 2.2x: a small garment on a large body is tight, as the issue wants it shown), the walk pose
+  // where the suit's rest shape meets the bent hips and knees (measured 13.9 mm). The suit left
+  // unchanged deviates 48.8, 63.8 and 79.3 mm mean. Means: those measured plus a quarter; max:
+  // the largest clearance of the suit over the skin (45 mm, binding_test) plus the size change.
+  // The waist target changes only the waist: over the whole suit the unchanged suit deviates
+  // less (3.4 mm mean, 31.8 max) than the fit (4.0, 20.9), so there the bound is on the
+  // vertices the refit moves by over 5 mm (479): fit 7.5 mm, unchanged 14.6, bound 10 (and the
+  // max 26, between 20.9 and 31.8). The same region is bounded on every case (measured 18.5,
+  // 18.6, 13.9 mm against 48.8, 63.8, 81.1 unchanged).
+  // On the body, by the test's own measure: inside <= 1% (measured 0-0.23%; the suit left
+  // unchanged is 24-49% inside every target); the change of each vertex's clearance over the skin
+  // at p95 (measured 13.3, 11.1, 9.1, 11.2 mm; unchanged 49.0, 41.2, 16.6, 182.2; moved 1 m
+  // away 630-775). Flipped: a skin-tight suit on a walking body creases at the hips and the
+  // armpits; measured 0-20 flipped of 4.2k faces by the job's count, bound 1% of the faces.
   struct Case {
     const char* name;
     mesh::Positions full;
-    double mean_limit, max_limit;
+    double mean_limit, max_limit, moved_limit, clearance_p95_limit;
   };
   const Case cases[] = {
-      {"female", morphed("macrodetails/caucasian-female-young.target"), 23, 60},
-      {"male", morphed("macrodetails/caucasian-male-young.target"), 23, 80},
-      {"waist+", morphed("measure/measure-waist-circ-incr.target"), 5, 30},
-      {"walk1", *walk, 16, 50},
+      {"female", morphed("macrodetails/caucasian-female-young.target"), 23, 60, 25, 25},
+      {"male", morphed("macrodetails/caucasian-male-young.target"), 23, 80, 25, 22},
+      {"waist+", morphed("measure/measure-waist-circ-incr.target"), 1e9, 26, 10, 12.5},
+      {"walk1", *walk, 16, 50, 20, 25},
   };
   for (const Case& c : cases) {
-    const FitJobOutput out = Fit(
+    const Fitted f = Fit(
         on,
         std::make_shared<const mesh::TriMesh>(body::TemplateAtSourcePositions(*mh, c.full, c.name)),
         c.name);
+    const FitJobOutput& out = f.out;
     const auto expected = body::RefitMhclo(suit->binding, c.full);
     ASSERT_TRUE(expected.ok());
     const Eigen::VectorXd error = (out.garment.positions - *expected).rowwise().norm();
-    std::printf("suit -> %s: deviation from the mhclo refit mean %.1f mm, max %.1f mm\n", c.name,
-                error.mean(), error.maxCoeff());
+    const Eigen::VectorXd unchanged = (on_base->positions - *expected).rowwise().norm();
+    // Where the body changed: the vertices the refit moves by more than 5 mm.
+    double moved_error = 0, moved_unchanged = 0;
+    int moved = 0;
+    for (int v = 0; v < error.size(); ++v) {
+      if (unchanged[v] <= 5.0) continue;
+      moved_error += error[v];
+      moved_unchanged += unchanged[v];
+      ++moved;
+    }
+    moved_error /= std::max(1, moved);
+    moved_unchanged /= std::max(1, moved);
+    std::printf(
+        "suit -> %s: deviation from the mhclo refit mean %.1f mm, max %.1f mm (the suit left "
+        "unchanged: %.1f, %.1f); where the refit moves it by over 5 mm (%d vertices): %.1f mm "
+        "(unchanged %.1f)\n",
+        c.name, error.mean(), error.maxCoeff(), unchanged.mean(), unchanged.maxCoeff(), moved,
+        moved_error, moved_unchanged);
     EXPECT_LT(error.mean(), c.mean_limit) << c.name;
     EXPECT_LT(error.maxCoeff(), c.max_limit) << c.name;
+    EXPECT_GT(moved, 400) << c.name;
+    EXPECT_LT(moved_error, c.moved_limit) << c.name;
+    EXPECT_LE(f.fitted.distance.inside_share, 0.01) << c.name;
+    EXPECT_LE(f.fitted.clearance.p95, c.clearance_p95_limit) << c.name;
     EXPECT_LE(Quality(out, "inside_share"), 0.01) << c.name;
     EXPECT_LE(Quality(out, "flipped_triangles"), 0.01 * on_base->num_faces()) << c.name;
   }
@@ -335,7 +452,9 @@ TEST(FitJobTest, BodiesWithAHoleOrSeveralPieces) {
   mesh::Triangles kept(keep.size(), 3);
   for (size_t i = 0; i < keep.size(); ++i) kept.row(i) = holed->faces.row(keep[i]);
   holed->faces = kept;
-  const FitJobOutput out = Fit(on, holed, "a body with a hole");
+  const Fitted f = Fit(on, holed, "a body with a hole");
+  const FitJobOutput& out = f.out;
+  ExpectOnTheBody(f, kAcrossBounds);
   EXPECT_GT(Quality(out, "target_body_open_edges"), 0);
   EXPECT_EQ(Quality(out, "reference_body_open_edges"), 0);
   // As without the hole (the previous test's bounds): the push-out and the relaxation see the
