@@ -1,22 +1,29 @@
-// Cross-validated accuracy of the measurement predictors on ANSUR II (5 folds, fixed seed). The
-// test prints the tables that docs/BODY_PREDICTION.md reports; run it with
-//   ./tryon_core_tests --gtest_filter='*PredictionEval*'
-// and copy its output there when the predictors change.
+// Cross-validated accuracy of the measurement predictors on ANSUR II (5 folds, fixed seed), and
+// docs/BODY_PREDICTION.md's tables checked against it cell by cell: when the predictors change,
+// the docs must be updated (the failure names each row that moved).
 
 #include "core/body/prediction_eval.h"
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <map>
 #include <memory>
+#include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_replace.h"
+#include "absl/strings/str_split.h"
 #include "tests/shared_data_fixtures.h"
 #include "tests/test_data.h"
 
@@ -127,71 +134,131 @@ class PredictionEval : public ::testing::Test {
 };
 std::map<std::string, CrossValidationResult>* PredictionEval::results_ = nullptr;
 
-TEST_F(PredictionEval, PrintsTheTables) {
-  std::vector<std::string> body_rows, body_labels;
-  for (const BodyMeasurementColumn& m : BodyAdaptationColumns()) {
-    if (m.column.empty()) continue;
-    body_rows.push_back(m.column);
-    body_labels.push_back(m.measurement);
+// docs/BODY_PREDICTION.md's tables, read back: the first table after a heading (a line that
+// starts with `heading`), each row by its first cell, cells trimmed and bold marks dropped.
+using DocTable = std::map<std::string, std::vector<std::string>>;
+
+DocTable ReadDocTable(const std::string& doc, const std::string& heading) {
+  DocTable table;
+  std::istringstream in(doc);
+  std::string line;
+  bool after_heading = false, header = true;
+  while (std::getline(in, line)) {
+    if (!after_heading) {
+      after_heading = line.rfind(heading, 0) == 0;
+      continue;
+    }
+    if (line.rfind("|", 0) != 0) {
+      if (!table.empty()) break;  // the table ended
+      continue;
+    }
+    std::vector<std::string> cells = absl::StrSplit(line, '|');
+    std::vector<std::string> clean;
+    for (size_t i = 1; i + 1 < cells.size(); ++i) {
+      std::string cell = absl::StrReplaceAll(cells[i], {{"**", ""}});
+      clean.push_back(std::string(absl::StripAsciiWhitespace(cell)));
+    }
+    if (clean.empty() || clean[0].rfind("---", 0) == 0) continue;
+    if (std::exchange(header, false)) continue;  // the column titles
+    const std::string key = clean[0] == "female" || clean[0] == "male"
+                                ? clean[0] + " " + clean[1]  // the summary: gender and set
+                                : clean[0];
+    table[key] = std::vector<std::string>(clean.begin() + (key == clean[0] ? 1 : 2), clean.end());
   }
-  std::string out;
-  absl::StrAppend(
-      &out, "\n## Summary: mean MAE (mm) over the predicted mm measurements\n\n",
-      "| gender | set | gaussian | gaussian_log | svd (paper) | svd_raw | mean only |\n",
-      "|---|---|---:|---:|---:|---:|---:|\n");
+  return table;
+}
+
+std::string ReadDoc() {
+  std::ifstream in(std::string(TRYON_SOURCE_DIR) + "/docs/BODY_PREDICTION.md");
+  EXPECT_TRUE(in.good()) << "docs/BODY_PREDICTION.md not found under " << TRYON_SOURCE_DIR;
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+// The cross-validation tables of docs/BODY_PREDICTION.md are what the code computes, cell by
+// cell at the precision printed there: a predictor change that moves a figure fails here until
+// the docs say so. (The docs print two of the three methods in the segment table.)
+TEST_F(PredictionEval, TheDocsTablesAreWhatTheCodeComputes) {
+  const std::string doc = ReadDoc();
+  ASSERT_FALSE(doc.empty());
+  auto expect_row = [](const DocTable& table, const std::string& key,
+                       const std::vector<std::string>& expected, const std::string& where) {
+    auto it = table.find(key);
+    if (it == table.end()) {
+      ADD_FAILURE() << where << ": no row '" << key << "' in docs/BODY_PREDICTION.md";
+      return;
+    }
+    EXPECT_EQ(it->second, expected) << where << ", row '" << key << "'";
+  };
+  const DocTable summary = ReadDocTable(doc, "### Summary: mean MAE (mm)");
+  EXPECT_EQ(summary.size(), 6u);
   for (Gender gender : {Gender::kFemale, Gender::kMale}) {
     for (const KnownSet& set : StandardKnownSets()) {
-      absl::StrAppend(&out, "| ", GenderName(gender), " | ", set.id, " |");
+      std::vector<std::string> cells;
       for (const char* method : {"gaussian", "gaussian_log", "svd", "svd_raw"}) {
-        absl::StrAppend(&out, absl::StrFormat(" %.2f |", Get(gender, set.id, method).mean_mae_mm));
+        cells.push_back(absl::StrFormat("%.2f", Get(gender, set.id, method).mean_mae_mm));
       }
-      absl::StrAppend(&out, absl::StrFormat(" %.2f |\n",
-                                            Get(gender, set.id, "gaussian").mean_mae_mean_only_mm));
+      cells.push_back(
+          absl::StrFormat("%.2f", Get(gender, set.id, "gaussian").mean_mae_mean_only_mm));
+      expect_row(summary, GenderName(gender) + " " + set.id, cells, "summary");
     }
   }
   for (Gender gender : {Gender::kFemale, Gender::kMale}) {
+    std::string title = GenderName(gender);
+    title[0] = static_cast<char>(std::toupper(title[0]));
+    const DocTable body = ReadDocTable(doc, "### " + title + ": body-adaptation measurements, MAE");
     std::vector<const CrossValidationResult*> columns;
     for (const KnownSet& set : StandardKnownSets()) {
       for (const char* method : {"svd", "gaussian", "gaussian_log"}) {
         columns.push_back(&Get(gender, set.id, method));
       }
     }
-    absl::StrAppend(&out, "\n## ", GenderName(gender),
-                    ": body-adaptation measurements, MAE (mm; weightkg in kg)\n\n",
-                    FormatMaeTable(columns, body_rows, body_labels));
-    // Height-chain segments and the constraint residual.
-    absl::StrAppend(&out, "\n### ", GenderName(gender), ": height-chain segments, MAE (mm)\n\n");
-    absl::StrAppend(&out, "| segment |");
-    for (const CrossValidationResult* r : columns) {
-      absl::StrAppend(&out, " ", r->known_set, ":", ShortMethodName(r->method), " |");
-    }
-    absl::StrAppend(&out, "\n|---|");
-    for (size_t i = 0; i < columns.size(); ++i) absl::StrAppend(&out, "---:|");
-    absl::StrAppend(&out, "\n");
-    for (size_t i = 0; i < columns.front()->segment_names.size(); ++i) {
-      absl::StrAppend(&out, "| ", columns.front()->segment_names[i], " |");
+    int rows = 0;
+    for (const BodyMeasurementColumn& m : BodyAdaptationColumns()) {
+      if (m.column.empty()) continue;
+      std::vector<std::string> cells;
       for (const CrossValidationResult* r : columns) {
-        absl::StrAppend(&out, absl::StrFormat(" %.1f |", r->segment_mae[i]));
+        const auto at = std::find(r->names.begin(), r->names.end(), m.column);
+        ASSERT_NE(at, r->names.end()) << m.column;
+        const size_t j = at - r->names.begin();
+        cells.push_back(r->given[j] ? "given" : absl::StrFormat("%.1f", r->mae[j]));
       }
-      absl::StrAppend(&out, "\n");
+      // The docs name the row "label (`column`)", weight with its unit.
+      std::string key = absl::StrCat(m.measurement, " (`", m.column, "`)");
+      if (m.column == "weightkg") key = absl::StrCat(m.measurement, " (`weightkg`, kg)");
+      expect_row(body, key, cells, title + " body-adaptation table");
+      ++rows;
     }
-    absl::StrAppend(&out, "\nShortest predicted segment (mm):\n\n| segment |");
+    std::vector<std::string> means;
     for (const CrossValidationResult* r : columns) {
-      absl::StrAppend(&out, " ", r->known_set, ":", ShortMethodName(r->method), " |");
+      means.push_back(absl::StrFormat("%.2f", r->mean_mae_mm));
     }
-    absl::StrAppend(&out, "\n|---|");
-    for (size_t i = 0; i < columns.size(); ++i) absl::StrAppend(&out, "---:|");
-    absl::StrAppend(&out, "\n");
-    for (size_t i = 0; i < columns.front()->segment_names.size(); ++i) {
-      absl::StrAppend(&out, "| ", columns.front()->segment_names[i], " |");
-      for (const CrossValidationResult* r : columns) {
-        absl::StrAppend(&out, absl::StrFormat(" %.0f |", r->segment_min[i]));
+    expect_row(body, "mean (all predicted mm columns)", means, title + " body-adaptation table");
+    EXPECT_EQ(static_cast<int>(body.size()), rows + 1) << title;
+
+    const DocTable segments = ReadDocTable(doc, title + " height-chain segments, MAE (mm)");
+    const std::vector<const CrossValidationResult*> pairs = {
+        &Get(gender, "a", "svd"), &Get(gender, "a", "gaussian"),
+        &Get(gender, "b", "svd"), &Get(gender, "b", "gaussian"),
+        &Get(gender, "c", "svd"), &Get(gender, "c", "gaussian")};
+    const CrossValidationResult& any = *pairs.front();
+    EXPECT_EQ(segments.size(), any.segment_names.size()) << title;
+    for (size_t i = 0; i < any.segment_names.size(); ++i) {
+      std::vector<std::string> cells;
+      for (const CrossValidationResult* r : pairs) {
+        cells.push_back(absl::StrFormat("%.1f", r->segment_mae[i]));
       }
-      absl::StrAppend(&out, "\n");
+      for (size_t k = 0; k < pairs.size(); k += 2) {
+        cells.push_back(
+            absl::StrFormat("%.0f / %.0f", pairs[k]->segment_min[i], pairs[k + 1]->segment_min[i]));
+      }
+      expect_row(segments, any.segment_names[i], cells, title + " segment table");
     }
-    // Calibration of the conditional SD.
-    absl::StrAppend(&out, "\n### ", GenderName(gender),
-                    ": calibration, mean reported stddev / RMSE over predicted mm columns\n\n");
+  }
+  // "The mean reported stddev divided by the CV RMSE, over the predicted mm columns, is
+  // 0.996-1.003 for every set, gender and method."
+  for (Gender gender : {Gender::kFemale, Gender::kMale}) {
     for (const KnownSet& set : StandardKnownSets()) {
       for (const char* method : {"gaussian", "gaussian_log", "svd"}) {
         const CrossValidationResult& r = Get(gender, set.id, method);
@@ -202,21 +269,11 @@ TEST_F(PredictionEval, PrintsTheTables) {
           ratio += r.mean_stddev[j] / r.rmse[j];
           ++n;
         }
-        absl::StrAppend(&out, absl::StrFormat("- set %s, %s: %.3f\n", set.id, method, ratio / n));
+        EXPECT_GE(ratio / n, 0.9955) << GenderName(gender) << " " << set.id << " " << method;
+        EXPECT_LE(ratio / n, 1.0035) << GenderName(gender) << " " << set.id << " " << method;
       }
     }
   }
-  // Every measurement.
-  for (Gender gender : {Gender::kFemale, Gender::kMale}) {
-    std::vector<const CrossValidationResult*> columns;
-    for (const KnownSet& set : StandardKnownSets()) {
-      for (const char* method : {"svd", "gaussian"})
-        columns.push_back(&Get(gender, set.id, method));
-    }
-    absl::StrAppend(&out, "\n## ", GenderName(gender), ": every measurement, MAE\n\n",
-                    FormatMaeTable(columns, survey_->measurement_names()));
-  }
-  std::printf("%s\n", out.c_str());
 }
 
 TEST_F(PredictionEval, GaussianBeatsOrTiesThePaperMethod) {

@@ -195,6 +195,27 @@ void Print(const std::string& title, const PatternCorrespondence& result, const 
   }
 }
 
+// Per garment vertex, its v coordinate in the normalised UV bounding box of its panel (by
+// label; -1 for seam vertices, which belong to two panels): the frame a PanelSplit cuts in.
+std::vector<double> HalfHeights(const Tee& tee) {
+  const mesh::TriMesh& m = tee.mesh;
+  std::vector<double> v(m.num_vertices(), -1.0);
+  for (int f = 0; f < m.faces.rows(); ++f) {
+    for (int k = 0; k < 3; ++k) v[m.faces(f, k)] = m.uvs(m.uv_faces(f, k), 1);
+  }
+  std::map<std::string, std::pair<double, double>> range;
+  for (int i = 0; i < m.num_vertices(); ++i) {
+    auto [it, fresh] = range.emplace(tee.labels[i], std::make_pair(v[i], v[i]));
+    it->second.first = std::min(it->second.first, v[i]);
+    it->second.second = std::max(it->second.second, v[i]);
+  }
+  for (int i = 0; i < m.num_vertices(); ++i) {
+    const auto [lo, hi] = range.at(tee.labels[i]);
+    v[i] = tee.labels[i] == "stitch" || hi <= lo ? -1.0 : (v[i] - lo) / (hi - lo);
+  }
+  return v;
+}
+
 TEST(PatternTeesTest, TeeAToTeeB) {
   TRYON_REQUIRE_DATA(kTees);
   const Tee& a = LoadTee("tee_0ADQ2LDQJA");
@@ -302,6 +323,26 @@ TEST(PatternTeesTest, SplitAtTheWaistPairsUpperWithUpperAndLowerWithLower) {
     EXPECT_GE(result->panels[i].matched_corners, 2) << label;
   }
   EXPECT_GE(q.same_label, 0.99);
+  // Upper with upper, lower with lower, read by the test from the garments' own UVs: each vertex
+  // of a front or back panel is above or below the cut line of its panel's UV bounding box (the
+  // frame the split is defined in). A marker whose two ends lie on different sides pairs an upper
+  // half with a lower one. Vertices within 3% of the cut are left out (the cut follows face
+  // edges, by the faces' centroids). Measured: 0 of 6,143 crossing the cut; a correspondence that
+  // ignored the split (the unsplit run above) crosses on 5.1%, one that swapped the halves on
+  // nearly all.
+  const std::vector<double> ha = HalfHeights(a), hb = HalfHeights(b);
+  int judged = 0, crossing = 0;
+  for (const auto& m : result->markers) {
+    const std::string& la = a.labels[m.source];
+    if ((la != "front" && la != "back") || la != b.labels[m.target]) continue;
+    const double sa = ha[m.source] - 0.5, sb = hb[m.target] - 0.5;
+    if (std::abs(sa) < 0.03 || std::abs(sb) < 0.03) continue;
+    ++judged;
+    crossing += (sa > 0) != (sb > 0);
+  }
+  std::cout << "front/back markers judged " << judged << ", crossing the cut " << crossing << "\n";
+  EXPECT_GT(judged, 4000);
+  EXPECT_LE(crossing, 0.005 * judged);
 }
 
 TEST(PatternTeesTest, TeeAToItselfIsTheIdentity) {
