@@ -8,6 +8,11 @@ by a known similarity map, a differently shaped target of the same topology) and
 commands: run, submit/watch/get/cancel, put, health, convert, bench, demo, and its error paths
 (exit 1 with "tryon: CODE: message", exit 2 for bad usage). The server is always stopped with
 SIGTERM in a finally, and must exit 0.
+
+Results are measured here, from the OBJ files written, against a truth this script computes: the
+similarity map on the grids; in pattern mode (two Korosteleva tees) the identity pose and a
+rigid motion of the source; the demo's two results against its elbow bend redone in Python (the
+demo's own printed errors are not read).
 """
 
 import json
@@ -25,7 +30,9 @@ import e2e_support  # noqa: E402
 
 if len(sys.argv) < 5:
     sys.exit(__doc__)
-SERVER_BIN, CLI_BIN, STUBS_DIR, DATA_DIR = sys.argv[1:5]
+# Absolute: the CLI runs with its working directory in the scratch dir, so a relative
+# build/tryon given on the command line would not be found there.
+SERVER_BIN, CLI_BIN, STUBS_DIR, DATA_DIR = (os.path.abspath(p) for p in sys.argv[1:5])
 
 CHILD_ENV = e2e_support.CHILD_ENV
 CLI_TIMEOUT_S = 90
@@ -114,6 +121,60 @@ def max_deviation(a, b):
 def bbox_diagonal(verts):
     return math.dist([min(p[k] for p in verts) for k in range(3)],
                      [max(p[k] for p in verts) for k in range(3)])
+
+
+def percentile(values, q):
+    """The q-th percentile (0..100) by nearest rank."""
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, max(0, math.ceil(q / 100 * len(ordered)) - 1))]
+
+
+def centred(verts, like):
+    """verts translated so that their centroid is like's: what is left is shape, not placement."""
+    c, c_like = centroid(verts), centroid(like)
+    return [tuple(p[k] - c[k] + c_like[k] for k in range(3)) for p in verts]
+
+
+def motion_errors(got, expected, start):
+    """Mean and p95 of |got - expected| over the vertices, as fractions of the mean motion
+    |expected - start|: the result that stayed at `start` scores a mean of 1.0."""
+    errors = [math.dist(p, q) for p, q in zip(got, expected)]
+    motion = sum(math.dist(p, q) for p, q in zip(expected, start)) / len(start)
+    return sum(errors) / len(errors) / motion, percentile(errors, 95) / motion
+
+
+def write_moved_obj(source, path, a, t):
+    """A copy of the OBJ `source` with each `v` mapped by p -> a p + t and each `vn` turned by a
+    (a rotation); every other line (vt, g, f, comments) is kept as it is, so the copy has the
+    same faces, UVs and groups."""
+    with open(source) as f, open(path, "w") as out:
+        for line in f:
+            words = line.split()
+            if words and words[0] in ("v", "vn"):
+                p = tuple(float(x) for x in words[1:4])
+                shift = t if words[0] == "v" else (0.0, 0.0, 0.0)
+                out.write("%s %.9g %.9g %.9g\n" % (words[0], *apply_affine(a, shift, [p])[0]))
+            else:
+                out.write(line)
+
+
+def elbow_bend(verts, degrees=70.0):
+    """The pose of `tryon demo` (client/demo_meshes.cc), redone here from its definition: a tube
+    along +y from y = 0, everything above the elbow (half its length) turned about the z axis
+    through the elbow by up to `degrees` at the top, smoothstep in the height over the upper
+    half. No folds: those come on top."""
+    length = max(p[1] for p in verts)
+    elbow = 0.5 * length
+    out = []
+    for x, y, z in verts:
+        if y <= elbow:
+            out.append((x, y, z))
+            continue
+        h = min(1.0, (y - elbow) / (0.5 * length))
+        angle = math.radians(degrees) * h * h * (3 - 2 * h)
+        c, s = math.cos(angle), math.sin(angle)
+        out.append((c * x - s * (y - elbow), elbow + s * x + c * (y - elbow), z))
+    return out
 
 
 def tryon(*args, env=None, timeout=CLI_TIMEOUT_S):
@@ -475,16 +536,26 @@ class PatternViewTest(CliTestCase):
         if not os.path.isdir(self.TEES):
             self.skipTest("shared data missing: " + self.TEES)
 
+    # The source's second pose: its reference turned 25 degrees about a mostly vertical axis (the
+    # tees stand along +y, in cm; 1.6 m bounding-box diagonal) and moved by 8 cm.
+    TURN = rotation((0.3, 1.0, 0.2), math.radians(25))
+    MOVE = (4.0, -3.0, 6.0)
+
     def test_pattern_view_of_two_tees(self):
         source, source_labels = self.tee("tee_0ADQ2LDQJA")
         target, target_labels = self.tee("tee_0AZKWACRSY")
+        turned = self.path("tee_0ADQ2LDQJA_turned.obj")
+        write_moved_obj(source, turned, self.TURN, self.MOVE)
         view, out = self.path("tees_view.obj"), self.path("tees_result.obj")
         proc = self.ok("run", "transfer", *self.server_args(), "--source-ref", source,
-                       "--source-deformed", source, "--target", target,
-                       "--source-labels", source_labels, "--target-labels", target_labels,
-                       "--pattern-view", view, "-o", out)
+                       "--source-deformed", source, "--source-deformed", turned,
+                       "--target", target, "--source-labels", source_labels,
+                       "--target-labels", target_labels, "--pattern-view", view, "-o", out)
         self.assertIn("mode_pattern=1", proc.stdout)
-        self.assertEqual(len(read_obj(out)), len(read_obj(target)))
+        src_v, tgt_v = read_obj(source), read_obj(target)
+        still, moved = (read_obj(self.path("tees_result_%d.obj" % k)) for k in (0, 1))
+        for verts in (still, moved):
+            self.assertEqual(len(verts), len(tgt_v))
         self.assertTrue(os.path.isfile(view), describe(proc))
         with open(view) as f:
             lines = f.read().splitlines()
@@ -500,6 +571,47 @@ class PatternViewTest(CliTestCase):
         self.assertTrue(any(g.startswith("source_") for g in groups), groups)
         self.assertTrue(any(g.startswith("target_") for g in groups), groups)
 
+        # The identity pose gives the target back, up to what the pattern mode's smoothing
+        # leaves (the result is the HC-smoothed target carrying the source's wrinkles, not its
+        # own). p99 of the vertex deviation as a fraction of the target's bounding-box diagonal:
+        # measured 0.0073 (1.2 cm; max 0.0101, mean 0.0039). Broken: the rigid pose's result in
+        # its place 0.21, the target turned 5 degrees about its centroid 0.034. The bound (1.6x
+        # the measured) does not catch the target shrunk by 2% (0.0088), which is the smoothing's
+        # own scale; the two checks of the rigid pose below would.
+        diag = bbox_diagonal(tgt_v)
+        dev = percentile([math.dist(p, q) for p, q in zip(still, tgt_v)], 99) / diag
+        self.assertLess(dev, 0.012, "identity pose: p99 deviation %.4f of the diagonal" % dev)
+
+        # A rigid motion of the source moves the target by the same rotation. Gradients do not see
+        # translation: the job places the result by the motion of the corresponding source
+        # triangles, which here is close to the motion of the source's centroid (the convention
+        # of the same-topology path). Expected: the target turned about its centroid, which then
+        # moves as the source's centroid did. Mean and p95 error as fractions of the mean motion
+        # of the target's vertices (11.7 cm): measured 0.112 and 0.158 (half of it is the
+        # identity residual above, turned; the rest is the placement, 1.2 cm from the source
+        # centroid's motion). Do-nothing (the target): 1.00 and 2.27; the rotation the wrong way
+        # 1.61 and 3.29; no rotation 0.82 and 1.68; half of it 0.41 and 0.85; 20 degrees instead
+        # of 25: 0.17 and 0.34 (the p95 bound catches it). Not asserted: the target moved by the
+        # map itself about the world origin is 4.2 cm off the result (0.46): where a rigid
+        # motion's translation lands is the placement convention, not the rotation.
+        c_t, c_s = centroid(tgt_v), centroid(src_v)
+        c_moved = apply_affine(self.TURN, self.MOVE, [c_s])[0]
+        shift = tuple(c_t[k] + c_moved[k] - c_s[k] for k in range(3))
+        expected = apply_affine(self.TURN, shift,
+                                [tuple(p[k] - c_t[k] for k in range(3)) for p in tgt_v])
+        mean, p95 = motion_errors(moved, expected, tgt_v)
+        self.assertLess(mean, 0.20, "rigid pose: mean error %.3f of the mean motion" % mean)
+        self.assertLess(p95, 0.25, "rigid pose: p95 error %.3f of the mean motion" % p95)
+        # Every source triangle's gradient is that rotation, so the second result is exactly the
+        # first one turned (and moved; compared with the centroids made equal): max deviation as
+        # a fraction of the diagonal, measured 0.0002 (0.03 cm). Broken: the first result turned
+        # by 20 degrees instead of 25: 0.038; the do-nothing 0.19; the target moved by the map
+        # (instead of the first result) 0.010.
+        dev = max_deviation(moved, centred(apply_affine(self.TURN, (0, 0, 0), still), moved))
+        self.assertLess(dev / diag, 0.001,
+                        "rigid pose: %.4f of the diagonal off the identity result turned"
+                        % (dev / diag))
+
     def test_pattern_view_needs_local_files(self):
         source, source_labels = self.tee("tee_0ADQ2LDQJA")
         proc = tryon("run", "transfer", *self.server_args(), "--source-ref",
@@ -511,20 +623,86 @@ class PatternViewTest(CliTestCase):
 
 
 class DemoTest(CliTestCase):
+    """`tryon demo`: its own server and sample meshes, two real transfers. The demo prints its own
+    error figures; this test does not read them but measures each result from the OBJ files the
+    demo writes, against the truth redone here (elbow_bend)."""
+
+    def assertBent(self, got, start, name, mean_bound, centred_bounds):
+        """got against start bent by elbow_bend: the mean error (placement included) and, with the
+        placement removed, the mean and p95 error, each as a fraction of the mean motion."""
+        truth = elbow_bend(start)
+        mean, _ = motion_errors(got, truth, start)
+        self.assertLess(mean, mean_bound, "%s: mean error %.4f of the mean motion" % (name, mean))
+        shape = motion_errors(centred(got, truth), truth, start)
+        for figure, value, bound in zip(("mean", "p95"), shape, centred_bounds):
+            self.assertLess(value, bound, "%s, placement removed: %s error %.4f of the mean "
+                            "motion" % (name, figure, value))
+
     def test_demo(self):
         out = self.path("demo")
         proc = self.ok("demo", "--out", out)
-        self.assertTrue(os.path.isfile(os.path.join(out, "result.obj")), describe(proc))
-        for name in ("source_reference", "source_deformed", "target"):
-            self.assertTrue(os.path.isfile(os.path.join(out, name + ".obj")), name)
-        self.assertEqual(len(read_obj(os.path.join(out, "result.obj"))),
-                         len(read_obj(os.path.join(out, "target.obj"))))
-        # The second job: the pattern mode onto the same size meshed differently.
-        other = read_obj(os.path.join(out, "result_other_topology.obj"))
-        self.assertEqual(len(other), len(read_obj(os.path.join(out, "other_target.obj"))))
-        self.assertNotEqual(len(other), len(read_obj(os.path.join(out, "target.obj"))))
         self.assertIn("pattern mode", proc.stdout)
         self.assertIn("stopped tryon-server (exit code 0)", proc.stdout)
+        meshes = {}
+        for name in ("source_reference", "source_deformed", "target", "result", "other_target",
+                     "result_other_topology"):
+            path = os.path.join(out, name + ".obj")
+            self.assertTrue(os.path.isfile(path), "%s was not written\n%s" % (path, describe(proc)))
+            meshes[name] = read_obj(path)
+        ref, deformed = meshes["source_reference"], meshes["source_deformed"]
+        target, result = meshes["target"], meshes["result"]
+        other, other_result = meshes["other_target"], meshes["result_other_topology"]
+        self.assertEqual(len(deformed), len(ref))
+        self.assertEqual(len(result), len(target))
+        self.assertEqual(len(other_result), len(other))
+        self.assertNotEqual(len(other), len(target))
+
+        # The truth below is elbow_bend; first check that it is the demo's pose: the source's
+        # deformed mesh is its reference bent so, plus the folds (8% of the 55 mm radius).
+        # Measured: max 4.36 mm, 6.8% of the source's mean motion (63.7 mm); mean 0.29%. If the
+        # demo's pose changes, this fails first and says so.
+        mean, _ = motion_errors(deformed, elbow_bend(ref), ref)
+        worst = max_deviation(deformed, elbow_bend(ref))
+        motion = sum(math.dist(p, q) for p, q in zip(elbow_bend(ref), ref)) / len(ref)
+        self.assertLess(mean, 0.01, "the demo's source pose is not elbow_bend: mean %.4f" % mean)
+        self.assertLess(worst, 0.1 * motion, "the demo's source pose is not elbow_bend: max %g mm"
+                        % worst)
+
+        # Same topology (the target is a graded size: 20% wider, 10% longer; vertex i matches the
+        # source's vertex i). Truth: the target bent at its own elbow, no folds. Errors as
+        # fractions of the mean motion (70 mm). Measured: mean 0.089, nearly all of it placement
+        # (6.2 mm: the centroid moves as the source's did, less than the larger target's does);
+        # placement removed: mean 0.0053, p95 0.019 (the folds). Do-nothing: 1.00 (1.32 and 3.90
+        # placement removed); bent 60 degrees instead of 70: 0.149 (0.20, 0.60); the source's
+        # hinge (bent at 300 mm, not at the target's 330): 0.19 (0.21, 0.34); the source's own
+        # deformed mesh: 0.44 (0.27, 0.40); the source's displacements added to the target: 0.097
+        # (0.13, 0.37). The bounds sit at 1.35x (placement) and 2.5-4x (shape) the measured.
+        self.assertBent(result, target, "result.obj", 0.12, (0.02, 0.05))
+        # The folds arrive: what is left after the bend and the placement, on the vertices the
+        # source's folds move by over 0.5 mm, points the way the source's folds do and is about
+        # as large (the target's triangles are 10-20% larger). Measured: cosine 0.985 (510
+        # vertices), 1.12 times the source's folds. The bend without folds (placed like the
+        # result): cosine ~0, 0.00 times; the folds inverted: cosine -0.985; do-nothing: 0.001.
+        # Not checked on the other topology: its 9 mm rows sample the 26 mm folds too coarsely
+        # (cosine 0.42 there against the first result's folds).
+        truth = elbow_bend(target)
+        left = [tuple(p[k] - q[k] for k in range(3)) for p, q in zip(centred(result, truth), truth)]
+        folds = [tuple(p[k] - q[k] for k in range(3)) for p, q in zip(deformed, elbow_bend(ref))]
+        band = [i for i, f in enumerate(folds) if math.hypot(*f) > 0.5]
+        dot = sum(sum(left[i][k] * folds[i][k] for k in range(3)) for i in band)
+        norm_left = math.sqrt(sum(sum(x * x for x in left[i]) for i in band))
+        norm_folds = math.sqrt(sum(sum(x * x for x in folds[i]) for i in band))
+        cosine = dot / max(norm_left * norm_folds, 1e-30)
+        self.assertGreater(cosine, 0.9, "result.obj: folds do not arrive (cosine %.3f)" % cosine)
+        self.assertTrue(0.8 < norm_left / norm_folds < 1.5,
+                        "result.obj: folds %.2f times the source's" % (norm_left / norm_folds))
+
+        # Other topology (the same size meshed at 3/4 of the resolution, pattern mode): the same
+        # truth on its own vertices. Measured: mean 0.092 (6.5 mm, the same placement as above);
+        # placement removed: mean 0.034, p95 0.063. Do-nothing: 1.00 (1.32, 3.90); bent 60
+        # degrees: 0.149 (0.20, 0.60); the source's hinge: 0.19 (0.21, 0.34); bent the wrong
+        # way: 1.74 (2.27, 6.33).
+        self.assertBent(other_result, other, "result_other_topology.obj", 0.12, (0.06, 0.10))
 
 
 def main():
