@@ -10,7 +10,9 @@
 #include <gtest/gtest.h>
 
 #include "core/body/makehuman_template.h"
+#include "core/body/measurements.h"
 #include "core/body/template_file.h"
+#include "tests/core/body/independent_body_measures.h"
 #include "tests/server/test_server.h"
 #include "tests/test_data.h"
 
@@ -33,6 +35,9 @@ class BodyServiceTest : public ::testing::Test {
     auto body = body::LoadMakeHumanTemplate(DataPath("makehuman"));
     ASSERT_TRUE(body.ok()) << body.status();
     ASSERT_TRUE(body::WriteTemplateFile(*body, (templates_ / "makehuman.drc").string()).ok());
+    auto set = body::DefineMeasurements(*body);
+    ASSERT_TRUE(set.ok()) << set.status();
+    measurements_ = new body::MeasurementSet(*std::move(set));
     server::ServerConfig config = TestConfig();
     config.ansur_dir = DataPath("ansur2");
     config.templates_dir = templates_.string();
@@ -42,6 +47,8 @@ class BodyServiceTest : public ::testing::Test {
   static void TearDownTestSuite() {
     delete server_;
     server_ = nullptr;
+    delete measurements_;
+    measurements_ = nullptr;
     if (!templates_.empty()) std::filesystem::remove_all(templates_);
   }
   void SetUp() override {
@@ -67,6 +74,8 @@ class BodyServiceTest : public ::testing::Test {
   }
 
   static inline TestServer* server_ = nullptr;
+  // The template's measurement places, for the test's own tape on the decoded bodies.
+  static inline body::MeasurementSet* measurements_ = nullptr;
   static inline std::filesystem::path templates_;
 };
 
@@ -134,6 +143,15 @@ TEST_F(BodyServiceTest, AdaptBodyMeetsTheGivenMeasurementsAndCarriesTheSkeleton)
   const double height =
       body->mesh.positions.col(1).maxCoeff() - body->mesh.positions.col(1).minCoeff();
   EXPECT_NEAR(height, 1650, 5);  // stature is the vertex height of the rest-pose body
+  // The decoded body read by the test's own tape where the template's waist is
+  // (independent_body_measures.h): the 780 mm asked, to the adapter's 0.5 mm plus float32
+  // transport; the template itself reads 785 mm at 1666 mm, so 780 at 1650 is a real change
+  // of shape, not a rescale (which would read 778).
+  const double waist = IndependentMeasure(body->mesh.positions, body->mesh.faces, *measurements_,
+                                          "waistcircumference");
+  EXPECT_NEAR(waist, 780, 1.0);
+  EXPECT_NEAR(IndependentMeasure(body->mesh.positions, body->mesh.faces, *measurements_, "stature"),
+              1650, 0.5);
 }
 
 TEST_F(BodyServiceTest, AdaptBodyRejectsBadRequestsClearly) {

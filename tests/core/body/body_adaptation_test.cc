@@ -322,21 +322,31 @@ TEST_F(BodyAdaptationTest, StatureAloneScalesTheHeightChain) {
   const double stature = 1700.0;
   auto result = adapter().Adapt({{"stature", stature}});
   ASSERT_TRUE(result.ok()) << result.status();
-  EXPECT_NEAR(result->measured.at("stature"), stature, 0.5);
+  // Read by the test's own tape and ruler (independent_body_measures.h); the template is 1666 mm.
+  auto measure = [&](const char* name) {
+    return testing::IndependentMeasure(result->positions, female_->mesh.faces,
+                                       adapter().measurements(), name);
+  };
+  EXPECT_NEAR(measure("stature"), stature, 0.5);
   // The chain heights keep the template's proportions; girths stay (nothing asked).
   const double ratio = stature / Definition("stature").template_value;
   for (const char* name : {"crotchheight", "tibialheight", "cervicaleheight"}) {
-    EXPECT_NEAR(result->measured.at(name), ratio * Definition(name).template_value, 2.0) << name;
+    EXPECT_NEAR(measure(name), ratio * Definition(name).template_value, 2.0) << name;
   }
-  EXPECT_NEAR(result->measured.at("waistcircumference"),
-              Definition("waistcircumference").template_value, 3.0);
+  EXPECT_NEAR(measure("waistcircumference"), Definition("waistcircumference").template_value, 3.0);
 }
 
 TEST_F(BodyAdaptationTest, GirthAloneKeepsTheLengths) {
   auto result = adapter().Adapt({{"waistcircumference", 850.0}});
   ASSERT_TRUE(result.ok()) << result.status();
-  EXPECT_NEAR(result->measured.at("waistcircumference"), 850.0, 0.5);
-  EXPECT_NEAR(result->measured.at("stature"), Definition("stature").template_value, 1.0);
+  // By the test's own tape (the template's own waist is far from 850 mm: the test asks a change).
+  ASSERT_GT(std::abs(Definition("waistcircumference").template_value - 850.0), 20.0);
+  EXPECT_NEAR(testing::IndependentMeasure(result->positions, female_->mesh.faces,
+                                          adapter().measurements(), "waistcircumference"),
+              850.0, 0.5);
+  EXPECT_NEAR(testing::IndependentMeasure(result->positions, female_->mesh.faces,
+                                          adapter().measurements(), "stature"),
+              Definition("stature").template_value, 1.0);
   EXPECT_EQ(FlippedTriangles(female_->mesh.positions, result->positions, female_->mesh.faces), 0);
 }
 

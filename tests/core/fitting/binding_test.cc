@@ -246,7 +246,7 @@ TEST_F(MakeHumanTransferTest, WalkPoseByLinearBlendSkinning) {
 
 // The topology-independent path on the same pair (the bodies share topology but the match is
 // forced through the Morse parameterisation): far weaker, the torso's band parameterisation is
-// the weak point (matching_test measures the body match itself). Measured mean 19.4 mm, max 49.6.
+// the weak point (matching_test measures the body match itself). Measured mean 16.35 mm, max 49.5.
 TEST_F(MakeHumanTransferTest, FemaleMacroThroughTheParameterisedMatch) {
   Check("female_casualsuit01", Morphed("macrodetails/caucasian-female-young.target", 1.0), "female",
         25.0, 70.0, 70.0, /*parameterised=*/true);

@@ -17,6 +17,7 @@
 #include "core/geometry/primitives.h"
 #include "core/geometry/triangle_index.h"
 #include "core/mesh/obj_io.h"
+#include "tests/independent_measures.h"
 #include "tests/shared_data_fixtures.h"
 #include "tests/test_data.h"
 
@@ -389,9 +390,19 @@ void RunSuitOnMorphedBody(const std::string& morph_name, double min_within_share
   EXPECT_LE(after->inside_share, 0.005);
   // Stretch: the morph widens the body by up to ~3 cm locally; the suit (fitted to the base body)
   // must stretch there, but the relaxation spreads it along the garment so that nearly every edge
-  // ends within +-10% of its rest length (brief: >= 95%; measured 97.5% and 97.7%, from 92.4% and
-  // 95.7% after the bare push-out; the suit has 6,436 edges, quads plus their diagonals).
+  // ends within +-10% of its rest length (brief: >= 95%; measured 96.95% and 97.37%, from 92.5%
+  // and 95.8% after the bare push-out; the suit has 6,436 edges, quads plus their diagonals).
   EXPECT_GE(after->stretch_within_share, min_within_share);
+  // The same two figures by the test's own measure (tests/independent_measures.h), which must
+  // agree: inside (the suit left as it was: 27.6% and 36.4%) and the stretch.
+  const tryon::testing::SurfaceProbe probe(target.positions, target.faces);
+  const tryon::testing::DistanceSummary own =
+      tryon::testing::MeasureAgainstSurface(relaxed->positions, probe);
+  const tryon::testing::StretchSummary own_stretch =
+      tryon::testing::MeasureStretch(rest.positions, relaxed->positions, rest.faces);
+  EXPECT_LE(own.inside_share, 0.005);
+  EXPECT_GE(own_stretch.within_10pct_share, min_within_share);
+  EXPECT_NEAR(own_stretch.within_10pct_share, after->stretch_within_share, 0.005);
   // No triangle may end turned over relative to the garment as it was.
   EXPECT_EQ(after->flipped, 0);
 }
