@@ -380,6 +380,14 @@ std::vector<TapeLoop> PlaneSection(const mesh::Positions& positions, const mesh:
   return Section(positions, faces, point, n, e1, e2);
 }
 
+double HullPerimeterOfLoops(const std::vector<const TapeLoop*>& loops) {
+  std::vector<Eigen::Vector2d> points;
+  for (const TapeLoop* loop : loops) {
+    points.insert(points.end(), loop->points.begin(), loop->points.end());
+  }
+  return HullPerimeter(std::move(points));
+}
+
 double GirthAround(const std::vector<TapeLoop>& loops, const Eigen::Vector2d& around) {
   double best = 0;
   for (const TapeLoop& loop : loops) {

@@ -114,6 +114,9 @@ Eigen::Vector3d LeastSquaresPlaneNormal(const std::vector<Eigen::Vector3d>& poin
 double TapeAt(const mesh::Positions& positions, const mesh::Triangles& faces,
               const Eigen::Vector3d& point, const Eigen::Vector3d& normal);
 
+// The perimeter of the convex hull of the points of several loops (a tape round two legs).
+double HullPerimeterOfLoops(const std::vector<const TapeLoop*>& loops);
+
 // The perimeter of the loop that encloses `around` (in the section's 2-D frame) and is the
 // smallest such; 0 when none does.
 double GirthAround(const std::vector<TapeLoop>& loops, const Eigen::Vector2d& around);

@@ -915,6 +915,7 @@ absl::StatusOr<AdaptedBody> BodyAdapter::Adapt(const MeasurementMap& targets,
   std::vector<double> ring_target(num_rings, nan);
   for (int r = 0; r < num_rings; ++r) ring_target[r] = target[impl.rings[r].definition];
   std::vector<double> ring_goal = ring_target;  // corrected each round
+  std::vector<double> previous_goal(num_rings, nan), previous_measured(num_rings, nan);
 
   // Arms and legs are turned away from the body only when the skin folds where they meet it.
   std::array<double, 2> abduction = {0.0, 0.0};
@@ -1012,8 +1013,20 @@ absl::StatusOr<AdaptedBody> BodyAdapter::Adapt(const MeasurementMap& targets,
     RETURN_IF_ERROR(cancel.Check());
     ASSIGN_OR_RETURN(x, impl.system->Solve(delta, ring_positions, lengthened));
 
-    // Measure and correct.
-    ASSIGN_OR_RETURN(const MeasurementInstances values, MeasureInstances(x, ms));
+    // Measure and correct. A torso girth whose landmark height is asked is taken at that height
+    // (ANSUR II's place), not at its ring's: the ring is only the handle that shapes it.
+    ASSIGN_OR_RETURN(MeasurementInstances values, MeasureInstances(x, ms));
+    const double floor = x.col(1).minCoeff();
+    for (int r = 0; r < num_rings; ++r) {
+      const MeasurementDefinition& def = ms.definitions[impl.rings[r].definition];
+      const double h = def.height_measurement.empty()
+                           ? nan
+                           : target[ms.Find(def.height_measurement)];
+      if (std::isnan(h)) continue;
+      ASSIGN_OR_RETURN(const CrossSection at,
+                       MeasureGirthAtHeight(x, ms, *impl.rings[r].girth, floor + h));
+      values[impl.rings[r].definition][impl.rings[r].instance] = at.girth;
+    }
     double worst_girth = 0.0, worst_length = 0.0;
     for (int r = 0; r < num_rings; ++r) {
       if (std::isnan(ring_target[r])) continue;
@@ -1052,12 +1065,39 @@ absl::StatusOr<AdaptedBody> BodyAdapter::Adapt(const MeasurementMap& targets,
     if (done || round >= options.max_iterations) {
       result.measured.clear();
       for (int d = 0; d < num_defs; ++d) result.measured[ms.definitions[d].name] = Mean(values[d]);
+      result.girth_heights.clear();
+      for (int r = 0; r < num_rings; ++r) {
+        const MeasurementDefinition& def = ms.definitions[impl.rings[r].definition];
+        const double h = def.height_measurement.empty()
+                             ? nan
+                             : target[ms.Find(def.height_measurement)];
+        const double y = std::isnan(h) ? impl.rings[r].girth->center.Evaluate(x).y() - floor : h;
+        // The mean over the instances (both sides of a limb).
+        result.girth_heights[def.name] +=
+            y / static_cast<double>(impl.rings_of_definition[impl.rings[r].definition].size());
+      }
       break;
     }
     for (int r = 0; r < num_rings; ++r) {
       if (std::isnan(ring_target[r])) continue;
       const double m = values[impl.rings[r].definition][impl.rings[r].instance];
-      if (m > 0.0) ring_goal[r] *= ring_target[r] / m;
+      if (m <= 0.0) continue;
+      // A girth taken at its ring follows the ring's goal one to one: the ratio step. One taken
+      // at another height follows it less (the ring is only nearby): a secant step on the last
+      // two rounds, bounded to the ratio step's size twice over, converges there.
+      double next = ring_goal[r] * ring_target[r] / m;
+      if (!std::isnan(previous_goal[r]) && std::abs(m - previous_measured[r]) > 1e-6) {
+        const double slope = (ring_goal[r] - previous_goal[r]) / (m - previous_measured[r]);
+        if (slope > 0.0) {
+          const double secant = ring_goal[r] + slope * (ring_target[r] - m);
+          const double ratio_step = next - ring_goal[r];
+          next = ring_goal[r] + std::clamp(secant - ring_goal[r], -2.0 * std::abs(ratio_step),
+                                           2.0 * std::abs(ratio_step));
+        }
+      }
+      previous_goal[r] = ring_goal[r];
+      previous_measured[r] = m;
+      ring_goal[r] = next;
     }
     newton_step(measured_lengths);
   }

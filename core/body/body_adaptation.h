@@ -41,7 +41,8 @@
 // are turned away from the body (about the forward axis through the shoulder or hip joint) by
 // 0.06 rad more, up to 0.36 rad, and the round is repeated: a heavier person holds the arms and
 // legs further out. AdaptedBody::abduction reports the angles; with the 20 first ANSUR II women
-// they stay at or below 0.12 rad.
+// given all their measurements they stay at or below 0.30 rad (0.12 rad with the hip taken at
+// the template's buttock point rather than the survey's buttock height).
 //
 // Length groups (bones by MakeHuman name, both sides together):
 //   lateralmalleolusheight  foot.*, toe*.* (vertical scale about the ankle joint)
@@ -55,6 +56,17 @@
 // The five heights form a chain (floor < malleolus < tibiale < crotch < cervicale < top); given
 // heights are met, the chain heights not given keep the template's proportions between the
 // given ones (above the highest given one they keep the template's segment lengths).
+//
+// Where the torso girths are taken: ANSUR II takes the waist at the omphalion, the chest at the
+// bust point and the hip at the buttock point, each at the subject's own height
+// (waistheightomphalion, chestheight, buttockheight). When such a height is asked (given or
+// predicted), the girth is measured in the horizontal plane at that height (MeasureGirthAtHeight)
+// and its ring, the handle that shapes the body there, is corrected until that section meets the
+// target (a secant step: the section follows a ring at another height less than one to one). The
+// body's own landmarks are not moved to those heights: splitting the spine's length group at the
+// navel met the navel to 0.2 mm but folded the groin and distorted the calves of survey subjects
+// (see the test GivenGirthsWhereTheSurveyTakesThem), and the bust point's height is the breasts'
+// shape more than the skeleton's. AdaptedBody::girth_heights says where each girth was taken.
 //
 // The skeleton: MakeHuman defines a joint as the mean of some vertices, but 236 of its 326 joints
 // sit on helper cubes that are not part of the body (fixed joints), so they would not move with
@@ -139,6 +151,10 @@ struct AdaptedBody {
   Skeleton skeleton;          // on the adapted body
   MeasurementMap requested;   // the targets, as given
   MeasurementMap measured;    // every measurement of the set, taken on the result
+  // Per girth, the height above the floor of the plane it was taken in: the asked landmark
+  // height for a torso girth whose height was given or predicted (waist, chest, hip), else its
+  // ring's centre (the mean over both sides for a limb).
+  MeasurementMap girth_heights;
   int iterations = 0;         // measure-and-correct rounds used
   // How far the upper arms and the thighs were turned away from the body (radians, [0] arms,
   // [1] legs) to keep the skin from folding at the armpits and the groin (see Adapt).

@@ -466,31 +466,65 @@ void GirthPlane(const mesh::Positions& positions, const GirthInstance& girth,
 
 }  // namespace
 
-absl::StatusOr<CrossSection> MeasureGirth(const mesh::Positions& positions,
-                                          const MeasurementSet& set, const GirthInstance& girth) {
-  if (positions.rows() != set.num_vertices) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("body has ", positions.rows(), " vertices, the measurements of template '",
-                     set.template_name, "' expect ", set.num_vertices));
-  }
-  CrossSection section;
-  GirthPlane(positions, girth, section.center, section.normal);
+namespace {
+
+// The girth of `girth`'s parts in the plane (section.center, section.normal), round the centre.
+// With `round_all_pieces`, a plane where no loop surrounds the centre (a hip girth asked at the
+// crotch's height meets two legs) takes the tape round all of them, as a tailor's would.
+absl::StatusOr<CrossSection> CutGirth(const mesh::Positions& positions, const MeasurementSet& set,
+                                      const GirthInstance& girth, CrossSection section,
+                                      bool round_all_pieces) {
   const PlaneCut cut =
       CutTriangles(positions, set.faces, girth.triangles, section.center, section.normal);
   const int piece = SurroundingPiece(cut, section.center, section.normal);
-  if (piece < 0) {
+  if (piece < 0 && !round_all_pieces) {
     return absl::InvalidArgumentError(
         absl::StrCat("the girth plane has no closed cross-section round the ring's centre (",
                      cut.points.size(), " cut points in ", cut.num_pieces, " pieces)"));
   }
+  if (cut.points.size() < 3) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("the girth plane misses the body (", cut.points.size(), " cut points)"));
+  }
   std::vector<Eigen::Vector3d> loop;
   for (size_t i = 0; i < cut.points.size(); ++i) {
-    if (cut.piece[i] != piece) continue;
+    if (piece >= 0 && cut.piece[i] != piece) continue;
     section.points.push_back(cut.points[i]);
     loop.push_back(cut.positions[i]);
   }
   section.girth = HullGirth(loop, section.center, section.normal, &section.hull);
   return section;
+}
+
+absl::Status CheckBody(const mesh::Positions& positions, const MeasurementSet& set) {
+  if (positions.rows() != set.num_vertices) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("body has ", positions.rows(), " vertices, the measurements of template '",
+                     set.template_name, "' expect ", set.num_vertices));
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::StatusOr<CrossSection> MeasureGirth(const mesh::Positions& positions,
+                                          const MeasurementSet& set, const GirthInstance& girth) {
+  RETURN_IF_ERROR(CheckBody(positions, set));
+  CrossSection section;
+  GirthPlane(positions, girth, section.center, section.normal);
+  return CutGirth(positions, set, girth, std::move(section), false);
+}
+
+absl::StatusOr<CrossSection> MeasureGirthAtHeight(const mesh::Positions& positions,
+                                                  const MeasurementSet& set,
+                                                  const GirthInstance& girth, double y) {
+  RETURN_IF_ERROR(CheckBody(positions, set));
+  if (!std::isfinite(y)) return absl::InvalidArgumentError("the girth height is not finite");
+  CrossSection section;
+  GirthPlane(positions, girth, section.center, section.normal);
+  section.center.y() = y;
+  section.normal = Eigen::Vector3d::UnitY();
+  return CutGirth(positions, set, girth, std::move(section), true);
 }
 
 absl::StatusOr<MeasurementInstances> MeasureInstances(const mesh::Positions& positions,
@@ -1104,6 +1138,23 @@ absl::StatusOr<MeasurementSet> DefineMeasurements(const BodyTemplate& body) {
   }
   add("crotchheight", "crotch height", MeasurementKind::kHeight, "crotchheight", "")
       .lengths.push_back({"", AtVertex(crotch), VertexPoint()});
+  // The torso girths' landmark heights (the body's own navel, bust point and buttock point).
+  // When one is asked, the adapter takes its girth at that height (MeasureGirthAtHeight), where
+  // ANSUR II takes it, and reports here where the body's own landmark is.
+  add("waistheightomphalion", "waist height (the navel: ANSUR's omphalion)",
+      MeasurementKind::kHeight, "waistheightomphalion", "")
+      .lengths.push_back({"", AtVertex(set.Landmark("navel")), VertexPoint()});
+  add("chestheight", "chest height (the bust point)", MeasurementKind::kHeight, "chestheight",
+      "ANSUR: the nipple (men) or the bust point (women); here the left bust point")
+      .lengths.push_back({"", AtVertex(bust), VertexPoint()});
+  add("buttockheight", "buttock height (its most posterior point)", MeasurementKind::kHeight,
+      "buttockheight", "")
+      .lengths.push_back({"", AtVertex(buttock), VertexPoint()});
+  for (auto [girth, height] : {std::pair{"waistcircumference", "waistheightomphalion"},
+                               std::pair{"chestcircumference", "chestheight"},
+                               std::pair{"buttockcircumference", "buttockheight"}}) {
+    set.definitions[set.Find(girth)].height_measurement = height;
+  }
   add("cervicaleheight", "cervicale (C7) height", MeasurementKind::kHeight, "cervicaleheight", "")
       .lengths.push_back({"", AtVertex(cervicale), VertexPoint()});
   MeasurementDefinition& tibial =

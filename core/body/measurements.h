@@ -94,6 +94,10 @@
 //                                                              here acromion -> olecranon in
 //                                                              the template's A-pose
 //   radialestylionlength         radialestylionlength          as ANSUR (radiale to stylion)
+//   waistheightomphalion         waistheightomphalion          as ANSUR (the navel's height)
+//   chestheight                  chestheight                   ANSUR: nipple (men) / bust point
+//                                                              (women); here the left bust point
+//   buttockheight                buttockheight                 as ANSUR (the buttock point)
 //   thighlength                  crotchheight - tibialheight   derived (the predictor's height-
 //   calflength                   tibialheight - lateralmalleolusheight   chain segments)
 // The template's values are whatever the MakeHuman body measures (see the tests): a slim body
@@ -196,6 +200,9 @@ struct MeasurementDefinition {
   std::vector<GirthInstance> girths;  // kGirth
   std::vector<LengthInstance> lengths;  // kHeight, kLength
   std::string minuend, subtrahend;      // kDerived: value(minuend) - value(subtrahend)
+  // A torso girth's landmark height in the set (waistheightomphalion, chestheight,
+  // buttockheight): where ANSUR II takes the girth. "" for the others.
+  std::string height_measurement;
   double template_value = 0.0;          // measured on the template (mm)
 };
 
@@ -232,6 +239,17 @@ struct CrossSection {
 // the sizes differ or the plane misses the patch (a degenerate body).
 absl::StatusOr<CrossSection> MeasureGirth(const mesh::Positions& positions,
                                           const MeasurementSet& set, const GirthInstance& girth);
+
+// The same girth taken in the horizontal plane at height `y` (absolute, the body's frame)
+// instead of its ring's: the loop of the girth's parts round the ring's centre moved to that
+// height (where no loop surrounds it, e.g. a hip girth asked at the crotch's height, the tape
+// goes round every piece of the parts there). For a torso girth whose landmark height is asked
+// (ANSUR II takes the waist at the omphalion, the chest at the bust point, the hip at the
+// buttock point, each at the subject's own height). INVALID_ARGUMENT as MeasureGirth, or when
+// the plane misses the parts.
+absl::StatusOr<CrossSection> MeasureGirthAtHeight(const mesh::Positions& positions,
+                                                  const MeasurementSet& set,
+                                                  const GirthInstance& girth, double y);
 
 // Per definition (in set order), the value of each instance (girths, lengths) or the one value
 // (derived).

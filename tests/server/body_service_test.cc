@@ -143,12 +143,16 @@ TEST_F(BodyServiceTest, AdaptBodyMeetsTheGivenMeasurementsAndCarriesTheSkeleton)
   const double height =
       body->mesh.positions.col(1).maxCoeff() - body->mesh.positions.col(1).minCoeff();
   EXPECT_NEAR(height, 1650, 5);  // stature is the vertex height of the rest-pose body
-  // The decoded body read by the test's own tape where the template's waist is
+  // The decoded body read by the test's own tape at the predicted omphalion height
   // (independent_body_measures.h): the 780 mm asked, to the adapter's 0.5 mm plus float32
   // transport; the template itself reads 785 mm at 1666 mm, so 780 at 1650 is a real change
   // of shape, not a rescale (which would read 778).
+  // The waist is taken at the omphalion height the server predicted (its table's value).
+  body::MeasurementMap asked;
+  for (const v1::MeasurementValue& m : result.measurements()) asked[m.name()] = m.value();
+  ASSERT_TRUE(asked.count("waistheightomphalion"));
   const double waist = IndependentMeasure(body->mesh.positions, body->mesh.faces, *measurements_,
-                                          "waistcircumference");
+                                          "waistcircumference", &asked);
   EXPECT_NEAR(waist, 780, 1.0);
   EXPECT_NEAR(IndependentMeasure(body->mesh.positions, body->mesh.faces, *measurements_, "stature"),
               1650, 0.5);
