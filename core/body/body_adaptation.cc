@@ -1019,9 +1019,8 @@ absl::StatusOr<AdaptedBody> BodyAdapter::Adapt(const MeasurementMap& targets,
     const double floor = x.col(1).minCoeff();
     for (int r = 0; r < num_rings; ++r) {
       const MeasurementDefinition& def = ms.definitions[impl.rings[r].definition];
-      const double h = def.height_measurement.empty()
-                           ? nan
-                           : target[ms.Find(def.height_measurement)];
+      const double h =
+          def.height_measurement.empty() ? nan : target[ms.Find(def.height_measurement)];
       if (std::isnan(h)) continue;
       ASSIGN_OR_RETURN(const CrossSection at,
                        MeasureGirthAtHeight(x, ms, *impl.rings[r].girth, floor + h));
@@ -1068,9 +1067,8 @@ absl::StatusOr<AdaptedBody> BodyAdapter::Adapt(const MeasurementMap& targets,
       result.girth_heights.clear();
       for (int r = 0; r < num_rings; ++r) {
         const MeasurementDefinition& def = ms.definitions[impl.rings[r].definition];
-        const double h = def.height_measurement.empty()
-                             ? nan
-                             : target[ms.Find(def.height_measurement)];
+        const double h =
+            def.height_measurement.empty() ? nan : target[ms.Find(def.height_measurement)];
         const double y = std::isnan(h) ? impl.rings[r].girth->center.Evaluate(x).y() - floor : h;
         // The mean over the instances (both sides of a limb).
         result.girth_heights[def.name] +=

@@ -155,7 +155,7 @@ struct AdaptedBody {
   // height for a torso girth whose height was given or predicted (waist, chest, hip), else its
   // ring's centre (the mean over both sides for a limb).
   MeasurementMap girth_heights;
-  int iterations = 0;         // measure-and-correct rounds used
+  int iterations = 0;  // measure-and-correct rounds used
   // How far the upper arms and the thighs were turned away from the body (radians, [0] arms,
   // [1] legs) to keep the skin from folding at the armpits and the groin (see Adapt).
   std::array<double, 2> abduction = {0.0, 0.0};

@@ -203,7 +203,7 @@ struct MeasurementDefinition {
   // A torso girth's landmark height in the set (waistheightomphalion, chestheight,
   // buttockheight): where ANSUR II takes the girth. "" for the others.
   std::string height_measurement;
-  double template_value = 0.0;          // measured on the template (mm)
+  double template_value = 0.0;  // measured on the template (mm)
 };
 
 // Every measurement of one template, ready to measure bodies of its topology.
