@@ -120,14 +120,34 @@ std::string StatsText(const google::protobuf::Map<std::string, double>& stats) {
   return out;
 }
 
-// One line per measurement: value, where it came from, its uncertainty, what the body measures.
+// One line per measurement: value, where it came from, its uncertainty, what the body measures
+// and, for a girth, at which height. The measurements the body carries (measured on it) come
+// first; the survey's other predictions follow, for information.
 void PrintMeasurements(const google::protobuf::RepeatedPtrField<v1::MeasurementValue>& rows) {
-  std::cout << absl::StrFormat("  %-34s %10s  %-9s %8s %10s\n", "measurement", "value", "source",
-                               "+-sd", "measured");
-  for (const v1::MeasurementValue& m : rows) {
-    std::cout << absl::StrFormat("  %-34s %10.1f  %-9s %8s %10s\n", m.name(), m.value(), m.source(),
-                                 m.source() == "given" ? "" : absl::StrFormat("%.1f", m.stddev()),
-                                 m.has_measured() ? absl::StrFormat("%.1f", m.measured()) : "");
+  int carried = 0;
+  for (const v1::MeasurementValue& m : rows) carried += m.has_measured();
+  auto header = [](const char* title) {
+    std::cout << absl::StrFormat("  %-34s %10s  %-9s %8s %10s %10s\n", title, "value", "source",
+                                 "+-sd", "measured", "at (mm)");
+  };
+  auto print = [](const v1::MeasurementValue& m) {
+    std::cout << absl::StrFormat(
+        "  %-34s %10.1f  %-9s %8s %10s %10s\n", m.name(), m.value(), m.source(),
+        m.source() == "predicted" ? absl::StrFormat("%.1f", m.stddev()) : "",
+        m.has_measured() ? absl::StrFormat("%.1f", m.measured()) : "",
+        m.has_measured_at_height() ? absl::StrFormat("%.1f", m.measured_at_height()) : "");
+  };
+  if (carried > 0) {
+    header(absl::StrFormat("measured on the body (%d)", carried).c_str());
+    for (const v1::MeasurementValue& m : rows) {
+      if (m.has_measured()) print(m);
+    }
+  }
+  if (carried < rows.size()) {
+    header(carried > 0 ? "predicted only (the body does not carry them)" : "measurement");
+    for (const v1::MeasurementValue& m : rows) {
+      if (!m.has_measured()) print(m);
+    }
   }
 }
 

@@ -421,9 +421,10 @@ grpc::Status JobExecutor::RunAdaptBody(Job& job, jobs::StageRunner& runner, v1::
     v1::MeasurementValue* m = result->add_measurements();
     m->set_name(row.name);
     m->set_value(row.value);
-    m->set_source(row.given ? "given" : "predicted");
+    m->set_source(!row.in_survey ? "measured" : row.given ? "given" : "predicted");
     m->set_stddev(row.stddev);
     if (row.measured) m->set_measured(*row.measured);
+    if (row.measured_at_height) m->set_measured_at_height(*row.measured_at_height);
   }
   for (size_t i = 0; i < output->silhouette_target.size(); ++i) {
     const body::SilhouetteWidth& asked = output->silhouette_target[i];

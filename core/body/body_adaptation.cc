@@ -779,6 +779,19 @@ absl::StatusOr<RefinedBody> BodyAdapter::RefineContours(
   refined.body.positions = refined.contour.positions;
   ASSIGN_OR_RETURN(refined.body.skeleton, impl_->binding.Apply(refined.body.positions));
   ASSIGN_OR_RETURN(refined.body.measured, MeasureBody(refined.body.positions, *set_));
+  // The torso girths asked at a landmark height are taken there again (as Adapt took them).
+  const double floor = refined.body.positions.col(1).minCoeff();
+  for (const MeasurementDefinition& d : set_->definitions) {
+    const auto asked = adapted.requested.find(d.height_measurement);
+    if (d.height_measurement.empty() || asked == adapted.requested.end()) continue;
+    double sum = 0.0;
+    for (const GirthInstance& g : d.girths) {
+      ASSIGN_OR_RETURN(const CrossSection at, MeasureGirthAtHeight(refined.body.positions, *set_, g,
+                                                                   floor + asked->second));
+      sum += at.girth;
+    }
+    refined.body.measured[d.name] = sum / static_cast<double>(d.girths.size());
+  }
   return refined;
 }
 

@@ -436,6 +436,12 @@ int MeasurementSet::Find(std::string_view name) const {
   return -1;
 }
 
+bool MeasurementSet::IsGirthHeight(std::string_view name) const {
+  return std::any_of(definitions.begin(), definitions.end(), [&](const MeasurementDefinition& d) {
+    return !d.height_measurement.empty() && d.height_measurement == name;
+  });
+}
+
 int MeasurementSet::Landmark(std::string_view name) const {
   for (const auto& [landmark, vertex] : landmarks) {
     if (landmark == name) return vertex;

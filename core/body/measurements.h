@@ -219,6 +219,9 @@ struct MeasurementSet {
   // Index of the definition named `name` (exact), or -1.
   int Find(std::string_view name) const;
   int Landmark(std::string_view name) const;  // vertex or -1
+  // Whether `name` is a girth's landmark height (height_measurement): asked, it says where that
+  // girth is taken; the body's own landmark is reported, not moved there.
+  bool IsGirthHeight(std::string_view name) const;
 };
 
 // Finds the landmarks on a MakeHuman-skeleton template (the bone names above must exist) and

@@ -63,14 +63,14 @@ absl::StatusOr<AdaptBodyJobOutput> RunAdaptBodyJob(const AdaptBodyJobInput& inpu
             absl::StrJoin(accepted, ", "));
       }
       for (const auto& [name, value] : input.measurements) {
-        output.table.push_back({name, value, true, 0, std::nullopt});
+        output.table.push_back({name, value, true, 0, std::nullopt, std::nullopt});
       }
     } else {
       ASSIGN_OR_RETURN(body::Prediction prediction,
                        predictor->Predict(input.measurements, input.gender));
       for (const body::PredictedMeasurement& m : prediction.measurements) {
-        output.table.push_back(
-            {m.name, m.value, m.source == body::MeasurementSource::kGiven, m.stddev, std::nullopt});
+        output.table.push_back({m.name, m.value, m.source == body::MeasurementSource::kGiven,
+                                m.stddev, std::nullopt, std::nullopt});
       }
       stats.Set("given", static_cast<double>(input.measurements.size()));
       stats.Set("predicted",
@@ -90,10 +90,28 @@ absl::StatusOr<AdaptBodyJobOutput> RunAdaptBodyJob(const AdaptBodyJobInput& inpu
     ASSIGN_OR_RETURN(adapted, adapter.Adapt(targets, runner.cancel()));
     double worst = 0;
     for (MeasurementRow& row : output.table) {
+      if (auto at = adapted.girth_heights.find(row.name); at != adapted.girth_heights.end()) {
+        row.measured_at_height = at->second;
+      }
       if (auto it = adapted.measured.find(row.name); it != adapted.measured.end()) {
         row.measured = it->second;
-        if (targets.count(row.name) != 0) worst = std::max(worst, std::abs(it->second - row.value));
+        // A girth's landmark height says where the girth was taken; the body's own is reported.
+        if (targets.count(row.name) != 0 && !adapter.measurements().IsGirthHeight(row.name)) {
+          worst = std::max(worst, std::abs(it->second - row.value));
+        }
       }
+    }
+    // The body's own measurements that no survey row carries, so the table lists all it has.
+    for (const auto& [name, value] : adapted.measured) {
+      const bool listed = std::any_of(output.table.begin(), output.table.end(),
+                                      [&](const MeasurementRow& row) { return row.name == name; });
+      if (listed) continue;
+      MeasurementRow row{name, value, false, 0, value, std::nullopt};
+      row.in_survey = false;
+      if (auto at = adapted.girth_heights.find(name); at != adapted.girth_heights.end()) {
+        row.measured_at_height = at->second;
+      }
+      output.table.push_back(std::move(row));
     }
     stats.Set("iterations", adapted.iterations);
     stats.Set("max_abs_error_mm", worst);
@@ -113,7 +131,10 @@ absl::StatusOr<AdaptBodyJobOutput> RunAdaptBodyJob(const AdaptBodyJobInput& inpu
         if (it == refined.body.measured.end()) continue;
         if (row.measured) drift = std::max(drift, std::abs(it->second - *row.measured));
         row.measured = it->second;
-        if (targets.count(row.name) != 0) worst = std::max(worst, std::abs(it->second - row.value));
+        if (!row.in_survey) row.value = it->second;  // the body's own: what it measures
+        if (targets.count(row.name) != 0 && !adapter.measurements().IsGirthHeight(row.name)) {
+          worst = std::max(worst, std::abs(it->second - row.value));
+        }
       }
       const body::ContourRefinement& c = refined.contour;
       stats.Set("levels", static_cast<double>(c.target.size()));

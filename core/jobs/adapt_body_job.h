@@ -41,6 +41,10 @@ struct MeasurementRow {
   bool given = false;
   double stddev = 0;
   std::optional<double> measured;  // on the result, for the measurements the adaptation controls
+  std::optional<double> measured_at_height;  // girths: where on the result (mm above the floor)
+  // false for tryon's own measurements that the survey lacks (the underbust girth, the derived
+  // thigh and calf lengths): measured on the body only, `value` is what it measures.
+  bool in_survey = true;
 };
 
 struct AdaptBodyJobOutput {

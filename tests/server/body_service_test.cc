@@ -151,6 +151,19 @@ TEST_F(BodyServiceTest, AdaptBodyMeetsTheGivenMeasurementsAndCarriesTheSkeleton)
   body::MeasurementMap asked;
   for (const v1::MeasurementValue& m : result.measurements()) asked[m.name()] = m.value();
   ASSERT_TRUE(asked.count("waistheightomphalion"));
+  // Every measurement the body carries is measured on it; each girth says where it was taken,
+  // the waist at the omphalion height asked (here predicted from stature and waist).
+  int carried = 0, girths = 0;
+  for (const v1::MeasurementValue& m : result.measurements()) {
+    carried += m.has_measured();
+    girths += m.has_measured_at_height();
+    if (m.name() == "waistcircumference") {
+      ASSERT_TRUE(m.has_measured_at_height());
+      EXPECT_NEAR(m.measured_at_height(), asked.at("waistheightomphalion"), 1e-6);
+    }
+  }
+  EXPECT_EQ(carried, static_cast<int>(measurements_->definitions.size()));
+  EXPECT_EQ(girths, 12);  // the underbust too, tryon's own ("measured")
   const double waist = IndependentMeasure(body->mesh.positions, body->mesh.faces, *measurements_,
                                           "waistcircumference", &asked);
   EXPECT_NEAR(waist, 780, 1.0);
