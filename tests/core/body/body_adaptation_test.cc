@@ -576,25 +576,17 @@ TEST_F(BodyAdaptationTest, GivenGirthsWhereTheSurveyTakesThem) {
               *std::max_element(stature_error.begin(), stature_error.end()));
   EXPECT_GE(subjects, 100);
   // The bounds: mean <= 1.5%, p95 <= 3% for the given circumferences, by the tape at the
-  // subject's own landmark heights. Met for all but the calf (see below): measured 0.00-0.24%
-  // mean, <= 0.28% p95 (a few subjects whose rounds ran out reach 3.5-8.3%). The template scores
-  // 11-20% mean on them; the body adapted without the landmark heights meets its girths at the
-  // template's landmarks and scores 6.1% (chest), 3.1% (waist: the finding) and 2.8%
-  // (hip) mean, 6-17% p95, so the bounds fail both.
-  for (const char* name : {"chestcircumference", "waistcircumference", "buttockcircumference",
-                           "thighcircumference", "neckcircumference"}) {
+  // subject's own landmark heights. Measured: chest, waist, hip 0.02-0.11% mean, <= 0.05% p95
+  // (three subjects whose rounds run out reach 1.2-11.6%: an asked buttock height a few cm above
+  // the crotch, which the hip ring barely reaches); thigh and neck 0.00%; the calf 1.11% / 2.44%
+  // (ANSUR's calf is horizontal, the adapter's across the shin). The template scores 9-20% mean;
+  // the body adapted without the landmark heights meets its girths at the template's landmarks
+  // and scores 6.3% (chest), 3.2% (waist: the finding) and 2.9% (hip) mean, 6-17% p95, so
+  // the bounds fail both.
+  for (const std::string& name : girths) {
     EXPECT_LE(testing::Mean(errors[kAdapted][name]), 0.015) << name;
     EXPECT_LE(testing::Quantile(errors[kAdapted][name], 0.95), 0.03) << name;
   }
-  // The calf NOT met: the adapter meets the calf across the shin at the template's largest
-  // section, ANSUR takes it horizontally at the largest; where heavy legs were turned out (up to
-  // 0.36 rad against folds at the groin) a horizontal section is up to 6% longer. Measured 1.62%
-  // mean, 7.1% p95 (the template 9.3% / 19.4%); the body adapted without the torso heights
-  // measures 1.02% / 2.4% on the calf: taking the torso girths at the survey's heights costs the
-  // calf, for reasons not yet found (the legs are turned out a little more: 0.040 rad on average
-  // against 0.029). Bounded here at the measured value so it cannot regress further.
-  EXPECT_LE(testing::Mean(errors[kAdapted]["calfcircumference"]), 0.02);
-  EXPECT_LE(testing::Quantile(errors[kAdapted]["calfcircumference"], 0.95), 0.08);
   // Stature: the 2 mm (measured max 0.2 mm). The landmark heights: the girths are taken
   // at the heights asked (girth_heights, checked per subject above), but the body's own navel is
   // NOT moved there: measured 23 mm off on average (p95 50, max 82). Enforcing it by splitting
