@@ -101,6 +101,10 @@ TEST(PatternTransferJobTest, TeeAPoseAndWrinklesArriveOnTeeB) {
       mean_motion, mean_error, 100 * mean_error / mean_motion, p95, 100 * p95 / mean_motion,
       *std::max_element(error.begin(), error.end()), 100 * same_label,
       Quality(*out, "icp_residual"));
+  // The do-nothing result (the target unposed) errs by the motion itself: mean 100%, p95 this.
+  const double unchanged_p95 = Percentile(motion, 0.95);
+  std::printf("  the target left unposed: error mean 100%%, p95 %.1f%% of the mean motion\n",
+              100 * unchanged_p95 / mean_motion);
   for (const StageReport& r : observer.reports)
     std::printf("  %-16s %8.1f ms\n", r.name.c_str(), r.wall_ms);
   // Sleeve direction: root-to-cuff axis of B's left sleeve (x > 0) in the result vs the truth.
@@ -139,7 +143,8 @@ TEST(PatternTransferJobTest, TeeAPoseAndWrinklesArriveOnTeeB) {
   // shear differs on tee B's shorter, higher sleeve, and tee B's A-line skirt has no counterpart
   // on tee A. So the vertex error is bounded at about 1.3x what was measured (mean 32%, p95
   // 96% of the mean motion), to catch regressions rather than to claim exactness; the exact
-  // cases are the remeshed tee below and the rigid turn.
+  // cases are the remeshed tee below and the rigid turn. The target left unposed scores 100% mean
+  // and 278% p95, and its sleeves are 41.2 degrees off the truth's, so each bound fails it.
   EXPECT_LT(mean_error, 0.40 * mean_motion);
   EXPECT_LT(p95, 1.25 * mean_motion);
 }
