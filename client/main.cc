@@ -3,6 +3,8 @@
 #include <cstring>
 #include <iostream>
 #include <map>
+#include <string>
+#include <vector>
 
 #include "client/commands.h"
 
@@ -35,10 +37,42 @@ constexpr char kHelp[] =
     "out.obj\n"
     "\n"
     "Every command takes --server HOST:PORT (env TRYON_SERVER, default 127.0.0.1:50051) and\n"
-    "--timeout SECONDS (the call's deadline). Exit codes: 0 ok, 1 the server or a file refused\n"
-    "(\"tryon: CODE: message\" on stderr), 2 bad usage.\n";
+    "--timeout SECONDS (the call's deadline), after the command or before it, as in\n"
+    "  tryon --server tryon.internal:50051 --timeout 30 run transfer ...\n"
+    "Exit codes: 0 ok, 1 the server or a file refused (\"tryon: CODE: message\" on stderr),\n"
+    "2 bad usage.\n";
 
 }  // namespace
+
+// The connection flags every command takes may also stand before the command, as git's and
+// kubectl's global flags do (`tryon --server H:P run transfer ...`): --server and --timeout, as
+// "--flag VALUE" or "--flag=VALUE". Returns how many of argv[first..] they take, and appends them
+// to `flags`; -1 when a flag lacks its value.
+int TakeGlobalFlags(int argc, char** argv, int first, std::vector<std::string>* flags) {
+  int i = first;
+  while (i < argc) {
+    const std::string a = argv[i];
+    bool known = false;
+    for (const char* name : {"--server", "--timeout"}) {
+      if (a == name) {
+        if (i + 1 >= argc) return -1;
+        flags->push_back(a);
+        flags->push_back(argv[i + 1]);
+        i += 2;
+        known = true;
+        break;
+      }
+      if (a.rfind(std::string(name) + "=", 0) == 0) {
+        flags->push_back(a);
+        ++i;
+        known = true;
+        break;
+      }
+    }
+    if (!known) break;
+  }
+  return i - first;
+}
 
 int main(int argc, char** argv) {
   using namespace tryon::client;
@@ -48,19 +82,32 @@ int main(int argc, char** argv) {
       {"health", HealthCommand}, {"convert", ConvertCommand}, {"bench", BenchCommand},
       {"demo", DemoCommand},     {"predict", PredictCommand}, {"template", TemplateCommand},
   };
-  if (argc < 2 || std::strcmp(argv[1], "--help") == 0 || std::strcmp(argv[1], "-h") == 0 ||
-      std::strcmp(argv[1], "help") == 0) {
-    std::cout << kHelp;
-    return argc < 2 ? 2 : 0;
+  std::vector<std::string> global;
+  const int taken = TakeGlobalFlags(argc, argv, 1, &global);
+  if (taken < 0) {
+    std::cerr << "tryon: " << argv[argc - 1] << " needs a value (--server HOST:PORT, --timeout "
+              << "SECONDS)\n\n"
+              << kHelp;
+    return 2;
   }
-  if (std::strcmp(argv[1], "--version") == 0 || std::strcmp(argv[1], "version") == 0) {
+  const int command = 1 + taken;
+  if (argc <= command || std::strcmp(argv[command], "--help") == 0 ||
+      std::strcmp(argv[command], "-h") == 0 || std::strcmp(argv[command], "help") == 0) {
+    std::cout << kHelp;
+    return argc <= command ? 2 : 0;
+  }
+  if (std::strcmp(argv[command], "--version") == 0 || std::strcmp(argv[command], "version") == 0) {
     std::cout << "tryon 0.1.0 (API tryon.v1)\n";
     return 0;
   }
-  auto it = commands.find(argv[1]);
+  auto it = commands.find(argv[command]);
   if (it == commands.end()) {
-    std::cerr << "tryon: unknown command '" << argv[1] << "'\n\n" << kHelp;
+    std::cerr << "tryon: unknown command '" << argv[command] << "'\n\n" << kHelp;
     return 2;
   }
-  return it->second(Args(argv + 2, argv + argc));
+  Args args(argv + command + 1, argv + argc);
+  // Commands that reach no server (convert, template) have no use for the connection flags.
+  const bool connects = it->first != "convert" && it->first != "template";
+  if (connects) args.insert(args.end(), global.begin(), global.end());
+  return it->second(args);
 }

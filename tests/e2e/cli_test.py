@@ -340,6 +340,20 @@ class RunTest(CliTestCase):
         proc = self.ok("health", *self.server_args())
         self.assertEqual(proc.stdout.strip(), "SERVING")
 
+    def test_connection_flags_before_the_command(self):
+        # As git and kubectl take their global flags: --server/--timeout before the command.
+        proc = self.ok("--server", SERVER.address, "--timeout", "60", "health")
+        self.assertEqual(proc.stdout.strip(), "SERVING")
+        out = self.path("global_flags.obj")
+        self.ok("--server=" + SERVER.address, "--timeout=60", "run", *self.transfer_args(),
+                "-o", out)
+        self.assertResultObj(out)
+        # A command that reaches no server takes them too, and has no use for them.
+        self.ok("--server", SERVER.address, "convert", self.target, self.path("global.drc"))
+        proc = tryon("--server")
+        self.assertEqual(proc.returncode, 2, describe(proc))
+        self.assertIn("--server needs a value", proc.stderr)
+
 
 class MarkersTest(CliTestCase):
     def test_markers_and_a_glob_of_poses(self):
