@@ -100,7 +100,7 @@ void BM_FitJob(benchmark::State& state) {
   if (state.range(1) == 1) caches.relaxations = &cache;
   for (auto _ : state) {
     observer.reports.clear();
-    jobs::StageRunner runner(observer, jobs::NeverCancelled());
+    jobs::StageRunner runner(observer, util::NeverCancelled());
     auto out = jobs::RunFitJob(input, {}, runner, caches);
     if (!out.ok()) {
       state.SkipWithError(std::string(out.status().message()).c_str());

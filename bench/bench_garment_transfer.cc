@@ -85,7 +85,7 @@ void BM_GarmentTransferUncached(benchmark::State& state) {
   bool printed = false;
   for (auto _ : state) {
     jobs::RecordingObserver observer;
-    jobs::StageRunner runner(observer, jobs::NeverCancelled());
+    jobs::StageRunner runner(observer, tryon::util::NeverCancelled());
     const auto start = std::chrono::steady_clock::now();
     auto out = jobs::RunTransferJob(input, Options(), {}, runner);
     const double total_ms =
@@ -116,7 +116,7 @@ void BM_GarmentTransferNextPose(benchmark::State& state) {
     return;
   }
   jobs::RecordingObserver observer;
-  jobs::StageRunner runner(observer, jobs::NeverCancelled());
+  jobs::StageRunner runner(observer, tryon::util::NeverCancelled());
   jobs::TransferReferences references;
   references.source_reference = c->source;
   references.target = c->target;

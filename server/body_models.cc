@@ -79,7 +79,7 @@ absl::Status BodyModels::CheckTemplate(const std::string& name) const {
 }
 
 absl::StatusOr<std::shared_ptr<const body::BodyAdapter>> BodyModels::Adapter(
-    const std::string& requested, const jobs::CancelToken& cancel, bool* prepared_now) {
+    const std::string& requested, const util::CancelToken& cancel, bool* prepared_now) {
   *prepared_now = false;
   ASSIGN_OR_RETURN(Template * found, Find(requested));
   Template& entry = *found;

@@ -13,7 +13,7 @@
 #include "core/body/body_adaptation.h"
 #include "core/body/makehuman_template.h"
 #include "core/body/measurement_predictor.h"
-#include "core/jobs/cancel_token.h"
+#include "core/util/cancel_token.h"
 
 namespace tryon::server {
 
@@ -33,7 +33,7 @@ class BodyModels {
   // FAILED_PRECONDITION without templates, NOT_FOUND for an unknown name. *prepared_now tells
   // whether this call paid for the preparation.
   absl::StatusOr<std::shared_ptr<const body::BodyAdapter>> Adapter(const std::string& name,
-                                                                   const jobs::CancelToken& cancel,
+                                                                   const util::CancelToken& cancel,
                                                                    bool* prepared_now);
   std::vector<std::string> template_names() const;
   // OK when Adapter(name) can find the template; its FAILED_PRECONDITION / NOT_FOUND otherwise.

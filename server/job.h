@@ -13,7 +13,7 @@
 
 #include <grpcpp/support/status.h>
 
-#include "core/jobs/cancel_token.h"
+#include "core/util/cancel_token.h"
 #include "tryon/v1/tryon.pb.h"
 
 namespace tryon::server {
@@ -34,7 +34,7 @@ class Job {
   const std::string& id() const { return id_; }
   const std::string& type() const { return type_; }
   const v1::JobRequest& request() const { return request_; }
-  jobs::CancelToken& cancel_token() { return cancel_; }
+  util::CancelToken& cancel_token() { return cancel_; }
   Clock::time_point submitted_at() const { return submitted_at_; }
 
   // Asset bytes the request names by SHA-256, resolved at admission so eviction from the asset
@@ -77,7 +77,7 @@ class Job {
   const std::string type_;
   const v1::JobRequest request_;
   const Clock::time_point submitted_at_;
-  jobs::CancelToken cancel_;
+  util::CancelToken cancel_;
   AssetMap assets_;
 
   mutable std::mutex mu_;

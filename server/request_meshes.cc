@@ -31,7 +31,7 @@ absl::Status CheckDeclaredCounts(const v1::MeshInput& in, const mesh::TriMesh& m
 
 absl::StatusOr<std::vector<std::shared_ptr<const mesh::TriMesh>>> DecodeRequestMeshes(
     const std::vector<NamedMeshInput>& inputs, const Job::AssetMap& assets, DecodedMeshCache& cache,
-    const jobs::CancelToken& cancel, DecodeStats* stats) {
+    const util::CancelToken& cancel, DecodeStats* stats) {
   // One decode task per inline mesh and per distinct asset the cache does not hold.
   struct Task {
     const std::string* bytes;

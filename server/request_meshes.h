@@ -9,8 +9,8 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
-#include "core/jobs/cancel_token.h"
 #include "core/mesh/tri_mesh.h"
+#include "core/util/cancel_token.h"
 #include "core/util/lru_cache.h"
 #include "server/job.h"
 #include "tryon/v1/tryon.pb.h"
@@ -33,6 +33,6 @@ struct DecodeStats {
 // used under another role name); the first failing input (in that order) names the error.
 absl::StatusOr<std::vector<std::shared_ptr<const mesh::TriMesh>>> DecodeRequestMeshes(
     const std::vector<NamedMeshInput>& inputs, const Job::AssetMap& assets, DecodedMeshCache& cache,
-    const jobs::CancelToken& cancel, DecodeStats* stats);
+    const util::CancelToken& cancel, DecodeStats* stats);
 
 }  // namespace tryon::server

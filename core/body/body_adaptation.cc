@@ -333,7 +333,7 @@ absl::StatusOr<Eigen::VectorXd> BodyAdapter::Impl::Lengths(const mesh::Positions
 }
 
 absl::StatusOr<std::shared_ptr<const BodyAdapter>> BodyAdapter::Prepare(
-    const BodyTemplate& body, const BodyAdapterOptions& options, const jobs::CancelToken& cancel) {
+    const BodyTemplate& body, const BodyAdapterOptions& options, const util::CancelToken& cancel) {
   if (options.max_iterations < 0 || !(options.girth_tolerance > 0.0) ||
       !(options.length_tolerance > 0.0) || !(options.ring_weight > 0.0) ||
       !(options.min_ratio > 0.0) || !(options.max_ratio > options.min_ratio)) {
@@ -761,7 +761,7 @@ absl::StatusOr<std::vector<SilhouetteWidth>> BodyAdapter::MeasureSilhouette(
 
 absl::StatusOr<RefinedBody> BodyAdapter::RefineContours(
     const AdaptedBody& adapted, const std::vector<SilhouetteLevel>& silhouette,
-    const jobs::CancelToken& cancel) const {
+    const util::CancelToken& cancel) const {
   RefinedBody refined;
   refined.body = adapted;
   if (adapted.positions.rows() != impl_->num_vertices || !adapted.positions.allFinite()) {
@@ -804,7 +804,7 @@ std::vector<std::string> BodyAdapter::AcceptedNames() const {
 }
 
 absl::StatusOr<AdaptedBody> BodyAdapter::Adapt(const MeasurementMap& targets,
-                                               const jobs::CancelToken& cancel) const {
+                                               const util::CancelToken& cancel) const {
   const MeasurementSet& ms = *set_;
   const Impl& impl = *impl_;
   const BodyAdapterOptions& options = impl.options;

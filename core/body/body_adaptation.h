@@ -98,8 +98,8 @@
 #include "core/body/measurement_predictor.h"
 #include "core/body/measurements.h"
 #include "core/body/skeleton.h"
-#include "core/jobs/cancel_token.h"
 #include "core/mesh/tri_mesh.h"
+#include "core/util/cancel_token.h"
 
 namespace tryon::body {
 
@@ -175,7 +175,7 @@ class BodyAdapter {
   // or with bad weights; CANCELLED / DEADLINE_EXCEEDED from `cancel`.
   static absl::StatusOr<std::shared_ptr<const BodyAdapter>> Prepare(
       const BodyTemplate& body, const BodyAdapterOptions& options = {},
-      const jobs::CancelToken& cancel = jobs::NeverCancelled());
+      const util::CancelToken& cancel = util::NeverCancelled());
 
   // Deforms the template to `targets` (measurement name -> mm; any subset of the set's
   // girths, heights and lengths; derived names such as thighlength are not accepted).
@@ -183,7 +183,7 @@ class BodyAdapter {
   // finite, not positive or outside [min_ratio, max_ratio] x the template's value, or chain
   // heights that are not increasing. An empty map gives the template. Thread-safe.
   absl::StatusOr<AdaptedBody> Adapt(const MeasurementMap& targets,
-                                    const jobs::CancelToken& cancel = jobs::NeverCancelled()) const;
+                                    const util::CancelToken& cancel = util::NeverCancelled()) const;
 
   // Refines an adapted body (Adapt's result, or any body of the template's topology in its
   // `positions`) to silhouette widths (see the file comment and contour_refinement.h).
@@ -191,7 +191,7 @@ class BodyAdapter {
   // cervicale range, or what ContourRefiner::Refine refuses. No levels: the body as given.
   absl::StatusOr<RefinedBody> RefineContours(
       const AdaptedBody& adapted, const std::vector<SilhouetteLevel>& silhouette,
-      const jobs::CancelToken& cancel = jobs::NeverCancelled()) const;
+      const util::CancelToken& cancel = util::NeverCancelled()) const;
   // The silhouette of a body of the template's topology at the levels (names resolved on that
   // body; the levels' widths are ignored), in the levels' order.
   absl::StatusOr<std::vector<SilhouetteWidth>> MeasureSilhouette(

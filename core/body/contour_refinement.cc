@@ -164,7 +164,7 @@ absl::StatusOr<ContourRefiner> ContourRefiner::Create(
 
 absl::StatusOr<ContourRefinement> ContourRefiner::Refine(const mesh::Positions& body,
                                                          std::vector<SilhouetteLevel> levels,
-                                                         const jobs::CancelToken& cancel) const {
+                                                         const util::CancelToken& cancel) const {
   const int n = system_->num_vertices();
   if (body.rows() != n || !body.allFinite()) {
     return absl::InvalidArgumentError(absl::StrCat("contour refinement: the body must have ", n,

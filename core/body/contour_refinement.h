@@ -51,8 +51,8 @@
 
 #include "absl/status/statusor.h"
 #include "core/body/laplacian_system.h"
-#include "core/jobs/cancel_token.h"
 #include "core/mesh/tri_mesh.h"
+#include "core/util/cancel_token.h"
 
 namespace tryon::body {
 
@@ -122,7 +122,7 @@ class ContourRefiner {
   // from `cancel`. No levels: the body as it is. Thread-safe.
   absl::StatusOr<ContourRefinement> Refine(
       const mesh::Positions& body, std::vector<SilhouetteLevel> levels,
-      const jobs::CancelToken& cancel = jobs::NeverCancelled()) const;
+      const util::CancelToken& cancel = util::NeverCancelled()) const;
 
   const SilhouetteRegion& region() const { return region_; }
   const ContourRefinementOptions& options() const { return options_; }

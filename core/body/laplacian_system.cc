@@ -50,7 +50,7 @@ SparseMatrix CotangentLaplacian(const mesh::Positions& p, const mesh::Triangles&
 
 absl::StatusOr<std::shared_ptr<const RingConstrainedLaplacian>> RingConstrainedLaplacian::Create(
     const mesh::Positions& rest, const mesh::Triangles& faces, std::vector<EdgePoint> constraints,
-    Eigen::VectorXd anchor, double constraint_weight, const jobs::CancelToken& cancel) {
+    Eigen::VectorXd anchor, double constraint_weight, const util::CancelToken& cancel) {
   const int n = static_cast<int>(rest.rows());
   if (anchor.size() != n || !(constraint_weight > 0.0) || !rest.allFinite()) {
     return absl::InvalidArgumentError(

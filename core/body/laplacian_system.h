@@ -17,8 +17,8 @@
 
 #include "absl/status/statusor.h"
 #include "core/body/measurements.h"
-#include "core/jobs/cancel_token.h"
 #include "core/mesh/tri_mesh.h"
+#include "core/util/cancel_token.h"
 
 namespace tryon::body {
 
@@ -32,7 +32,7 @@ class RingConstrainedLaplacian {
   static absl::StatusOr<std::shared_ptr<const RingConstrainedLaplacian>> Create(
       const mesh::Positions& rest, const mesh::Triangles& faces, std::vector<EdgePoint> constraints,
       Eigen::VectorXd anchor, double constraint_weight,
-      const jobs::CancelToken& cancel = jobs::NeverCancelled());
+      const util::CancelToken& cancel = util::NeverCancelled());
 
   // The minimiser for the differential coordinates `delta` (V x 3), the constraint targets
   // (K x 3, one row per constraint) and the anchor positions (V x 3). INVALID_ARGUMENT for wrong

@@ -84,7 +84,7 @@ absl::StatusOr<CrossValidationResult> CrossValidate(const SurveyTable& table,
                                                     const KnownSet& known_set,
                                                     const PredictorFactory& factory,
                                                     const CrossValidationOptions& options,
-                                                    const jobs::CancelToken& cancel) {
+                                                    const util::CancelToken& cancel) {
   const int n = table.num_subjects();
   const int p = table.num_measurements();
   if (options.folds < 2 || n < options.folds) {

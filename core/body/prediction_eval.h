@@ -16,7 +16,7 @@
 #include "absl/status/statusor.h"
 #include "core/body/anthropometric_survey.h"
 #include "core/body/measurement_predictor.h"
-#include "core/jobs/cancel_token.h"
+#include "core/util/cancel_token.h"
 
 namespace tryon::body {
 
@@ -90,7 +90,7 @@ struct CrossValidationResult {
 absl::StatusOr<CrossValidationResult> CrossValidate(
     const SurveyTable& table, const KnownSet& known_set, const PredictorFactory& factory,
     const CrossValidationOptions& options = {},
-    const jobs::CancelToken& cancel = jobs::NeverCancelled());
+    const util::CancelToken& cancel = util::NeverCancelled());
 
 // "gauss", "gauss-log", "svd", "svd-raw" for the predictors' names (others unchanged).
 std::string ShortMethodName(const std::string& method);

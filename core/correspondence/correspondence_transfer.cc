@@ -10,7 +10,7 @@ namespace tryon::correspondence {
 absl::StatusOr<std::shared_ptr<const CorrespondenceTransfer>> CorrespondenceTransfer::Prepare(
     const mesh::TriMesh& target_reference, const mesh::Triangles& source_faces,
     int num_source_vertices, const TriangleCorrespondence& correspondence,
-    const jobs::CancelToken& cancel) {
+    const util::CancelToken& cancel) {
   const std::string what =
       absl::StrCat("correspondence transfer onto '", target_reference.name, "'");
   const int num_target_faces = target_reference.num_faces();
@@ -63,7 +63,7 @@ absl::StatusOr<std::shared_ptr<const CorrespondenceTransfer>> CorrespondenceTran
 
 absl::StatusOr<mesh::Positions> CorrespondenceTransfer::Apply(
     const mesh::Positions& source_reference, const mesh::Positions& source_deformed,
-    const jobs::CancelToken& cancel) const {
+    const util::CancelToken& cancel) const {
   if (source_reference.rows() != num_source_vertices_ ||
       source_deformed.rows() != num_source_vertices_) {
     return absl::InvalidArgumentError(

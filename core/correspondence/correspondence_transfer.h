@@ -21,9 +21,9 @@
 
 #include "absl/status/statusor.h"
 #include "core/correspondence/triangle_correspondence.h"
-#include "core/jobs/cancel_token.h"
 #include "core/mesh/tri_mesh.h"
 #include "core/transfer/deformation_transfer.h"
+#include "core/util/cancel_token.h"
 
 namespace tryon::correspondence {
 
@@ -35,13 +35,13 @@ class CorrespondenceTransfer {
   static absl::StatusOr<std::shared_ptr<const CorrespondenceTransfer>> Prepare(
       const mesh::TriMesh& target_reference, const mesh::Triangles& source_faces,
       int num_source_vertices, const TriangleCorrespondence& correspondence,
-      const jobs::CancelToken& cancel = jobs::NeverCancelled());
+      const util::CancelToken& cancel = util::NeverCancelled());
 
   // The deformed target (target vertex order) for the source deformation
   // source_reference -> source_deformed (both in the source's vertex order).
   absl::StatusOr<mesh::Positions> Apply(
       const mesh::Positions& source_reference, const mesh::Positions& source_deformed,
-      const jobs::CancelToken& cancel = jobs::NeverCancelled()) const;
+      const util::CancelToken& cancel = util::NeverCancelled()) const;
 
   const transfer::DeformationTransfer& deformation_transfer() const { return *transfer_; }
   int num_pairs() const { return static_cast<int>(pair_source_.size()); }

@@ -291,7 +291,7 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
                                               const mesh::TriMesh& target,
                                               const std::vector<Marker>& markers,
                                               const NonRigidIcpOptions& options,
-                                              const jobs::CancelToken& cancel) {
+                                              const util::CancelToken& cancel) {
   if (absl::Status s = CheckMesh(source_reference, "source"); !s.ok()) return s;
   if (absl::Status s = CheckMesh(target, "target"); !s.ok()) return s;
   if (absl::Status s = CheckOptions(options); !s.ok()) return s;

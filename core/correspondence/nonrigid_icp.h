@@ -55,8 +55,8 @@
 
 #include "absl/status/statusor.h"
 #include "core/correspondence/marker.h"
-#include "core/jobs/cancel_token.h"
 #include "core/mesh/tri_mesh.h"
+#include "core/util/cancel_token.h"
 
 namespace tryon::correspondence {
 
@@ -121,6 +121,6 @@ struct NonRigidIcpResult {
 absl::StatusOr<NonRigidIcpResult> NonRigidIcp(
     const mesh::TriMesh& source_reference, const mesh::TriMesh& target,
     const std::vector<Marker>& markers, const NonRigidIcpOptions& options = {},
-    const jobs::CancelToken& cancel = jobs::NeverCancelled());
+    const util::CancelToken& cancel = util::NeverCancelled());
 
 }  // namespace tryon::correspondence

@@ -75,7 +75,7 @@ std::vector<std::vector<int>> Match(const FaceFrames& from, const FaceFrames& to
 
 absl::StatusOr<TriangleCorrespondence> BuildTriangleCorrespondence(
     const mesh::TriMesh& deformed_source, const mesh::TriMesh& target,
-    const TriangleCorrespondenceOptions& options, const jobs::CancelToken& cancel) {
+    const TriangleCorrespondenceOptions& options, const util::CancelToken& cancel) {
   if (absl::Status s = CheckMesh(deformed_source, "deformed source"); !s.ok()) return s;
   if (absl::Status s = CheckMesh(target, "target"); !s.ok()) return s;
   if (!(options.max_centroid_distance >= 0.0) || !std::isfinite(options.max_centroid_distance)) {

@@ -13,8 +13,8 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
-#include "core/jobs/cancel_token.h"
 #include "core/mesh/tri_mesh.h"
+#include "core/util/cancel_token.h"
 
 namespace tryon::correspondence {
 
@@ -49,6 +49,6 @@ struct TriangleCorrespondence {
 absl::StatusOr<TriangleCorrespondence> BuildTriangleCorrespondence(
     const mesh::TriMesh& deformed_source, const mesh::TriMesh& target,
     const TriangleCorrespondenceOptions& options = {},
-    const jobs::CancelToken& cancel = jobs::NeverCancelled());
+    const util::CancelToken& cancel = util::NeverCancelled());
 
 }  // namespace tryon::correspondence

@@ -109,7 +109,7 @@ std::vector<uint8_t> AbnormalVertices(const mesh::TriMesh& rest, const mesh::Pos
 absl::StatusOr<AbnormalityRepairReport> RepairAbnormalities(
     const mesh::TriMesh& rest, mesh::Positions& positions, const geometry::TriangleIndex& body,
     const ClothRelaxationOptions& relax_options, const AbnormalityRepairOptions& options,
-    const jobs::CancelToken& cancel) {
+    const util::CancelToken& cancel) {
   if (positions.rows() != rest.num_vertices() || !positions.allFinite()) {
     return absl::InvalidArgumentError(
         absl::StrCat("mesh '", rest.name, "': abnormality repair got ", positions.rows(),

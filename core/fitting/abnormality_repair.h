@@ -35,8 +35,8 @@
 #include "absl/status/statusor.h"
 #include "core/fitting/cloth_relaxation.h"
 #include "core/geometry/triangle_index.h"
-#include "core/jobs/cancel_token.h"
 #include "core/mesh/tri_mesh.h"
+#include "core/util/cancel_token.h"
 
 namespace tryon::fitting {
 
@@ -84,6 +84,6 @@ std::vector<uint8_t> AbnormalVertices(const mesh::TriMesh& rest, const mesh::Pos
 absl::StatusOr<AbnormalityRepairReport> RepairAbnormalities(
     const mesh::TriMesh& rest, mesh::Positions& positions, const geometry::TriangleIndex& body,
     const ClothRelaxationOptions& relax_options, const AbnormalityRepairOptions& options = {},
-    const jobs::CancelToken& cancel = jobs::NeverCancelled());
+    const util::CancelToken& cancel = util::NeverCancelled());
 
 }  // namespace tryon::fitting

@@ -196,7 +196,7 @@ BodyParts BuildParts(const mesh::TriMesh& body, const BodySegmentation& seg,
 }
 
 absl::StatusOr<Eigen::VectorXd> MorseOf(const mesh::TriMesh& body, const BodySegmentation& seg,
-                                        const jobs::CancelToken& cancel) {
+                                        const util::CancelToken& cancel) {
   if (seg.morse.size() == body.num_vertices()) return seg.morse;
   int top = seg.head_top;
   if (top < 0) body.positions.col(1).maxCoeff(&top);
@@ -254,7 +254,7 @@ absl::StatusOr<BodyMatch> MatchBodies(const mesh::TriMesh& reference,
                                       const mesh::TriMesh& target,
                                       const BodySegmentation& target_segmentation,
                                       const BodyMatchingOptions& options,
-                                      const jobs::CancelToken& cancel,
+                                      const util::CancelToken& cancel,
                                       const BodyPartIndex* given_target_parts) {
   if (static_cast<int>(reference_segmentation.vertex_part.size()) != reference.num_vertices()) {
     return Invalid(reference, "segmentation has another vertex count");

@@ -25,8 +25,8 @@
 #include "core/fitting/body_part_index.h"
 #include "core/fitting/body_registration.h"
 #include "core/fitting/body_segmentation.h"
-#include "core/jobs/cancel_token.h"
 #include "core/mesh/tri_mesh.h"
+#include "core/util/cancel_token.h"
 
 namespace tryon::fitting {
 
@@ -78,7 +78,7 @@ absl::StatusOr<BodyMatch> MatchBodies(const mesh::TriMesh& reference,
                                       const mesh::TriMesh& target,
                                       const BodySegmentation& target_segmentation,
                                       const BodyMatchingOptions& options = {},
-                                      const jobs::CancelToken& cancel = jobs::NeverCancelled(),
+                                      const util::CancelToken& cancel = util::NeverCancelled(),
                                       const BodyPartIndex* target_parts = nullptr);
 
 }  // namespace tryon::fitting

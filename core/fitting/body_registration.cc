@@ -59,7 +59,7 @@ absl::StatusOr<BodyRegistration> RegisterBody(
     const mesh::TriMesh& reference, const BodySegmentation& reference_segmentation,
     const mesh::TriMesh& target, const BodySegmentation& target_segmentation,
     const mesh::Positions& initial, const std::vector<uint8_t>& trusted,
-    const BodyRegistrationOptions& options, const jobs::CancelToken& cancel,
+    const BodyRegistrationOptions& options, const util::CancelToken& cancel,
     const BodyPartIndex* given_target_parts) {
   const int n = reference.num_vertices();
   if (static_cast<int>(reference_segmentation.vertex_part.size()) != n || initial.rows() != n ||

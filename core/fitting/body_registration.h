@@ -32,8 +32,8 @@
 #include "core/fitting/body_part_index.h"
 #include "core/fitting/body_segmentation.h"
 #include "core/geometry/triangle_index.h"
-#include "core/jobs/cancel_token.h"
 #include "core/mesh/tri_mesh.h"
+#include "core/util/cancel_token.h"
 
 namespace tryon::fitting {
 
@@ -66,7 +66,7 @@ absl::StatusOr<BodyRegistration> RegisterBody(
     const mesh::TriMesh& target, const BodySegmentation& target_segmentation,
     const mesh::Positions& initial, const std::vector<uint8_t>& trusted,
     const BodyRegistrationOptions& options = {},
-    const jobs::CancelToken& cancel = jobs::NeverCancelled(),
+    const util::CancelToken& cancel = util::NeverCancelled(),
     const BodyPartIndex* target_parts = nullptr);
 
 }  // namespace tryon::fitting

@@ -106,7 +106,7 @@ absl::StatusOr<BodySegmentation> SegmentBodyBySkinWeights(const mesh::TriMesh& b
 
 absl::StatusOr<Eigen::VectorXd> HeatGeodesicDistance(const mesh::TriMesh& mesh, int source,
                                                      const HeatGeodesicOptions& options,
-                                                     const jobs::CancelToken& cancel) {
+                                                     const util::CancelToken& cancel) {
   RETURN_IF_ERROR(CheckMesh(mesh));
   const int n_all = mesh.num_vertices();
   if (source < 0 || source >= n_all) {
@@ -301,7 +301,7 @@ void KeepLargestPiecePerPart(const geometry::VertexAdjacency& adjacency,
 
 absl::StatusOr<BodySegmentation> SegmentBodyByMorse(const mesh::TriMesh& body,
                                                     const MorseSegmentationOptions& options,
-                                                    const jobs::CancelToken& cancel) {
+                                                    const util::CancelToken& cancel) {
   RETURN_IF_ERROR(CheckMesh(body));
   const int n = body.num_vertices();
   const Eigen::Vector3d up = options.up.normalized();

@@ -24,8 +24,8 @@
 #include "core/body/skeleton.h"
 #include "core/body/skinning.h"
 #include "core/geometry/vertex_adjacency.h"
-#include "core/jobs/cancel_token.h"
 #include "core/mesh/tri_mesh.h"
+#include "core/util/cancel_token.h"
 
 namespace tryon::fitting {
 
@@ -87,7 +87,7 @@ struct HeatGeodesicOptions {
 // INVALID_ARGUMENT for an empty mesh, a bad source or degenerate geometry.
 absl::StatusOr<Eigen::VectorXd> HeatGeodesicDistance(
     const mesh::TriMesh& mesh, int source, const HeatGeodesicOptions& options = {},
-    const jobs::CancelToken& cancel = jobs::NeverCancelled());
+    const util::CancelToken& cancel = util::NeverCancelled());
 
 struct MorseSegmentationOptions {
   Eigen::Vector3d up = Eigen::Vector3d::UnitY();
@@ -105,7 +105,7 @@ struct MorseSegmentationOptions {
 // find exactly four limbs (arms touching the body, a non-human shape).
 absl::StatusOr<BodySegmentation> SegmentBodyByMorse(
     const mesh::TriMesh& body, const MorseSegmentationOptions& options = {},
-    const jobs::CancelToken& cancel = jobs::NeverCancelled());
+    const util::CancelToken& cancel = util::NeverCancelled());
 
 enum class BodyUnits { kMetres, kMillimetres };
 

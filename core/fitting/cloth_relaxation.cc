@@ -275,7 +275,7 @@ absl::StatusOr<std::unique_ptr<ClothRelaxation>> ClothRelaxation::Prepare(
 
 absl::StatusOr<ClothRelaxationResult> ClothRelaxation::Relax(
     const mesh::Positions& initial, const geometry::TriangleIndex* body,
-    const ClothRelaxationOptions& options, const jobs::CancelToken& cancel) const {
+    const ClothRelaxationOptions& options, const util::CancelToken& cancel) const {
   const int n = num_vertices_;
   if (initial.rows() != n) {
     return absl::InvalidArgumentError(absl::StrCat("mesh '", name_, "': ", initial.rows(),
@@ -515,7 +515,7 @@ absl::StatusOr<ClothRelaxationResult> RelaxCloth(const mesh::TriMesh& rest,
                                                  const mesh::Positions& initial,
                                                  const geometry::TriangleIndex* body,
                                                  const ClothRelaxationOptions& options,
-                                                 const jobs::CancelToken& cancel) {
+                                                 const util::CancelToken& cancel) {
   auto prepared = ClothRelaxation::Prepare(rest, options);
   if (!prepared.ok()) return prepared.status();
   return (*prepared)->Relax(initial, body, options, cancel);

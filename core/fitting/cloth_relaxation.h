@@ -38,8 +38,8 @@
 
 #include "absl/status/statusor.h"
 #include "core/geometry/triangle_index.h"
-#include "core/jobs/cancel_token.h"
 #include "core/mesh/tri_mesh.h"
+#include "core/util/cancel_token.h"
 
 namespace tryon::fitting {
 
@@ -125,7 +125,7 @@ class ClothRelaxation {
   absl::StatusOr<ClothRelaxationResult> Relax(
       const mesh::Positions& initial, const geometry::TriangleIndex* body,
       const ClothRelaxationOptions& options = {},
-      const jobs::CancelToken& cancel = jobs::NeverCancelled()) const;
+      const util::CancelToken& cancel = util::NeverCancelled()) const;
 
   int num_vertices() const { return num_vertices_; }
   int num_springs() const { return static_cast<int>(rest_length_.size()); }
@@ -165,6 +165,6 @@ class ClothRelaxation {
 absl::StatusOr<ClothRelaxationResult> RelaxCloth(
     const mesh::TriMesh& rest, const mesh::Positions& initial, const geometry::TriangleIndex* body,
     const ClothRelaxationOptions& options = {},
-    const jobs::CancelToken& cancel = jobs::NeverCancelled());
+    const util::CancelToken& cancel = util::NeverCancelled());
 
 }  // namespace tryon::fitting

@@ -61,7 +61,7 @@ absl::StatusOr<SmoothedField> SmoothTranslationField(const mesh::TriMesh& rest,
                                                      const mesh::Positions& transferred,
                                                      const std::vector<uint8_t>& valid,
                                                      const FieldSmoothingOptions& options,
-                                                     const jobs::CancelToken& cancel) {
+                                                     const util::CancelToken& cancel) {
   if (absl::Status s = CheckInputs(rest, transferred, &valid); !s.ok()) return s;
   const int n = rest.num_vertices();
   SmoothedField result;

@@ -15,8 +15,8 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
-#include "core/jobs/cancel_token.h"
 #include "core/mesh/tri_mesh.h"
+#include "core/util/cancel_token.h"
 
 namespace tryon::fitting {
 
@@ -42,7 +42,7 @@ struct SmoothedField {
 absl::StatusOr<SmoothedField> SmoothTranslationField(
     const mesh::TriMesh& rest, const mesh::Positions& transferred,
     const std::vector<uint8_t>& valid, const FieldSmoothingOptions& options = {},
-    const jobs::CancelToken& cancel = jobs::NeverCancelled());
+    const util::CancelToken& cancel = util::NeverCancelled());
 
 // The paper's validity metric M(v) = sum over edges (v, w) of |d(v) - d(w)|^2 (Eq. 5), per vertex,
 // with d = transferred - rest: large where a vertex moved far from its neighbours. Part 1 of the

@@ -343,7 +343,7 @@ bool Improves(const LocalCounts& after, const LocalCounts& before, double max_st
 absl::StatusOr<FoldOpeningReport> OpenFolds(const mesh::TriMesh& rest, mesh::Positions& positions,
                                             const geometry::TriangleIndex* body,
                                             const FoldOpeningOptions& options,
-                                            const jobs::CancelToken& cancel) {
+                                            const util::CancelToken& cancel) {
   if (positions.rows() != rest.num_vertices() || !positions.allFinite()) {
     return absl::InvalidArgumentError(
         absl::StrCat("mesh '", rest.name, "': fold opening got ", positions.rows(),

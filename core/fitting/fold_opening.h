@@ -36,8 +36,8 @@
 
 #include "absl/status/statusor.h"
 #include "core/geometry/triangle_index.h"
-#include "core/jobs/cancel_token.h"
 #include "core/mesh/tri_mesh.h"
+#include "core/util/cancel_token.h"
 
 namespace tryon::fitting {
 
@@ -75,6 +75,6 @@ struct FoldOpeningReport {
 absl::StatusOr<FoldOpeningReport> OpenFolds(
     const mesh::TriMesh& rest, mesh::Positions& positions, const geometry::TriangleIndex* body,
     const FoldOpeningOptions& options = {},
-    const jobs::CancelToken& cancel = jobs::NeverCancelled());
+    const util::CancelToken& cancel = util::NeverCancelled());
 
 }  // namespace tryon::fitting

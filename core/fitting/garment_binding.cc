@@ -41,7 +41,7 @@ double Seconds(std::chrono::steady_clock::time_point since) {
 absl::StatusOr<GarmentBinding> BindGarment(const mesh::TriMesh& garment, const mesh::TriMesh& body,
                                            const BodySegmentation& segmentation,
                                            const BindingOptions& options,
-                                           const jobs::CancelToken& cancel,
+                                           const util::CancelToken& cancel,
                                            const geometry::TriangleIndex* index) {
   RETURN_IF_ERROR(CheckMesh(garment));
   RETURN_IF_ERROR(CheckMesh(body));
@@ -175,7 +175,7 @@ absl::StatusOr<TransferredGarment> TransferGarment(const mesh::TriMesh& garment,
                                                    const mesh::TriMesh& target,
                                                    const BodySegmentation& target_segmentation,
                                                    const TransferOptions& options,
-                                                   const jobs::CancelToken& cancel) {
+                                                   const util::CancelToken& cancel) {
   for (const mesh::TriMesh* body : {&reference, &target}) {
     ASSIGN_OR_RETURN(const BodyUnits units, DetectBodyUnits(*body));
     if (units != BodyUnits::kMillimetres) {

@@ -28,8 +28,8 @@
 #include "core/fitting/body_segmentation.h"
 #include "core/fitting/transferred_garment.h"
 #include "core/geometry/triangle_index.h"
-#include "core/jobs/cancel_token.h"
 #include "core/mesh/tri_mesh.h"
+#include "core/util/cancel_token.h"
 
 namespace tryon::fitting {
 
@@ -55,7 +55,7 @@ struct BindingOptions {
 absl::StatusOr<GarmentBinding> BindGarment(const mesh::TriMesh& garment, const mesh::TriMesh& body,
                                            const BodySegmentation& segmentation,
                                            const BindingOptions& options = {},
-                                           const jobs::CancelToken& cancel = jobs::NeverCancelled(),
+                                           const util::CancelToken& cancel = util::NeverCancelled(),
                                            const geometry::TriangleIndex* surface = nullptr);
 
 // Positions of the bound garment when the vertices of `body` (the body it was bound to) are at
@@ -82,6 +82,6 @@ absl::StatusOr<TransferredGarment> TransferGarment(
     const mesh::TriMesh& garment, const mesh::TriMesh& reference,
     const BodySegmentation& reference_segmentation, const mesh::TriMesh& target,
     const BodySegmentation& target_segmentation, const TransferOptions& options = {},
-    const jobs::CancelToken& cancel = jobs::NeverCancelled());
+    const util::CancelToken& cancel = util::NeverCancelled());
 
 }  // namespace tryon::fitting

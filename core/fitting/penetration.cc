@@ -124,7 +124,7 @@ absl::StatusOr<PenetrationReport> PushOutOfBody(const geometry::TriangleIndex& b
                                                 mesh::Positions& positions,
                                                 const PenetrationOptions& options,
                                                 const std::vector<uint8_t>& movable,
-                                                const jobs::CancelToken& cancel) {
+                                                const util::CancelToken& cancel) {
   if (!(options.clearance >= 0) || !std::isfinite(options.clearance)) {
     return absl::InvalidArgumentError(
         absl::StrCat("push-out: clearance must be finite and >= 0, got ", options.clearance));

@@ -22,8 +22,8 @@
 
 #include "absl/status/statusor.h"
 #include "core/geometry/triangle_index.h"
-#include "core/jobs/cancel_token.h"
 #include "core/mesh/tri_mesh.h"
+#include "core/util/cancel_token.h"
 
 namespace tryon::fitting {
 
@@ -73,7 +73,7 @@ absl::StatusOr<PenetrationReport> PushOutOfBody(
     const geometry::TriangleIndex& body, const mesh::Triangles& garment_faces,
     mesh::Positions& positions, const PenetrationOptions& options = {},
     const std::vector<uint8_t>& movable = {},
-    const jobs::CancelToken& cancel = jobs::NeverCancelled());
+    const util::CancelToken& cancel = util::NeverCancelled());
 
 // The position a point at `query` is pushed to so that it lies `clearance` outside the body, and
 // whether it needed a push at all (signed distance < clearance). Shared with the cloth relaxation's

@@ -8,10 +8,15 @@
 #include <vector>
 
 #include "absl/status/status.h"
-#include "core/jobs/cancel_token.h"
 #include "core/jobs/stage_report.h"
+#include "core/util/cancel_token.h"
 
 namespace tryon::jobs {
+
+// The token lives on the ground floor (core/util) so every algorithm can poll it; jobs code
+// names it as its own.
+using util::CancelToken;
+using util::NeverCancelled;
 
 class StageStats {
  public:

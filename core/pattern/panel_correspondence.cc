@@ -217,7 +217,7 @@ Points2 AlignPanelWithRotation(const Panel& source, const Panel& target,
 
 absl::StatusOr<PanelMatch> MatchPanels(const Panel& source, const Panel& target,
                                        const PanelMatchOptions& options,
-                                       const jobs::CancelToken& cancel) {
+                                       const util::CancelToken& cancel) {
   RETURN_IF_ERROR(ValidatePanel(source, "source"));
   RETURN_IF_ERROR(ValidatePanel(target, "target"));
   PanelMatch match;

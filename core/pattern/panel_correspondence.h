@@ -23,11 +23,11 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
-#include "core/jobs/cancel_token.h"
 #include "core/pattern/corner_matching.h"
 #include "core/pattern/corners.h"
 #include "core/pattern/laplacian_2d.h"
 #include "core/pattern/pattern.h"
+#include "core/util/cancel_token.h"
 
 namespace tryon::pattern {
 
@@ -89,7 +89,7 @@ Points2 AlignPanelWithRotation(const Panel& source, const Panel& target,
 // DEADLINE_EXCEEDED from `cancel`.
 absl::StatusOr<PanelMatch> MatchPanels(const Panel& source, const Panel& target,
                                        const PanelMatchOptions& options = {},
-                                       const jobs::CancelToken& cancel = jobs::NeverCancelled());
+                                       const util::CancelToken& cancel = util::NeverCancelled());
 
 // INVALID_ARGUMENT naming `pattern_name` and the panel when it is degenerate (see above).
 absl::Status ValidatePanel(const Panel& panel, const std::string& pattern_name);

@@ -10,7 +10,7 @@ namespace tryon::pattern {
 
 absl::StatusOr<PatternCorrespondence> ComputePatternCorrespondence(
     const Pattern& source, const Pattern& target, const PatternCorrespondenceOptions& options,
-    const jobs::CancelToken& cancel) {
+    const util::CancelToken& cancel) {
   PatternCorrespondence out;
   ASSIGN_OR_RETURN(out.pairing, PairPanels(source, target, options.pairing));
   out.unpaired_source = out.pairing.unpaired_source;
@@ -74,7 +74,7 @@ absl::StatusOr<PatternCorrespondence> ComputePatternCorrespondence(
 
 absl::StatusOr<PatternCorrespondence> ComputeGarmentCorrespondence(
     const mesh::TriMesh& source, const mesh::TriMesh& target,
-    const PatternCorrespondenceOptions& options, const jobs::CancelToken& cancel) {
+    const PatternCorrespondenceOptions& options, const util::CancelToken& cancel) {
   ASSIGN_OR_RETURN(const Pattern source_pattern, PatternFromUvCharts(source));
   ASSIGN_OR_RETURN(const Pattern target_pattern, PatternFromUvCharts(target));
   return ComputePatternCorrespondence(source_pattern, target_pattern, options, cancel);

@@ -10,10 +10,10 @@
 
 #include "absl/status/statusor.h"
 #include "core/correspondence/marker.h"
-#include "core/jobs/cancel_token.h"
 #include "core/pattern/panel_correspondence.h"
 #include "core/pattern/panel_pairing.h"
 #include "core/pattern/pattern.h"
+#include "core/util/cancel_token.h"
 
 namespace tryon::pattern {
 
@@ -60,13 +60,13 @@ struct PatternCorrespondence {
 // is degenerate, or a merge/split cannot be applied; CANCELLED / DEADLINE_EXCEEDED.
 absl::StatusOr<PatternCorrespondence> ComputePatternCorrespondence(
     const Pattern& source, const Pattern& target, const PatternCorrespondenceOptions& options = {},
-    const jobs::CancelToken& cancel = jobs::NeverCancelled());
+    const util::CancelToken& cancel = util::NeverCancelled());
 
 // Both garments' patterns from their UV charts (PatternFromUvCharts: UVs and face labels
 // needed), then as above.
 absl::StatusOr<PatternCorrespondence> ComputeGarmentCorrespondence(
     const mesh::TriMesh& source, const mesh::TriMesh& target,
     const PatternCorrespondenceOptions& options = {},
-    const jobs::CancelToken& cancel = jobs::NeverCancelled());
+    const util::CancelToken& cancel = util::NeverCancelled());
 
 }  // namespace tryon::pattern

@@ -148,7 +148,7 @@ struct DeformationTransfer::Impl {
 
   absl::StatusOr<mesh::Positions> Solve(const DeformationGradients& gradients,
                                         const std::vector<Eigen::Vector3d>& offsets,
-                                        const jobs::CancelToken& cancel) const;
+                                        const util::CancelToken& cancel) const;
 };
 
 Rows3 DeformationTransfer::Impl::SolveThreeColumns(const Rows3& b) const {
@@ -199,13 +199,13 @@ DeformationTransfer::~DeformationTransfer() = default;
 
 absl::StatusOr<std::shared_ptr<const DeformationTransfer>> DeformationTransfer::Prepare(
     const mesh::TriMesh& target_reference, const std::vector<double>& face_weights,
-    const jobs::CancelToken& cancel) {
+    const util::CancelToken& cancel) {
   return Prepare(target_reference, face_weights, DeformationTransferOptions{}, cancel);
 }
 
 absl::StatusOr<std::shared_ptr<const DeformationTransfer>> DeformationTransfer::Prepare(
     const mesh::TriMesh& target_reference, const std::vector<double>& face_weights,
-    const DeformationTransferOptions& options, const jobs::CancelToken& cancel) {
+    const DeformationTransferOptions& options, const util::CancelToken& cancel) {
   const std::string what = absl::StrCat("mesh '", target_reference.name, "'");
   const mesh::Positions& positions = target_reference.positions;
   const mesh::Triangles& faces = target_reference.faces;
@@ -333,7 +333,7 @@ absl::StatusOr<std::shared_ptr<const DeformationTransfer>> DeformationTransfer::
 
 absl::StatusOr<mesh::Positions> DeformationTransfer::Impl::Solve(
     const DeformationGradients& gradients, const std::vector<Eigen::Vector3d>& offsets,
-    const jobs::CancelToken& cancel) const {
+    const util::CancelToken& cancel) const {
   const std::string what = absl::StrCat("deformation transfer onto '", name, "'");
   if (static_cast<int>(gradients.size()) != num_faces) {
     return absl::InvalidArgumentError(
@@ -391,14 +391,14 @@ absl::StatusOr<mesh::Positions> DeformationTransfer::Impl::Solve(
 
 absl::StatusOr<mesh::Positions> DeformationTransfer::Apply(
     const DeformationGradients& target_gradients,
-    const std::vector<Eigen::Vector3d>& component_offsets, const jobs::CancelToken& cancel) const {
+    const std::vector<Eigen::Vector3d>& component_offsets, const util::CancelToken& cancel) const {
   if (absl::Status s = cancel.Check(); !s.ok()) return s;
   return impl_->Solve(target_gradients, component_offsets, cancel);
 }
 
 absl::StatusOr<mesh::Positions> DeformationTransfer::ApplySameTopology(
     const mesh::Positions& source_reference, const mesh::Positions& source_deformed,
-    const jobs::CancelToken& cancel) const {
+    const util::CancelToken& cancel) const {
   const Impl& impl = *impl_;
   if (source_reference.rows() != impl.num_vertices || source_deformed.rows() != impl.num_vertices) {
     return absl::InvalidArgumentError(

@@ -32,8 +32,8 @@
 #include <Eigen/Core>
 
 #include "absl/status/statusor.h"
-#include "core/jobs/cancel_token.h"
 #include "core/mesh/tri_mesh.h"
+#include "core/util/cancel_token.h"
 
 namespace tryon::transfer {
 
@@ -69,11 +69,11 @@ class DeformationTransfer {
   // and numeric factorisation.
   static absl::StatusOr<std::shared_ptr<const DeformationTransfer>> Prepare(
       const mesh::TriMesh& target_reference, const std::vector<double>& face_weights = {},
-      const jobs::CancelToken& cancel = jobs::NeverCancelled());
+      const util::CancelToken& cancel = util::NeverCancelled());
   static absl::StatusOr<std::shared_ptr<const DeformationTransfer>> Prepare(
       const mesh::TriMesh& target_reference, const std::vector<double>& face_weights,
       const DeformationTransferOptions& options,
-      const jobs::CancelToken& cancel = jobs::NeverCancelled());
+      const util::CancelToken& cancel = util::NeverCancelled());
 
   // Solves for the deformed target given one target gradient per face. Each connected component
   // c is translated so its centroid is the reference centroid plus component_offsets[c] (empty =
@@ -81,13 +81,13 @@ class DeformationTransfer {
   absl::StatusOr<mesh::Positions> Apply(
       const DeformationGradients& target_gradients,
       const std::vector<Eigen::Vector3d>& component_offsets = {},
-      const jobs::CancelToken& cancel = jobs::NeverCancelled()) const;
+      const util::CancelToken& cancel = util::NeverCancelled()) const;
 
   // Same-topology convenience: gradients from (source_reference -> source_deformed), component
   // offsets from the source's centroid motion, so target == source_reference gives source_deformed.
   absl::StatusOr<mesh::Positions> ApplySameTopology(
       const mesh::Positions& source_reference, const mesh::Positions& source_deformed,
-      const jobs::CancelToken& cancel = jobs::NeverCancelled()) const;
+      const util::CancelToken& cancel = util::NeverCancelled()) const;
 
   int num_vertices() const;
   int num_faces() const;

@@ -386,7 +386,7 @@ TEST_F(BodyAdaptationTest, RejectsBadTargets) {
 }
 
 TEST_F(BodyAdaptationTest, StopsWhenCancelled) {
-  jobs::CancelToken token;
+  util::CancelToken token;
   token.Cancel();
   EXPECT_EQ(adapter().Adapt({{"stature", 1700.0}}, token).status().code(),
             absl::StatusCode::kCancelled);

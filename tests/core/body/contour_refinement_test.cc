@@ -233,7 +233,7 @@ TEST(ContourRefinerTest, RejectsBadLevels) {
   mesh::Positions wrong(4, 3);
   wrong.setZero();
   EXPECT_EQ(t.refiner->Refine(wrong, {}).status().code(), absl::StatusCode::kInvalidArgument);
-  jobs::CancelToken cancelled;
+  util::CancelToken cancelled;
   cancelled.Cancel();
   EXPECT_EQ(
       t.refiner->Refine(tube.positions, {{"", 100.0, 310.0, 200.0}}, cancelled).status().code(),

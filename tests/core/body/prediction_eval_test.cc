@@ -332,7 +332,7 @@ TEST_F(PredictionEval, RejectsUnknownKnownSetColumns) {
   const KnownSet bad{"x", "bad", {"stature", "not_a_column"}};
   auto result = CrossValidate(survey_->table(Gender::kFemale), bad, Methods().front().factory);
   EXPECT_EQ(result.status().code(), absl::StatusCode::kInvalidArgument);
-  jobs::CancelToken cancelled;
+  util::CancelToken cancelled;
   cancelled.Cancel();
   result = CrossValidate(survey_->table(Gender::kFemale), StatureWeightKnownSet(),
                          Methods().front().factory, {}, cancelled);

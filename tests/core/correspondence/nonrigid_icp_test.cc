@@ -276,7 +276,7 @@ TEST(NonRigidIcpTest, RejectsBadMeshesAndOptions) {
 
 TEST(NonRigidIcpTest, HonoursCancellation) {
   const mesh::TriMesh cube = MakeCube(3);
-  jobs::CancelToken token;
+  util::CancelToken token;
   token.Cancel();
   EXPECT_EQ(NonRigidIcp(cube, cube, {{0, 0}}, {}, token).status().code(),
             absl::StatusCode::kCancelled);

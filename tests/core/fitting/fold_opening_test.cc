@@ -186,7 +186,7 @@ TEST(FoldOpeningTest, BadInputsAreInvalidArgumentAndCancelStops) {
   mesh::TriMesh broken = sheet.rest;
   broken.faces(3, 1) = broken.num_vertices();  // one past the last vertex
   EXPECT_EQ(OpenFolds(broken, p, nullptr).status().code(), absl::StatusCode::kInvalidArgument);
-  jobs::CancelToken cancelled;
+  util::CancelToken cancelled;
   cancelled.Cancel();
   EXPECT_EQ(OpenFolds(sheet.rest, p, nullptr, {}, cancelled).status().code(),
             absl::StatusCode::kCancelled);

@@ -233,7 +233,7 @@ TEST(ClothRelaxationTest, RejectsBadInput) {
   bad_damping.damping = 2;
   EXPECT_EQ((*prepared)->Relax(rest.positions, nullptr, bad_damping).status().code(),
             absl::StatusCode::kInvalidArgument);
-  jobs::CancelToken cancelled;
+  util::CancelToken cancelled;
   cancelled.Cancel();
   EXPECT_EQ((*prepared)->Relax(rest.positions, nullptr, {}, cancelled).status().code(),
             absl::StatusCode::kCancelled);

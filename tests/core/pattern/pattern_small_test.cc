@@ -248,7 +248,7 @@ TEST(PanelCorrespondenceTest, SquareOntoScaledRectangle) {
 }
 
 TEST(PanelCorrespondenceTest, CancelledTokenStops) {
-  jobs::CancelToken token;
+  util::CancelToken token;
   token.Cancel();
   EXPECT_EQ(MatchPanels(GridPanel("p", 4, 4, 1, 1), GridPanel("p", 4, 4, 1, 1), {}, token)
                 .status()

@@ -388,11 +388,11 @@ TEST(DeformationTransferTest, ApplyRejectsBadInputs) {
 
 TEST(DeformationTransferTest, HonoursCancellationAndDeadlines) {
   const mesh::TriMesh sphere = geometry::MakeSubdividedIcosphere(3, 1.0);
-  jobs::CancelToken cancelled;
+  util::CancelToken cancelled;
   cancelled.Cancel();
   EXPECT_EQ(DeformationTransfer::Prepare(sphere, {}, cancelled).status().code(),
             absl::StatusCode::kCancelled);
-  const jobs::CancelToken expired(jobs::CancelToken::Clock::now() - std::chrono::seconds(1));
+  const util::CancelToken expired(util::CancelToken::Clock::now() - std::chrono::seconds(1));
   EXPECT_EQ(DeformationTransfer::Prepare(sphere, {}, expired).status().code(),
             absl::StatusCode::kDeadlineExceeded);
   const auto dt = PrepareOrDie(sphere);

@@ -1,6 +1,8 @@
 #pragma once
 // CancelToken: a cheap, thread-safe flag that long-running core code polls between stages and
-// inside every iterative loop, so a cancelled or expired job gives its worker back quickly.
+// inside every iterative loop, so a cancelled or expired job gives its worker back quickly. On the
+// ground floor (core/util) so that every algorithm folder may include it without an include
+// running up the layers to core/jobs.
 
 #include <atomic>
 #include <chrono>
@@ -9,7 +11,7 @@
 
 #include "absl/status/status.h"
 
-namespace tryon::jobs {
+namespace tryon::util {
 
 class CancelToken {
  public:
@@ -42,4 +44,4 @@ inline const CancelToken& NeverCancelled() {
   return token;
 }
 
-}  // namespace tryon::jobs
+}  // namespace tryon::util
