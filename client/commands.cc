@@ -52,6 +52,13 @@ int Fail(const grpc::Status& status) {
   std::cerr << "tryon: "
             << absl::StatusCodeToString(static_cast<absl::StatusCode>(status.error_code())) << ": "
             << status.error_message() << "\n";
+  // No server answered at all: say how to get one.
+  if (status.error_code() == grpc::StatusCode::UNAVAILABLE &&
+      status.error_message().find("failed to connect") != std::string::npos) {
+    std::cerr << "tryon: is a tryon-server listening there? Start one with `tryon-server --listen "
+                 "127.0.0.1:50051` (tryon-server --help), point --server (or TRYON_SERVER) at "
+                 "yours, or try `tryon demo`, which starts its own.\n";
+  }
   return kFailed;
 }
 

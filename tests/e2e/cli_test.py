@@ -506,6 +506,8 @@ class BadInputTest(CliTestCase):
         proc = tryon("health", "--server", "127.0.0.1:1", "--timeout", "5", timeout=30)
         self.assertEqual(proc.returncode, 1, describe(proc))
         self.assertRegex(proc.stderr, r"^tryon: (UNAVAILABLE|DEADLINE_EXCEEDED)")
+        if proc.stderr.startswith("tryon: UNAVAILABLE"):
+            self.assertIn("tryon-server --listen", proc.stderr)  # how to start one
 
 
 class BenchTest(CliTestCase):
