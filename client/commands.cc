@@ -248,6 +248,10 @@ int ParseJobCommand(Args args, const char* hint, ConnectionOptions* connection, 
     return Fail(parsed.status());
   }
   *job = *std::move(parsed);
+  // The result's file is checked before the job is sent, not after it ran.
+  if (!job->output.empty()) {
+    if (absl::Status s = CheckOutputPath(job->output); !s.ok()) return Usage(s, hint);
+  }
   return -1;  // go on
 }
 
@@ -314,6 +318,9 @@ int ParseIdCommand(Args args, const std::string& usage, bool with_output, IdArgs
     return kOk;
   }
   if (positional.size() != 1) return Usage(absl::InvalidArgumentError("give one JOB_ID"), p.Help());
+  if (!out->output.empty()) {
+    if (absl::Status s = CheckOutputPath(out->output); !s.ok()) return Usage(s, p.Help());
+  }
   out->job_id = positional[0];
   return -1;
 }

@@ -1,5 +1,7 @@
 #include "client/mesh_files.h"
 
+#include <unistd.h>
+
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -15,6 +17,24 @@ bool IsDraco(const std::string& path) { return absl::EndsWithIgnoreCase(path, ".
 bool IsObj(const std::string& path) { return absl::EndsWithIgnoreCase(path, ".obj"); }
 
 }  // namespace
+
+absl::Status CheckOutputPath(const std::string& path) {
+  if (!IsObj(path) && !IsDraco(path)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("cannot write a result to '", path, "': give a file ending in .obj or .drc"));
+  }
+  std::error_code ec;
+  std::filesystem::path folder = std::filesystem::absolute(path, ec).parent_path();
+  while (!folder.empty() && !std::filesystem::exists(folder, ec) &&
+         folder != folder.parent_path()) {
+    folder = folder.parent_path();
+  }
+  if (!std::filesystem::is_directory(folder, ec) || ::access(folder.c_str(), W_OK) != 0) {
+    return absl::PermissionDeniedError(absl::StrCat("cannot write a result to '", path, "': '",
+                                                    folder.string(), "' is not a writable folder"));
+  }
+  return absl::OkStatus();
+}
 
 absl::StatusOr<std::string> ReadFileBytes(const std::string& path) {
   std::ifstream in(path, std::ios::binary);

@@ -16,6 +16,11 @@ absl::Status SaveMesh(const mesh::TriMesh& mesh, const std::string& path,
 absl::StatusOr<std::string> ReadFileBytes(const std::string& path);
 absl::Status WriteFileBytes(const std::string& path, const std::string& bytes);
 
+// Whether a result can be saved at `path`, checked before a job is sent (so a typo costs no job):
+// INVALID_ARGUMENT unless it ends in .obj or .drc, PERMISSION_DENIED when the folder it would be
+// written in (or the nearest one that exists: missing folders are created) is not writable.
+absl::Status CheckOutputPath(const std::string& path);
+
 // "out.obj" with index 2 -> "out_2.obj": one file per result when a job returns several.
 std::string IndexedPath(const std::string& path, int index);
 

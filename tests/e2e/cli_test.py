@@ -502,6 +502,18 @@ class BadInputTest(CliTestCase):
         self.assertNotEqual(proc.returncode, 0, describe(proc))
         self.assertIn("out.stl", proc.stderr)
 
+    def test_output_checked_before_the_job_is_sent(self):
+        # A result file tryon cannot write is refused at once (exit 2), before any job runs.
+        # (Root may write any folder, so the unwritable place is one under a file.)
+        for out, expected in ((self.path("out.stl"), ".obj or .drc"),
+                              (os.path.join(self.target, "out.obj"), "not a writable folder")):
+            proc = tryon("run", *self.transfer_args(), "-o", out, *self.server_args())
+            self.assertEqual(proc.returncode, 2, describe(proc))
+            self.assertIn(expected, proc.stderr)
+            self.assertNotIn("accepted", proc.stdout)
+        proc = tryon("get", "j000000-00000000", "-o", self.path("x.ply"), *self.server_args())
+        self.assertEqual(proc.returncode, 2, describe(proc))
+
     def test_server_unreachable(self):
         proc = tryon("health", "--server", "127.0.0.1:1", "--timeout", "5", timeout=30)
         self.assertEqual(proc.returncode, 1, describe(proc))
