@@ -224,6 +224,31 @@ double Mean(const std::vector<double>& v) {
   return v.empty() ? 0.0 : s / static_cast<double>(v.size());
 }
 
+// The height above the floor at which `asked` places a torso girth (its landmark height, e.g.
+// waistheightomphalion for the waist), or NaN when the request names none for it.
+double AskedGirthHeight(const MeasurementDefinition& d, const MeasurementMap& asked) {
+  if (d.height_measurement.empty()) return std::numeric_limits<double>::quiet_NaN();
+  const auto it = asked.find(d.height_measurement);
+  return it == asked.end() ? std::numeric_limits<double>::quiet_NaN() : it->second;
+}
+
+// Each torso girth whose landmark height `asked` gives is taken at that height (ANSUR II's place)
+// instead of at its ring, instance by instance, in `values` (MeasureInstances' layout).
+absl::Status TakeGirthsAtAskedHeights(const mesh::Positions& x, const MeasurementSet& ms,
+                                      const MeasurementMap& asked, MeasurementInstances& values) {
+  const double floor = x.col(1).minCoeff();
+  for (size_t d = 0; d < ms.definitions.size(); ++d) {
+    const double h = AskedGirthHeight(ms.definitions[d], asked);
+    if (std::isnan(h)) continue;
+    for (size_t i = 0; i < ms.definitions[d].girths.size(); ++i) {
+      ASSIGN_OR_RETURN(const CrossSection at,
+                       MeasureGirthAtHeight(x, ms, ms.definitions[d].girths[i], floor + h));
+      values[d][i] = at.girth;
+    }
+  }
+  return absl::OkStatus();
+}
+
 }  // namespace
 
 struct BodyAdapter::Impl {
@@ -778,19 +803,13 @@ absl::StatusOr<RefinedBody> BodyAdapter::RefineContours(
   ASSIGN_OR_RETURN(refined.contour, impl_->contour->Refine(adapted.positions, levels, cancel));
   refined.body.positions = refined.contour.positions;
   ASSIGN_OR_RETURN(refined.body.skeleton, impl_->binding.Apply(refined.body.positions));
-  ASSIGN_OR_RETURN(refined.body.measured, MeasureBody(refined.body.positions, *set_));
-  // The torso girths asked at a landmark height are taken there again (as Adapt took them).
-  const double floor = refined.body.positions.col(1).minCoeff();
-  for (const MeasurementDefinition& d : set_->definitions) {
-    const auto asked = adapted.requested.find(d.height_measurement);
-    if (d.height_measurement.empty() || asked == adapted.requested.end()) continue;
-    double sum = 0.0;
-    for (const GirthInstance& g : d.girths) {
-      ASSIGN_OR_RETURN(const CrossSection at, MeasureGirthAtHeight(refined.body.positions, *set_, g,
-                                                                   floor + asked->second));
-      sum += at.girth;
-    }
-    refined.body.measured[d.name] = sum / static_cast<double>(d.girths.size());
+  // Measured as Adapt measures: the torso girths asked at a landmark height taken there.
+  ASSIGN_OR_RETURN(MeasurementInstances values, MeasureInstances(refined.body.positions, *set_));
+  RETURN_IF_ERROR(
+      TakeGirthsAtAskedHeights(refined.body.positions, *set_, adapted.requested, values));
+  refined.body.measured.clear();
+  for (size_t d = 0; d < set_->definitions.size(); ++d) {
+    refined.body.measured[set_->definitions[d].name] = Mean(values[d]);
   }
   return refined;
 }
@@ -1029,16 +1048,8 @@ absl::StatusOr<AdaptedBody> BodyAdapter::Adapt(const MeasurementMap& targets,
     // Measure and correct. A torso girth whose landmark height is asked is taken at that height
     // (ANSUR II's place), not at its ring's: the ring is only the handle that shapes it.
     ASSIGN_OR_RETURN(MeasurementInstances values, MeasureInstances(x, ms));
+    RETURN_IF_ERROR(TakeGirthsAtAskedHeights(x, ms, targets, values));
     const double floor = x.col(1).minCoeff();
-    for (int r = 0; r < num_rings; ++r) {
-      const MeasurementDefinition& def = ms.definitions[impl.rings[r].definition];
-      const double h =
-          def.height_measurement.empty() ? nan : target[ms.Find(def.height_measurement)];
-      if (std::isnan(h)) continue;
-      ASSIGN_OR_RETURN(const CrossSection at,
-                       MeasureGirthAtHeight(x, ms, *impl.rings[r].girth, floor + h));
-      values[impl.rings[r].definition][impl.rings[r].instance] = at.girth;
-    }
     double worst_girth = 0.0, worst_length = 0.0;
     for (int r = 0; r < num_rings; ++r) {
       if (std::isnan(ring_target[r])) continue;
@@ -1080,8 +1091,7 @@ absl::StatusOr<AdaptedBody> BodyAdapter::Adapt(const MeasurementMap& targets,
       result.girth_heights.clear();
       for (int r = 0; r < num_rings; ++r) {
         const MeasurementDefinition& def = ms.definitions[impl.rings[r].definition];
-        const double h =
-            def.height_measurement.empty() ? nan : target[ms.Find(def.height_measurement)];
+        const double h = AskedGirthHeight(def, targets);
         const double y = std::isnan(h) ? impl.rings[r].girth->center.Evaluate(x).y() - floor : h;
         // The mean over the instances (both sides of a limb).
         result.girth_heights[def.name] +=
