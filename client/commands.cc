@@ -23,6 +23,17 @@
 #include "grpc/health/v1/health.grpc.pb.h"
 
 namespace tryon::client {
+
+int ConnectionFlagLength(const Args& args, size_t i) {
+  if (i >= args.size()) return 0;
+  const std::string& a = args[i];
+  for (const char* name : {"--server", "--timeout"}) {
+    if (a == name) return i + 1 < args.size() ? 2 : -1;
+    if (a.rfind(std::string(name) + "=", 0) == 0) return 1;
+  }
+  return 0;
+}
+
 namespace {
 
 constexpr int kOk = 0, kFailed = 1, kUsage = 2;
@@ -76,37 +87,26 @@ absl::Status ExtractConnection(Args& args, ConnectionOptions* options) {
   Args rest;
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
-    auto take = [&](const std::string& name, std::string* value) -> int {
-      if (a == "--" + name) {
-        if (i + 1 >= args.size()) return -1;
-        *value = args[++i];
-        return 1;
-      }
-      if (a.rfind("--" + name + "=", 0) == 0) {
-        *value = a.substr(name.size() + 3);
-        return 1;
-      }
-      return 0;
-    };
-    std::string value;
-    int got = take("server", &value);
-    if (got < 0) return absl::InvalidArgumentError("--server needs HOST:PORT");
-    if (got > 0) {
+    const int length = ConnectionFlagLength(args, i);
+    if (length < 0) {
+      return absl::InvalidArgumentError(a == "--server" ? "--server needs HOST:PORT"
+                                                        : "--timeout needs SECONDS");
+    }
+    if (length == 0) {
+      rest.push_back(a);
+      continue;
+    }
+    const bool server = a.rfind("--server", 0) == 0;
+    const std::string value = length == 2 ? args[++i] : a.substr(a.find('=') + 1);
+    if (server) {
       options->server = value;
       continue;
     }
-    got = take("timeout", &value);
-    if (got < 0) return absl::InvalidArgumentError("--timeout needs SECONDS");
-    if (got > 0) {
-      double seconds = 0;
-      if (!absl::SimpleAtod(value, &seconds) || seconds <= 0) {
-        return absl::InvalidArgumentError(
-            absl::StrCat("--timeout '", value, "' is not > 0 seconds"));
-      }
-      options->timeout = std::chrono::milliseconds(static_cast<int64_t>(seconds * 1000));
-      continue;
+    double seconds = 0;
+    if (!absl::SimpleAtod(value, &seconds) || seconds <= 0) {
+      return absl::InvalidArgumentError(absl::StrCat("--timeout '", value, "' is not > 0 seconds"));
     }
-    rest.push_back(a);
+    options->timeout = std::chrono::milliseconds(static_cast<int64_t>(seconds * 1000));
   }
   args = std::move(rest);
   return absl::OkStatus();

@@ -10,6 +10,11 @@ namespace tryon::client {
 
 using Args = std::vector<std::string>;
 
+// The connection flags every command takes, wherever they stand: how many of args[i..] the flag
+// at args[i] takes (--server or --timeout: "--flag VALUE" 2, "--flag=VALUE" 1), 0 for any other
+// argument, -1 when the flag's value is missing.
+int ConnectionFlagLength(const Args& args, size_t i);
+
 int RunCommand(const Args& args);
 int SubmitCommand(const Args& args);
 int WatchCommand(const Args& args);

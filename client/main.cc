@@ -44,36 +44,6 @@ constexpr char kHelp[] =
 
 }  // namespace
 
-// The connection flags every command takes may also stand before the command, as git's and
-// kubectl's global flags do (`tryon --server H:P run transfer ...`): --server and --timeout, as
-// "--flag VALUE" or "--flag=VALUE". Returns how many of argv[first..] they take, and appends them
-// to `flags`; -1 when a flag lacks its value.
-int TakeGlobalFlags(int argc, char** argv, int first, std::vector<std::string>* flags) {
-  int i = first;
-  while (i < argc) {
-    const std::string a = argv[i];
-    bool known = false;
-    for (const char* name : {"--server", "--timeout"}) {
-      if (a == name) {
-        if (i + 1 >= argc) return -1;
-        flags->push_back(a);
-        flags->push_back(argv[i + 1]);
-        i += 2;
-        known = true;
-        break;
-      }
-      if (a.rfind(std::string(name) + "=", 0) == 0) {
-        flags->push_back(a);
-        ++i;
-        known = true;
-        break;
-      }
-    }
-    if (!known) break;
-  }
-  return i - first;
-}
-
 int main(int argc, char** argv) {
   using namespace tryon::client;
   const std::map<std::string, int (*)(const Args&)> commands = {
@@ -82,15 +52,22 @@ int main(int argc, char** argv) {
       {"health", HealthCommand}, {"convert", ConvertCommand}, {"bench", BenchCommand},
       {"demo", DemoCommand},     {"predict", PredictCommand}, {"template", TemplateCommand},
   };
-  std::vector<std::string> global;
-  const int taken = TakeGlobalFlags(argc, argv, 1, &global);
-  if (taken < 0) {
-    std::cerr << "tryon: " << argv[argc - 1] << " needs a value (--server HOST:PORT, --timeout "
-              << "SECONDS)\n\n"
-              << kHelp;
-    return 2;
+  // The connection flags may also stand before the command, as git's and kubectl's global flags
+  // do (`tryon --server H:P run transfer ...`); they are handed to the command after its own.
+  const Args all(argv, argv + argc);
+  int command = 1;
+  while (true) {
+    const int length = ConnectionFlagLength(all, command);
+    if (length < 0) {
+      std::cerr << "tryon: " << all[command] << " needs a value (--server HOST:PORT, --timeout "
+                << "SECONDS)\n\n"
+                << kHelp;
+      return 2;
+    }
+    if (length == 0) break;
+    command += length;
   }
-  const int command = 1 + taken;
+  const Args global(all.begin() + 1, all.begin() + command);
   if (argc <= command || std::strcmp(argv[command], "--help") == 0 ||
       std::strcmp(argv[command], "-h") == 0 || std::strcmp(argv[command], "help") == 0) {
     std::cout << kHelp;
