@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Installs the Debian bookworm packages that build, test and run tryon. Idempotent: packages that are
-# already present are skipped, and apt is only asked when something is missing.
+# Installs the Debian bookworm packages that build, test and run tryon, and the npm packages of the
+# draco3d e2e test (tests/e2e/draco3d). Idempotent: packages that are already present are skipped,
+# and apt and npm are only asked when something is missing.
 # Usage: scripts/install-deps.sh [--runtime]   (--runtime: only what tryon-server needs to run)
 set -euo pipefail
 
@@ -17,18 +18,39 @@ runtime_pkgs=(libgrpc++1.51 libprotobuf32 libdraco7 libspdlog1.10 libprometheus-
 
 pkgs=("${build_pkgs[@]}")
 [[ "${1:-}" == "--runtime" ]] && pkgs=("${runtime_pkgs[@]}")
+# The draco3d e2e test (node, npm and its npm packages), only where that test is: not for
+# --runtime, nor in the image's build stage, which copies this script alone.
+draco3d_dir="$(cd "$(dirname "$0")/.." && pwd)/tests/e2e/draco3d"
+draco3d=false
+[[ "${1:-}" != "--runtime" && -f "$draco3d_dir/package-lock.json" ]] && draco3d=true
 
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
 done
+# node and npm asked by command, not by package: a NodeSource nodejs brings its own npm and
+# conflicts with Debian's.
+if $draco3d; then
+  command -v node >/dev/null || missing+=(nodejs)
+  command -v npm >/dev/null || missing+=(npm)
+fi
 if ((${#missing[@]} == 0)); then
   echo "install-deps: all ${#pkgs[@]} packages present"
-  exit 0
+else
+  echo "install-deps: installing ${missing[*]}"
+  SUDO=""
+  [[ $(id -u) -ne 0 ]] && SUDO="sudo"
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -qq
+  $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
-echo "install-deps: installing ${missing[*]}"
-SUDO=""
-[[ $(id -u) -ne 0 ]] && SUDO="sudo"
-export DEBIAN_FRONTEND=noninteractive
-$SUDO apt-get update -qq
-$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+
+# The test's npm packages, as its package-lock.json pins them; only when the lock is newer than
+# what npm ci last installed.
+if $draco3d; then
+  installed_lock="$draco3d_dir/node_modules/.package-lock.json"
+  if [[ ! -f "$installed_lock" || "$draco3d_dir/package-lock.json" -nt "$installed_lock" ]]; then
+    echo "install-deps: npm ci in tests/e2e/draco3d"
+    (cd "$draco3d_dir" && npm ci --no-audit --no-fund --loglevel=error >/dev/null)
+  fi
+fi

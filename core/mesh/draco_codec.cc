@@ -163,38 +163,44 @@ absl::Status BuildLayout(const TriMesh& mesh, const DracoEncodeOptions& options,
   const bool has_labels = mesh.has_face_labels();
   const int num_uvs = static_cast<int>(mesh.uvs.rows());
 
-  // Points: the distinct (vertex, uv, label) combinations in the order the faces meet them, then
-  // one point per vertex that no face uses. Points of one vertex form a linked list.
-  std::vector<int32_t> point_vertex, point_uv, point_label, next_point;
-  std::vector<int32_t> first_point(nv, -1);
-  point_vertex.reserve(nv + nv / 8);
-  point_uv.reserve(nv + nv / 8);
-  point_label.reserve(nv + nv / 8);
-  next_point.reserve(nv + nv / 8);
+  // Points: point v is vertex v, with the uv and label of the first face corner that meets it (none
+  // for a vertex no face uses), so that a decoder ignoring our vertex_id attribute (three.js, any
+  // viewer) reads the vertices in order from a sequential file; the other (vertex, uv, label)
+  // combinations that seams and label borders need follow, in the order the faces meet them.
+  // Points of one vertex form a linked list headed by the vertex's own point.
+  std::vector<int32_t> point_vertex(nv), point_uv(nv, -1), point_label(nv, 0), next_point(nv, -1);
+  for (int32_t v = 0; v < nv; ++v) point_vertex[v] = v;
+  std::vector<char> vertex_met(nv, 0);
+  const size_t expected_points = static_cast<size_t>(nv) + nv / 8;
+  point_vertex.reserve(expected_points);
+  point_uv.reserve(expected_points);
+  point_label.reserve(expected_points);
+  next_point.reserve(expected_points);
   std::vector<draco::PointIndex::ValueType> corner_point(static_cast<size_t>(nf) * 3);
   for (int f = 0; f < nf; ++f) {
     const int32_t label = has_labels ? mesh.face_labels[f] : 0;
     for (int k = 0; k < 3; ++k) {
       const int32_t v = mesh.faces(f, k);
       const int32_t uv = has_uvs ? mesh.uv_faces(f, k) : -1;
-      int32_t p = first_point[v];
-      while (p >= 0 && (point_uv[p] != uv || point_label[p] != label)) p = next_point[p];
-      if (p < 0) {
-        p = static_cast<int32_t>(point_vertex.size());
-        point_vertex.push_back(v);
-        point_uv.push_back(uv);
-        point_label.push_back(label);
-        next_point.push_back(first_point[v]);
-        first_point[v] = p;
+      int32_t p = v;
+      if (!vertex_met[v]) {
+        vertex_met[v] = 1;
+        point_uv[v] = uv;
+        point_label[v] = label;
+      } else {
+        while (p >= 0 && (point_uv[p] != uv || point_label[p] != label)) p = next_point[p];
+        if (p < 0) {
+          p = static_cast<int32_t>(point_vertex.size());
+          point_vertex.push_back(v);
+          point_uv.push_back(uv);
+          point_label.push_back(label);
+          const int32_t after_head = next_point[v];
+          next_point.push_back(after_head);
+          next_point[v] = p;
+        }
       }
       corner_point[3 * f + k] = static_cast<draco::PointIndex::ValueType>(p);
     }
-  }
-  for (int v = 0; v < nv; ++v) {
-    if (first_point[v] >= 0) continue;
-    point_vertex.push_back(v);
-    point_uv.push_back(-1);
-    point_label.push_back(0);
   }
   const size_t num_points = point_vertex.size();
 

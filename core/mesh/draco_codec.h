@@ -4,9 +4,10 @@
 // Draco's faces index *points* (one point = one combination of attribute values), and its
 // Edgebreaker coder reorders them. We therefore store, per point, a generic attribute holding the
 // tryon vertex index, plus the vertex count in metadata, and rebuild vertices, per-wedge UVs and
-// per-vertex attributes from it on decode. Face labels, label names, attribute names and string
-// metadata travel in Draco geometry metadata. Files from elsewhere (no vertex-id attribute) decode
-// with one vertex per Draco point.
+// per-vertex attributes from it on decode. In sequential files point v is also vertex v, so
+// decoders that ignore the vertex ids (three.js, draco3d) read the vertices in order too. Face
+// labels, label names, attribute names and string metadata travel in Draco geometry metadata. Files
+// from elsewhere (no vertex-id attribute) decode with one vertex per Draco point.
 //
 // What a round trip keeps (EncodeDraco then DecodeDraco):
 // - Precision: Draco stores float32. Lossless (bits = 0) positions, uvs, normals and vertex
@@ -15,7 +16,8 @@
 //   of their bounding box / (2^bits - 1); normals use Draco's octahedral coding. Vertex
 //   attributes are never quantized. Integers (faces, uv rows, labels) are exact.
 // - Sequential (the default): everything in order: vertices, faces, each face's corner order,
-//   uv rows (uvs and uv_faces exactly), labels, vertices and uvs no face uses.
+//   uv rows (uvs and uv_faces exactly), labels, vertices and uvs no face uses. Read by any Draco
+//   decoder, point v is vertex v for every vertex and face f is face f (see the layout).
 // - Edgebreaker: vertices keep their order and values (the vertex ids); uv rows, label names,
 //   attributes and metadata are kept; but the faces come back in Edgebreaker's traversal order
 //   and each face's corners may be rotated (orientation is kept): the same set of faces, each
@@ -26,8 +28,11 @@
 // - Quantization or coincident vertices never merge vertices (the ids keep them apart).
 //
 // Layout written (readable by any Draco decoder; attribute metadata "tryon.role" marks ours):
-//   points   = the distinct (vertex, uv row, label) combinations in the order the faces meet
-//              them, then one point per vertex that no face uses
+//   points   = first one per vertex, point v = vertex v, holding the uv row and label of the first
+//              face corner that meets the vertex (none for a vertex no face uses); then the other
+//              distinct (vertex, uv row, label) combinations (UV seams, label borders) in the
+//              order the faces meet them. Sequential coding keeps this numbering, Edgebreaker
+//              renumbers the points in its traversal order
 //   POSITION float32 x3; TEX_COORD float32 x2 (if uvs); NORMAL float32 x3 (if normals)
 //   GENERIC int32 role "vertex_id" (the tryon vertex of each point), role "uv_id" (its uv row,
 //              -1 for points of unused vertices), role "face_label" (the label of the faces the

@@ -43,3 +43,18 @@ add_test(NAME e2e.health_probe
                  $<TARGET_FILE:tryon-server> $<TARGET_FILE:health_probe>)
 set_tests_properties(e2e.health_probe PROPERTIES LABELS e2e TIMEOUT 60
                      ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;PYTHONUNBUFFERED=1")
+
+# tryon's Draco output read by Google's draco3d from npm (the decoder three.js' DRACOLoader runs):
+# point i is vertex i in sequential files, vertex_id names the points of Edgebreaker ones. Needs
+# node and `npm ci` in tests/e2e/draco3d (scripts/install-deps.sh does both); without them the
+# test is skipped (exit 77) and says what is missing.
+find_program(TRYON_NODE node)
+if(TRYON_NODE)
+  add_test(NAME e2e.draco3d_vertex_order
+           COMMAND ${TRYON_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/draco3d/draco_vertex_order_test.js
+                   $<TARGET_FILE:tryon> ${CMAKE_CURRENT_BINARY_DIR}/draco3d ${TRYON_DATA_DIR})
+else()
+  add_test(NAME e2e.draco3d_vertex_order
+           COMMAND sh -c "echo 'SKIPPED: node not found; scripts/install-deps.sh installs nodejs and npm'; exit 77")
+endif()
+set_tests_properties(e2e.draco3d_vertex_order PROPERTIES LABELS e2e TIMEOUT 60 SKIP_RETURN_CODE 77)
