@@ -36,6 +36,10 @@ find_package(CGAL REQUIRED)
 find_package(draco CONFIG REQUIRED)
 find_package(spdlog CONFIG REQUIRED)
 find_package(prometheus-cpp CONFIG REQUIRED)
+# METIS (Debian's libmetis-dev ships no CMake package): the nested-dissection ordering of
+# core/util/sparse_cholesky.h.
+find_path(METIS_INCLUDE_DIR metis.h REQUIRED)
+find_library(METIS_LIBRARY metis REQUIRED)
 
 # Where tests and benchmarks find the shared real data (never copied into the repo).
 set(TRYON_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Directory of the shared real data")

@@ -6,8 +6,11 @@
 // vertices spread evenly and the target vertex nearest to where that map sends them.
 // Arguments: source triangles, target triangles, markers, and for the correspondence the
 // fourth-vertex mode (0 = Sumner's unknowns, 1 = kFromPositions).
-// Targets (brief): 20k -> 45k triangles with ~100 markers: correspondence <= 3 s, pose <= 50 ms;
-// garment-sized 100k -> 100k with dense markers: the whole thing <= ~2 s.
+// Targets: 14k -> 10k triangles with 55 markers (the size of Sumner's cat -> lion): correspondence
+// <= 0.6 s, pose <= 25 ms (issue 14); 20k -> 45k triangles with ~100 markers: correspondence
+// <= 3 s, pose <= 50 ms; garment-sized 100k -> 100k with dense markers: the whole thing <= ~2 s.
+// The real-data counterpart (accuracy, and the ICP time of each mode) is
+// tests/core/correspondence/marker_fidelity_test.cc.
 
 #include <time.h>
 
@@ -166,7 +169,7 @@ void BM_Apply(benchmark::State& state) {
   static std::map<const Fixture*, std::shared_ptr<const CorrespondenceTransfer>> cache;
   auto& transfer = cache[&f];
   if (!transfer) {
-    auto prepared = Correspond(f, true);  // the default mode
+    auto prepared = Correspond(f, false);  // the default mode: Sumner's unknowns
     if (!prepared.ok()) {
       state.SkipWithError(std::string(prepared.status().message()).c_str());
       return;
@@ -184,6 +187,8 @@ void BM_Apply(benchmark::State& state) {
 }
 
 BENCHMARK(BM_Correspondence)
+    ->Args({14000, 10000, 55, 0})
+    ->Args({14000, 10000, 55, 1})
     ->Args({20000, 45000, 100, 0})
     ->Args({20000, 45000, 100, 1})
     ->Args({100000, 100000, 45000, 0})
@@ -193,6 +198,7 @@ BENCHMARK(BM_Correspondence)
     ->Unit(benchmark::kMillisecond)
     ->Iterations(1);
 BENCHMARK(BM_Apply)
+    ->Args({14000, 10000, 55})
     ->Args({20000, 45000, 100})
     ->Args({100000, 100000, 5000})
     ->Unit(benchmark::kMillisecond);

@@ -4,4 +4,5 @@ add_library(tryon_core STATIC ${TRYON_CORE_SOURCES})
 target_include_directories(tryon_core PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(tryon_core
   PUBLIC Eigen3::Eigen absl::status absl::statusor absl::strings Threads::Threads
-  PRIVATE draco::draco CGAL::CGAL)
+  PRIVATE draco::draco CGAL::CGAL ${METIS_LIBRARY})
+target_include_directories(tryon_core PRIVATE ${METIS_INCLUDE_DIR})

@@ -9,12 +9,12 @@ build_pkgs=(
   cmake g++ ninja-build pkg-config ccache
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler
   libeigen3-dev libcgal-dev libdraco-dev draco libspdlog-dev prometheus-cpp-dev
-  libgtest-dev libgmock-dev libbenchmark-dev libssl-dev nlohmann-json3-dev
+  libgtest-dev libgmock-dev libbenchmark-dev libssl-dev nlohmann-json3-dev libmetis-dev
   # test tools: the Python interop client, config checkers
   python3-grpcio python3-protobuf yamllint prometheus clang-format
 )
 runtime_pkgs=(libgrpc++1.51 libprotobuf32 libdraco7 libspdlog1.10 libprometheus-cpp-core1.0
-  libprometheus-cpp-pull1.0 libgmp10 libmpfr6 ca-certificates)
+  libprometheus-cpp-pull1.0 libgmp10 libmpfr6 libmetis5 ca-certificates)
 
 pkgs=("${build_pkgs[@]}")
 [[ "${1:-}" == "--runtime" ]] && pkgs=("${runtime_pkgs[@]}")

@@ -198,6 +198,13 @@ SurfaceProbe::SurfaceProbe(const mesh::Positions& positions, const mesh::Triangl
 }
 
 double SurfaceProbe::Distance(const Eigen::Vector3d& p) const {
+  return NearestFacing(p, Eigen::Vector3d::Zero(), -2.0, std::numeric_limits<double>::infinity())
+      .distance;
+}
+
+SurfaceProbe::Nearest SurfaceProbe::NearestFacing(const Eigen::Vector3d& p,
+                                                  const Eigen::Vector3d& facing, double min_cosine,
+                                                  double max_distance) const {
   int c[3];
   for (int k = 0; k < 3; ++k) c[k] = static_cast<int>(std::floor((p[k] - lo_[k]) / cell_));
   // Shells of cells (Chebyshev index distance r) from p's cell outwards, starting where the
@@ -207,9 +214,12 @@ double SurfaceProbe::Distance(const Eigen::Vector3d& p) const {
     r0 = std::max({r0, -c[k], c[k] - (dims_[k] - 1)});
     r_max = std::max({r_max, std::abs(c[k]), std::abs(c[k] - (dims_[k] - 1))});
   }
-  double best = std::numeric_limits<double>::infinity();
+  Nearest best;
+  best.distance = std::numeric_limits<double>::infinity();
   std::vector<char> seen(faces_.rows(), 0);
+  const bool any_facing = facing.isZero();
   for (int r = r0; r <= r_max; ++r) {
+    if ((r - 1) * cell_ > max_distance) break;  // nothing unvisited is within reach
     const int x0 = std::max(0, c[0] - r), x1 = std::min(dims_[0] - 1, c[0] + r);
     const int y0 = std::max(0, c[1] - r), y1 = std::min(dims_[1] - 1, c[1] + r);
     const int z0 = std::max(0, c[2] - r), z1 = std::min(dims_[2] - 1, c[2] + r);
@@ -217,10 +227,16 @@ double SurfaceProbe::Distance(const Eigen::Vector3d& p) const {
       for (int f : cells_[CellIndex(x, y, z)]) {
         if (seen[f]) continue;
         seen[f] = 1;
-        const Eigen::Vector3d q = ClosestOnTriangle(p, positions_.row(faces_(f, 0)).transpose(),
-                                                    positions_.row(faces_(f, 1)).transpose(),
-                                                    positions_.row(faces_(f, 2)).transpose());
-        best = std::min(best, (q - p).norm());
+        const Eigen::Vector3d a = positions_.row(faces_(f, 0)).transpose(),
+                              b = positions_.row(faces_(f, 1)).transpose(),
+                              cc = positions_.row(faces_(f, 2)).transpose();
+        if (!any_facing) {
+          const Eigen::Vector3d n = (b - a).cross(cc - a);
+          if (!(n.dot(facing) >= min_cosine * n.norm())) continue;
+        }
+        const Eigen::Vector3d q = ClosestOnTriangle(p, a, b, cc);
+        const double d = (q - p).norm();
+        if (d < best.distance && d <= max_distance) best = {f, q, d};
       }
     };
     for (int x = x0; x <= x1; ++x) {
@@ -233,7 +249,7 @@ double SurfaceProbe::Distance(const Eigen::Vector3d& p) const {
         }
       }
     }
-    if (best <= r * cell_) break;
+    if (best.distance <= r * cell_) break;
   }
   return best;
 }

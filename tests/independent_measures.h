@@ -31,6 +31,16 @@ class SurfaceProbe {
 
   // Unsigned distance from p to the nearest point of the surface.
   double Distance(const Eigen::Vector3d& p) const;
+
+  // The nearest point of the triangles whose unit normal n has n . facing >= min_cosine (any
+  // triangle when facing is zero), within max_distance of p; face -1 when there is none.
+  struct Nearest {
+    int face = -1;
+    Eigen::Vector3d point = Eigen::Vector3d::Zero();
+    double distance = 0;
+  };
+  Nearest NearestFacing(const Eigen::Vector3d& p, const Eigen::Vector3d& facing, double min_cosine,
+                        double max_distance) const;
   // Inside the closed surface, by ray-crossing parity (majority of three axis rays).
   bool Inside(const Eigen::Vector3d& p) const;
 

@@ -19,6 +19,29 @@ TEST(IndependentMeasuresTest, QuantileAndMean) {
   EXPECT_DOUBLE_EQ(Mean({1, 2, 6}), 3);
 }
 
+TEST(IndependentMeasuresTest, NearestFacingHonoursTheNormalRuleAndTheReach) {
+  // Sphere of radius 100 (outward normals). From (60, 0, 0) the nearest point is near (100, 0, 0)
+  // on the near side, 40 away; facing -x within cos 0.99 (8 degrees) only the cap round
+  // (-100, 0, 0) qualifies, about 160 away.
+  const mesh::TriMesh sphere = geometry::MakeSubdividedIcosphere(3, 100.0);
+  const SurfaceProbe probe(sphere.positions, sphere.faces);
+  const Eigen::Vector3d p(60, 0, 0);
+  const SurfaceProbe::Nearest near = probe.NearestFacing(p, Eigen::Vector3d::UnitX(), 0.5, 1e9);
+  ASSERT_GE(near.face, 0);
+  EXPECT_NEAR(near.distance, 40.0, 1.0);
+  EXPECT_GT(near.point.x(), 99.0);
+  const SurfaceProbe::Nearest far = probe.NearestFacing(p, -Eigen::Vector3d::UnitX(), 0.99, 1e9);
+  ASSERT_GE(far.face, 0);
+  EXPECT_NEAR(far.distance, 160.0, 1.0);
+  EXPECT_LT(far.point.x(), -98.0);  // within 8 degrees of the -x pole
+  EXPECT_NEAR((far.point - p).norm(), far.distance, 1e-9);
+  // Out of reach: nothing.
+  EXPECT_EQ(probe.NearestFacing(p, -Eigen::Vector3d::UnitX(), 0.99, 100.0).face, -1);
+  // No facing rule: the plain nearest point.
+  EXPECT_NEAR(probe.NearestFacing(p, Eigen::Vector3d::Zero(), 0.0, 1e9).distance, probe.Distance(p),
+              1e-12);
+}
+
 TEST(IndependentMeasuresTest, DistanceAndInsideOfASphere) {
   // A geodesic sphere of radius 100: its faces lie between the inradius and 100 from the centre.
   const mesh::TriMesh sphere = geometry::MakeSubdividedIcosphere(3, 100.0);

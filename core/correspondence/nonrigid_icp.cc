@@ -19,8 +19,10 @@
 #include "core/geometry/connected_components.h"
 #include "core/geometry/mesh_normals.h"
 #include "core/geometry/triangle_index.h"
+#include "core/status_macros.h"
 #include "core/transfer/deformation_transfer.h"
 #include "core/util/parallel_for.h"
+#include "core/util/sparse_cholesky.h"
 
 namespace tryon::correspondence {
 namespace {
@@ -60,7 +62,9 @@ absl::Status CheckMesh(const mesh::TriMesh& m, const char* role) {
   return CheckCorrespondenceMesh(m, role);
 }
 
-absl::Status CheckOptions(const NonRigidIcpOptions& o) {
+}  // namespace
+
+absl::Status ValidateNonRigidIcpOptions(const NonRigidIcpOptions& o) {
   auto bad = [](const char* field, double value, const char* rule) {
     return absl::InvalidArgumentError(
         absl::StrCat("non-rigid ICP options: ", field, " = ", value, " must be ", rule));
@@ -94,6 +98,8 @@ absl::Status CheckOptions(const NonRigidIcpOptions& o) {
   }
   return absl::OkStatus();
 }
+
+namespace {
 
 // Markers: in range, no duplicates, no source vertex with two targets.
 absl::Status CheckMarkers(const mesh::TriMesh& source, const mesh::TriMesh& target,
@@ -294,7 +300,7 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
                                               const util::CancelToken& cancel) {
   if (absl::Status s = CheckMesh(source_reference, "source"); !s.ok()) return s;
   if (absl::Status s = CheckMesh(target, "target"); !s.ok()) return s;
-  if (absl::Status s = CheckOptions(options); !s.ok()) return s;
+  if (absl::Status s = ValidateNonRigidIcpOptions(options); !s.ok()) return s;
   if (!options.source_vertex_groups.empty() &&
       (static_cast<int>(options.source_vertex_groups.size()) != source_reference.num_vertices() ||
        static_cast<int>(options.target_face_groups.size()) != target.num_faces())) {
@@ -515,30 +521,27 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
   }
   if (absl::Status s = cancel.Check(); !s.ok()) return s;
 
-  Solver solver;
-  bool analysed = false;  // the ordering is computed on first use (CG may make it unnecessary)
+  util::SparseCholesky solver;  // CHOLMOD supernodal; analysed on first use (CG may not need it)
   NonRigidIcpResult result;
   const double inv_l2 = 1.0 / (length_scale * length_scale);
   auto factor = [&](double wc) -> absl::Status {
     double* values = sys.matrix.valuePtr();
     for (int u = 0; u < num_free; ++u) values[sys.vertex_diag[u]] = sys.base_diag[u] + wc * inv_l2;
-    if (!analysed) {
-      solver.analyzePattern(sys.matrix);
-      analysed = true;
-    }
-    solver.factorize(sys.matrix);
+    if (!solver.analysed()) RETURN_IF_ERROR(solver.Analyze(sys.matrix));
+    const absl::Status factored = solver.Factorize(sys.matrix);
     ++result.factorizations;
-    if (solver.info() != Eigen::Success) {
+    if (absl::IsFailedPrecondition(factored)) {
       return absl::InvalidArgumentError(
           absl::StrCat(Describe(source_reference, "source"),
                        ": the correspondence system could not be factored (numerically "
                        "singular; look for near-degenerate triangles)"));
     }
+    RETURN_IF_ERROR(factored);
     return cancel.Check();
   };
   Rows3 last_solution;  // all unknowns of the latest solve: the warm start of the next
   auto solve = [&](const Rows3& rhs) -> absl::Status {
-    const Rows3 x = solver.solve(rhs);
+    const Rows3 x = solver.Solve(rhs);
     last_solution = x;
     if (!x.allFinite()) {
       return absl::InternalError(absl::StrCat(Describe(source_reference, "source"),
@@ -578,12 +581,16 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
   // sparse markers the factor fills in and CG wins (100k torus, 5k markers: 0.56 s against
   // 1.4 s). Rule: factor when its multiply-adds are fewer than those of one CG solve's budget.
   // The analysis is kept for any later factorisation.
-  bool iterative = options.iterative_solves && setup_iterative(0.0);
+  // CG pays with lagged fourth vertices only (see the header).
+  const bool use_cg = options.solves == IcpSolves::kConjugateGradients ||
+                      (options.solves == IcpSolves::kAutomatic && lagged);
+  bool iterative = use_cg && setup_iterative(0.0);
   if (iterative) {
-    solver.analyzePattern(sys.matrix);
-    analysed = true;
+    RETURN_IF_ERROR(solver.Analyze(sys.matrix));
     const double cg_flops = 6.0 * static_cast<double>(full.nonZeros()) * kMarkersOnlyCgIterations;
-    if (solver.FactorFlops() < cg_flops) iterative = false;
+    result.markers_only_factor_flops = solver.factor_flops();
+    result.markers_only_cg_flops = cg_flops;
+    if (solver.factor_flops() < cg_flops) iterative = false;
   }
   if (iterative) {
     last_solution.resize(sys.num_unknowns, 3);
@@ -668,7 +675,7 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
     // and the fourth-vertex block, which wc does not touch, is preconditioned by its own exact
     // factor (computed once). CG runs to a 1e-10 relative residual, i.e. the same solution as the
     // direct solve up to round-off; should it not converge, the step refactors.
-    iterative = options.iterative_solves && setup_iterative(wc);
+    iterative = use_cg && setup_iterative(wc);
     if (!iterative) {
       if (absl::Status s = factor(wc); !s.ok()) return s;
     }

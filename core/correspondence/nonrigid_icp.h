@@ -25,19 +25,21 @@
 // term; at a fixed point of the iteration it exerts no force, so the fixed point is the
 // paper's minimiser with that vertex's term removed). So the sparsity pattern is analysed once.
 //
-// Solves. Every solve is a conjugate-gradient solve on the three coordinates together,
-// warm-started from the previous one and preconditioned blockwise: Jacobi on the vertex block and,
-// with Sumner's fourth-vertex unknowns, an exact factor (computed once) of the fourth-vertex
-// block, which wc does not touch. For wc > 0 the closest-point diagonal wc / L^2 makes the vertex
-// block well conditioned: tens of iterations where a new factorisation costs seconds at 100k
-// triangles. The markers-only solve (wc = 0) is factored (sparse LDLT, AMD, analysed once) when
-// the symbolic analysis predicts fewer multiply-adds than 300 CG iterations (dense markers: the
-// free vertices form islands without fill), else tried by CG with that budget and factored if
-// it does not converge. CG runs to a 1e-10 relative residual: the final positions agree with the
-// direct solves' to 1e-7 (relative to a radius-1 tube, tested); a solve that does not converge
-// falls back to the factorisation.
-// `iterative_solves = false` factors once per step instead (the reference). Figures in
-// bench/bench_nicp.cc.
+// Solves (NonRigidIcpOptions::solves). With Sumner's fourth-vertex unknowns the matrix is
+// factored (sparse LDLT, AMD, the pattern analysed once) at the markers-only solve and once per wc
+// step, and each closest-point iteration of a step is a back-substitution: conjugate gradients
+// need thousands of iterations on that matrix (the fourth vertices are coupled to their
+// neighbours' through Es only, which wc does not touch), 6.6x the time at 14k triangles
+// (tests/core/correspondence/marker_fidelity_test.cc prints both). With lagged fourth vertices
+// every solve is a conjugate-gradient solve on the three coordinates together, warm-started from
+// the previous one and Jacobi-preconditioned: for wc > 0 the closest-point diagonal wc / L^2
+// makes the vertex block well conditioned, tens of iterations where a factorisation costs
+// seconds at 100k triangles. Its markers-only solve (wc = 0) is factored when the symbolic
+// analysis predicts fewer multiply-adds than 300 CG iterations (dense markers: the free vertices
+// form islands without fill), else tried by CG with that budget and factored if it does not
+// converge. CG runs to a 1e-10 relative residual: the final positions agree with the direct
+// solves' to 1e-7 (relative to a radius-1 tube, tested); a solve that does not converge falls
+// back to the factorisation. Figures in bench/bench_nicp.cc.
 //
 // Constraint rule (validated up front): every connected component of the source that has faces
 // must hold at least one marker. The first solve has wc = 0, and there only markers fix a
@@ -63,8 +65,10 @@ namespace tryon::correspondence {
 // How the fourth vertices (the frames' normal column) enter the solve.
 enum class FourthVertices {
   // Sumner & Popovic: one unknown fourth vertex per triangle (V + F unknowns), the paper's
-  // minimiser. Its one factorisation (markers-only) and the fourth-vertex preconditioner dominate
-  // the run time: ~3 s CPU at 20k triangles, too slow for the service's budget.
+  // minimiser, factored once per wc step. The default: between shapes that differ (a female body
+  // onto a heavier male one, marker_fidelity_test) it matches a plain reimplementation of the
+  // paper to the third digit, where lagged fourth vertices leave the deformed source crumpled on
+  // the target and the transfer twice as far off.
   kUnknowns,
   // Each solve takes the fourth vertices from the previous iterate (v1 + n / sqrt|n| of the
   // current triangle, the frame the transfer phase uses) and moves them to the right-hand side:
@@ -73,16 +77,21 @@ enum class FourthVertices {
   // fixed point differs from Sumner's minimiser in that the fourth vertices are the deformed
   // triangles' own normals rather than free: on smooth surfaces the results agree (the MakeHuman
   // test), at sharp 90-degree edges under anisotropic stretch it stays off the target by ~1e-3 of
-  // an edge (the cube test). The default: 4-5x faster (bench_nicp).
+  // an edge (the cube test). Faster (bench_nicp); as accurate only where the deformed source
+  // stays smooth, e.g. a remeshed copy of the same shape.
   kFromPositions,
 };
 
+// How the linear systems are solved (see the file comment).
+enum class IcpSolves {
+  kAutomatic,           // factorisations with Sumner's unknowns, CG with lagged fourth vertices
+  kFactor,              // a factorisation per step (the reference for the CG path)
+  kConjugateGradients,  // preconditioned CG, factoring only when it does not converge
+};
+
 struct NonRigidIcpOptions {
-  FourthVertices fourth_vertices = FourthVertices::kFromPositions;
-  // Solve by preconditioned conjugate gradients (warm-started, to a 1e-10 relative residual: the
-  // same solution to round-off), factoring only when CG does not converge (see above).
-  // false: one factorisation per step.
-  bool iterative_solves = true;
+  FourthVertices fourth_vertices = FourthVertices::kUnknowns;
+  IcpSolves solves = IcpSolves::kAutomatic;
   double smoothness_weight = 1.0;  // ws
   double identity_weight = 0.001;  // wi
   // wc schedule after the markers-only solve: geometric from start to end in `steps` steps.
@@ -116,7 +125,15 @@ struct NonRigidIcpResult {
   int cg_iterations = 0;  // summed over the solves and the x, y, z columns
   // Vertices without a valid closest point at the final measurement (markers excluded).
   std::vector<int> unmatched_vertices;
+  // With CG solves: the predicted cost of factoring the markers-only system and of its CG budget
+  // (multiply-adds), which decided how it was solved; 0 when no CG path was considered.
+  double markers_only_factor_flops = 0;
+  double markers_only_cg_flops = 0;
 };
+
+// The option rules NonRigidIcp checks first (INVALID_ARGUMENT naming the field), for callers that
+// validate a request before its meshes arrive.
+absl::Status ValidateNonRigidIcpOptions(const NonRigidIcpOptions& options);
 
 absl::StatusOr<NonRigidIcpResult> NonRigidIcp(
     const mesh::TriMesh& source_reference, const mesh::TriMesh& target,

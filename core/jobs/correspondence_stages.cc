@@ -6,9 +6,11 @@
 #include <limits>
 #include <map>
 #include <string_view>
+#include <tuple>
 #include <unordered_set>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "core/correspondence/triangle_correspondence.h"
 #include "core/geometry/mesh_normals.h"
 #include "core/geometry/point_index.h"
@@ -146,6 +148,13 @@ double PatternUvTolerance(const pattern::Pattern& pattern, double requested) {
   return (hi - lo).allFinite() ? 0.01 * (hi - lo).norm() : 0.0;
 }
 
+correspondence::FourthVertices FourthVerticesFor(
+    bool use_pattern, std::optional<correspondence::FourthVertices> requested) {
+  if (requested.has_value()) return *requested;
+  return use_pattern ? correspondence::FourthVertices::kFromPositions
+                     : correspondence::FourthVertices::kUnknowns;
+}
+
 CorrespondenceKey MakeCorrespondenceKey(const CorrespondenceInputs& inputs,
                                         const CorrespondenceOptions& options) {
   ContentKeyBuilder key;
@@ -161,6 +170,7 @@ CorrespondenceKey MakeCorrespondenceKey(const CorrespondenceInputs& inputs,
   AddSplits(key, options.pairing.target_splits);
   key.Number(options.pattern_uv_tolerance);
   const correspondence::NonRigidIcpOptions& icp = options.icp;
+  key.Number(static_cast<double>(FourthVerticesFor(inputs.use_pattern, options.fourth_vertices)));
   for (double v : {icp.smoothness_weight, icp.identity_weight, icp.closest_weight_start,
                    icp.closest_weight_end, static_cast<double>(icp.closest_weight_steps),
                    static_cast<double>(icp.iterations_per_step), icp.length_scale, icp.max_distance,
@@ -231,6 +241,7 @@ absl::StatusOr<PreparedCorrespondence> BuildCorrespondence(const CorrespondenceI
   // (see NonRigidIcpOptions): the panel labels are the semantics this mode is about, and a sleeve
   // must not slide onto the back it touches at the armpit.
   correspondence::NonRigidIcpOptions icp_options = options.icp;
+  icp_options.fourth_vertices = FourthVerticesFor(inputs.use_pattern, options.fourth_vertices);
   correspondence::TriangleCorrespondenceOptions match_options;
   std::vector<std::string> source_labels, target_labels;  // per face, after the merges
   if (inputs.use_pattern) {
@@ -252,6 +263,8 @@ absl::StatusOr<PreparedCorrespondence> BuildCorrespondence(const CorrespondenceI
     ASSIGN_OR_RETURN(
         icp, correspondence::NonRigidIcp(source, target, markers, icp_options, runner.cancel()));
     stats.Set("markers", static_cast<double>(markers.size()));
+    stats.Set("fourth_vertex_unknowns",
+              icp_options.fourth_vertices == correspondence::FourthVertices::kUnknowns ? 1 : 0);
     stats.Set("iterations", icp.iterations);
     stats.Set("factorizations", icp.factorizations);
     stats.Set("cg_iterations", icp.cg_iterations);
@@ -280,6 +293,20 @@ absl::StatusOr<PreparedCorrespondence> BuildCorrespondence(const CorrespondenceI
     return absl::OkStatus();
   }));
   prepared.quality.emplace_back("triangle_pairs", static_cast<double>(tc.pairs.size()));
+  for (const auto& [count, total, role, consequence] :
+       {std::tuple(tc.unmatched_source_faces, source.num_faces(), "source_reference",
+                   "they take no part in the transfer"),
+        std::tuple(tc.unmatched_target_faces, target.num_faces(), "target",
+                   "they only follow their neighbours")}) {
+    const double share = static_cast<double>(count) / std::max(1, total);
+    if (share > kUnmatchedWarningShare) {
+      prepared.warnings.push_back(absl::StrFormat(
+          "%d of the %s's %d triangles (%.1f%%) have no counterpart in the other mesh, so %s; "
+          "check the markers%s (--correspondence-view shows where)",
+          static_cast<int>(count), role, total, 100.0 * share, consequence,
+          inputs.use_pattern ? " and the panel labels" : ""));
+    }
+  }
   prepared.quality.emplace_back("unmatched_target_triangles", tc.unmatched_target_faces);
   prepared.quality.emplace_back("unmatched_source_triangles", tc.unmatched_source_faces);
   if (inputs.use_pattern) {

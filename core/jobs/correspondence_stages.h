@@ -12,6 +12,7 @@
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -42,19 +43,38 @@ struct CorrespondenceInputs {
 struct CorrespondenceOptions {
   pattern::PairingOptions pairing;
   double pattern_uv_tolerance = 0;  // 0 = 1% of the pattern's extent
+  // icp.fourth_vertices is replaced by `fourth_vertices`, or when that is unset by the mode's
+  // default (FourthVerticesFor).
   correspondence::NonRigidIcpOptions icp;
+  std::optional<correspondence::FourthVertices> fourth_vertices;
   int max_threads = 2;
 };
 
 struct PreparedCorrespondence {
   std::shared_ptr<const correspondence::CorrespondenceTransfer> transfer;
   std::vector<std::pair<std::string, double>> quality;
+  // For the user, e.g. more than kUnmatchedWarningShare of a mesh's triangles without a
+  // counterpart (kept with the cached correspondence, so every pose through it says so).
+  std::vector<std::string> warnings;
 };
+
+// A correspondence leaving more than this share of either mesh's triangles unmatched warns: those
+// triangles take no part in the transfer (source) or only follow their neighbours (target).
+inline constexpr double kUnmatchedWarningShare = 0.01;
 
 // 128 bits of content hash (ContentKey): the cache cannot afford to keep the inputs.
 using CorrespondenceKey = ContentKey;
 using CorrespondenceCache =
     util::LruCache<CorrespondenceKey, PreparedCorrespondence, ContentKeyHash>;
+
+// The fourth-vertex mode a correspondence runs with: `requested` when set, else Sumner's unknowns
+// in marker mode (the paper's minimiser: between bodies of different shape it halves the error of
+// lagged fourth vertices, tests/core/correspondence/marker_fidelity_test.cc) and lagged fourth
+// vertices in pattern mode (its dense markers leave few free vertices, so the lagged solves stay
+// as accurate on the tees, garment_transfer_test, while Sumner's unknowns add one per triangle:
+// 6x the ICP time at 90k / 158k triangles, bench_garment_transfer).
+correspondence::FourthVertices FourthVerticesFor(
+    bool use_pattern, std::optional<correspondence::FourthVertices> requested);
 
 // The UV tolerance for mapping a separately sent pattern onto its garment: `requested` when
 // > 0, else 1% of the pattern's bounding-box diagonal (pattern units).

@@ -194,6 +194,7 @@ absl::StatusOr<PreparedTransfer> PrepareTransfer(const TransferReferences& refer
     }
     prepared.correspondence = built->transfer;
     prepared.quality.insert(prepared.quality.end(), built->quality.begin(), built->quality.end());
+    prepared.warnings = built->warnings;
     prepared.quality.emplace_back("correspondence_cache_hit", prepared.cache_hit ? 1 : 0);
     prepared.quality.emplace_back("components",
                                   prepared.correspondence->deformation_transfer().num_components());
@@ -273,6 +274,7 @@ absl::StatusOr<TransferJobOutput> ApplyTransfer(const PreparedTransfer& prepared
     return absl::OkStatus();
   }));
   output.quality.insert(output.quality.end(), prepared.quality.begin(), prepared.quality.end());
+  output.warnings = prepared.warnings;
   return output;
 }
 

@@ -60,6 +60,7 @@ struct TransferJobInput {
 struct TransferJobOutput {
   std::vector<mesh::TriMesh> results;  // the target's topology, posed like each source_deformed
   std::vector<std::pair<std::string, double>> quality;
+  std::vector<std::string> warnings;
 };
 
 // A prepared target kept between jobs: a new pose of a known target is a back-substitution.
@@ -85,6 +86,7 @@ struct PreparedTransfer {
   std::shared_ptr<const correspondence::CorrespondenceTransfer> correspondence;  // other modes
   bool cache_hit = false;
   std::vector<std::pair<std::string, double>> quality;
+  std::vector<std::string> warnings;  // for the user (see PreparedCorrespondence::warnings)
 };
 
 // The mode kAuto resolves to for these references (see the proto's TransferMode).

@@ -5,12 +5,11 @@
 #include <utility>
 
 #include <Eigen/Dense>
-#include <Eigen/OrderingMethods>
-#include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
 
 #include "absl/strings/str_cat.h"
 #include "core/geometry/connected_components.h"
+#include "core/util/sparse_cholesky.h"
 
 namespace tryon::transfer {
 namespace {
@@ -24,7 +23,6 @@ constexpr double kMinRelativeWeight = 1e-8;
 constexpr int kCancelStride = 4096;
 
 using SparseMatrix = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
-using Solver = Eigen::SimplicialLDLT<SparseMatrix, Eigen::Lower, Eigen::AMDOrdering<int>>;
 // Per-face operator: rows are the face's unknowns (v1, v2, v3, v4), columns the 3 equations.
 using FaceOperator = Eigen::Matrix<double, 4, 3>;
 // Right-hand sides and solutions: one row per unknown, x/y/z side by side.
@@ -139,60 +137,14 @@ struct DeformationTransfer::Impl {
   geometry::Components components;
   std::vector<Eigen::Vector3d> reference_centroids;
   std::vector<int> component_sizes;
-  Solver solver;
-
-  // Solves (P^T L D L^T P) x = b for the three columns of b together. Eigen's own solve runs the
-  // triangular substitutions once per column, streaming the factor (the largest array by far)
-  // six times; here each substitution reads it once and updates x, y and z at each nonzero.
-  Rows3 SolveThreeColumns(const Rows3& b) const;
+  // CHOLMOD's supernodal factor (core/util/sparse_cholesky.h): the three coordinates are three
+  // columns of one solve, so each supernode's block is read once for x, y and z.
+  util::SparseCholesky solver;
 
   absl::StatusOr<mesh::Positions> Solve(const DeformationGradients& gradients,
                                         const std::vector<Eigen::Vector3d>& offsets,
                                         const util::CancelToken& cancel) const;
 };
-
-Rows3 DeformationTransfer::Impl::SolveThreeColumns(const Rows3& b) const {
-  // Eigen's SimplicialLDLT keeps L strictly lower (unit diagonal implied), column-compressed.
-  const SparseMatrix& l = solver.matrixL().nestedExpression();
-  const int* outer = l.outerIndexPtr();
-  const int* inner = l.innerIndexPtr();
-  const double* value = l.valuePtr();
-  const Eigen::VectorXd& d = solver.vectorD();
-  const int n = static_cast<int>(b.rows());
-  Rows3 y = solver.permutationP() * b;
-  double* yp = y.data();
-  // L z = y, by columns: z_j is final once reached; push it into the rows below.
-  for (int j = 0; j < n; ++j) {
-    const double z0 = yp[3 * j], z1 = yp[3 * j + 1], z2 = yp[3 * j + 2];
-    for (int p = outer[j]; p < outer[j + 1]; ++p) {
-      double* row = yp + 3 * inner[p];
-      row[0] -= value[p] * z0;
-      row[1] -= value[p] * z1;
-      row[2] -= value[p] * z2;
-    }
-  }
-  // D w = z.
-  for (int j = 0; j < n; ++j) {
-    const double inverse = 1.0 / d[j];
-    yp[3 * j] *= inverse;
-    yp[3 * j + 1] *= inverse;
-    yp[3 * j + 2] *= inverse;
-  }
-  // L^T x = w, by columns of L (rows of L^T): x_j = w_j - sum_{i > j} L_ij x_i.
-  for (int j = n - 1; j >= 0; --j) {
-    double s0 = yp[3 * j], s1 = yp[3 * j + 1], s2 = yp[3 * j + 2];
-    for (int p = outer[j]; p < outer[j + 1]; ++p) {
-      const double* row = yp + 3 * inner[p];
-      s0 -= value[p] * row[0];
-      s1 -= value[p] * row[1];
-      s2 -= value[p] * row[2];
-    }
-    yp[3 * j] = s0;
-    yp[3 * j + 1] = s1;
-    yp[3 * j + 2] = s2;
-  }
-  return solver.permutationPinv() * y;
-}
 
 DeformationTransfer::DeformationTransfer(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 DeformationTransfer::~DeformationTransfer() = default;
@@ -319,15 +271,16 @@ absl::StatusOr<std::shared_ptr<const DeformationTransfer>> DeformationTransfer::
   triplets = {};
   if (absl::Status s = cancel.Check(); !s.ok()) return s;
 
-  impl->solver.analyzePattern(normal);
+  if (absl::Status s = impl->solver.Analyze(normal); !s.ok()) return s;
   if (absl::Status s = cancel.Check(); !s.ok()) return s;
-  impl->solver.factorize(normal);
-  if (impl->solver.info() != Eigen::Success) {
+  const absl::Status factored = impl->solver.Factorize(normal);
+  if (absl::IsFailedPrecondition(factored)) {
     return absl::InvalidArgumentError(absl::StrCat(
         what,
         ": the deformation-transfer system could not be factored (numerically singular; "
         "look for near-degenerate triangles or extreme scale differences)"));
   }
+  if (!factored.ok()) return factored;
   return std::shared_ptr<const DeformationTransfer>(new DeformationTransfer(std::move(impl)));
 }
 
@@ -365,7 +318,7 @@ absl::StatusOr<mesh::Positions> DeformationTransfer::Impl::Solve(
     }
   }
   if (absl::Status s = cancel.Check(); !s.ok()) return s;
-  const Rows3 solution = SolveThreeColumns(rhs);
+  const Rows3 solution = solver.Solve(rhs);
   if (absl::Status s = cancel.Check(); !s.ok()) return s;
 
   // Pinned vertices sit at the origin; then each component is moved to its requested centroid.
@@ -429,15 +382,15 @@ const std::vector<int>& DeformationTransfer::vertex_component() const {
 int DeformationTransfer::num_unknowns() const { return impl_->num_unknowns; }
 
 int64_t DeformationTransfer::factor_nonzeros() const {
-  return impl_->solver.matrixL().nestedExpression().nonZeros();
+  return static_cast<int64_t>(impl_->solver.factor_nonzeros());
 }
 
 size_t DeformationTransfer::memory_bytes() const {
   const Impl& impl = *impl_;
   const size_t n = static_cast<size_t>(impl.num_unknowns);
-  // L factor: a double and an int32 row index per nonzero, plus its column pointers; the D
-  // diagonal; the AMD permutation and its inverse.
-  size_t bytes = static_cast<size_t>(factor_nonzeros()) * 12 + (n + 1) * 4 + n * 8 + n * 2 * 4;
+  // The factor (supernodal blocks and their row lists, the permutation), and the right-hand side
+  // and solution of one solve.
+  size_t bytes = static_cast<size_t>(impl.solver.memory_bytes()) + n * 6 * sizeof(double);
   bytes += impl.face_operators.size() * sizeof(FaceOperator);
   bytes += static_cast<size_t>(impl.faces.size()) * sizeof(int32_t);
   bytes += impl.unknown_of_vertex.size() * sizeof(int);

@@ -56,9 +56,14 @@ TEST(NonRigidIcpTest, CubeLandsOnStretchedBox) {
     absl::StatusOr<NonRigidIcpResult> result = NonRigidIcp(source, target, markers, options);
     ASSERT_TRUE(result.ok()) << result.status();
     EXPECT_EQ(result->iterations, 12);
-    // At most the markers-only system is factored; the steps are solved by CG.
-    EXPECT_LE(result->factorizations, 1);
-    EXPECT_GT(result->cg_iterations, 0);
+    // Automatic solves: Sumner's unknowns are factored once per step, the lagged mode factors at
+    // most the markers-only system and solves the steps by CG.
+    if (mode == FourthVertices::kUnknowns) {
+      EXPECT_EQ(result->factorizations, 5);
+    } else {
+      EXPECT_LE(result->factorizations, 1);
+      EXPECT_GT(result->cg_iterations, 0);
+    }
     ASSERT_EQ(result->mean_distance.size(), 13u);
     // Markers are exact.
     for (const Marker& m : markers) {
@@ -97,8 +102,9 @@ TEST(NonRigidIcpTest, IterativeStepsMatchDirectSolves) {
   for (FourthVertices mode : {FourthVertices::kUnknowns, FourthVertices::kFromPositions}) {
     NonRigidIcpOptions options;
     options.fourth_vertices = mode;
+    options.solves = IcpSolves::kConjugateGradients;
     absl::StatusOr<NonRigidIcpResult> iterative = NonRigidIcp(source, target, markers, options);
-    options.iterative_solves = false;
+    options.solves = IcpSolves::kFactor;
     absl::StatusOr<NonRigidIcpResult> direct = NonRigidIcp(source, target, markers, options);
     ASSERT_TRUE(iterative.ok() && direct.ok());
     EXPECT_EQ(direct->factorizations, 5);
@@ -109,9 +115,10 @@ TEST(NonRigidIcpTest, IterativeStepsMatchDirectSolves) {
 
 // The markers-only solve is factored or solved by CG, whichever the symbolic analysis predicts
 // to be cheaper. Dense markers (every other vertex of a tube): the free vertices have almost no
-// fill, the factor wins. 100 markers on a 10k-vertex torus (a grid closed both ways, so the
-// factor fills in; predicted 1.7x the multiply-adds of the CG budget): CG, nothing factored.
-// Either way the result is that of one factorisation per step.
+// fill, the factor wins. 100 markers on a 10k-vertex torus (a grid closed both ways, where the
+// factor fills in): the decision follows the prediction (with CHOLMOD's nested dissection the
+// factor is predicted cheaper here too; with Eigen's AMD it was 1.7x the CG budget), and when
+// both paths are forced they agree. Either way the result is that of one factorisation per step.
 TEST(NonRigidIcpTest, MarkersOnlySolveFactorsOrIteratesByPredictedCost) {
   {
     const mesh::TriMesh source = geometry::MakeTube(16, 24, 1.0, 10.0);
@@ -119,10 +126,12 @@ TEST(NonRigidIcpTest, MarkersOnlySolveFactorsOrIteratesByPredictedCost) {
     std::vector<Marker> markers;
     for (int v = 0; v < source.num_vertices(); v += 2) markers.push_back({v, v});
     NonRigidIcpOptions options;
+    options.fourth_vertices = FourthVertices::kFromPositions;  // the CG path
     absl::StatusOr<NonRigidIcpResult> iterative = NonRigidIcp(source, target, markers, options);
-    options.iterative_solves = false;
+    options.solves = IcpSolves::kFactor;
     absl::StatusOr<NonRigidIcpResult> direct = NonRigidIcp(source, target, markers, options);
     ASSERT_TRUE(iterative.ok() && direct.ok());
+    EXPECT_LT(iterative->markers_only_factor_flops, iterative->markers_only_cg_flops);
     EXPECT_EQ(iterative->factorizations, 1);
     EXPECT_LT((iterative->deformed - direct->deformed).rowwise().norm().maxCoeff(), 1e-7);
   }
@@ -133,16 +142,43 @@ TEST(NonRigidIcpTest, MarkersOnlySolveFactorsOrIteratesByPredictedCost) {
     std::vector<Marker> markers;
     for (int v = 0; v < source.num_vertices(); v += 97) markers.push_back({v, v});
     NonRigidIcpOptions options;
+    options.fourth_vertices = FourthVertices::kFromPositions;  // the CG path
     options.closest_weight_steps = 2;  // enough to exercise the CG steps; keeps the test short
     options.iterations_per_step = 2;
     absl::StatusOr<NonRigidIcpResult> iterative = NonRigidIcp(source, target, markers, options);
-    options.iterative_solves = false;
+    options.solves = IcpSolves::kFactor;
     absl::StatusOr<NonRigidIcpResult> direct = NonRigidIcp(source, target, markers, options);
     ASSERT_TRUE(iterative.ok() && direct.ok());
-    EXPECT_EQ(iterative->factorizations, 0);
+    ASSERT_GT(iterative->markers_only_factor_flops, 0);
+    ASSERT_GT(iterative->markers_only_cg_flops, 0);
+    const bool factor_cheaper =
+        iterative->markers_only_factor_flops < iterative->markers_only_cg_flops;
+    std::cout << "torus markers-only solve: factor " << iterative->markers_only_factor_flops
+              << " against CG " << iterative->markers_only_cg_flops << " multiply-adds\n";
+    EXPECT_EQ(iterative->factorizations, factor_cheaper ? 1 : 0);
     // Relative to the torus' minor radius 1, as the tube test above.
     EXPECT_LT((iterative->deformed - direct->deformed).rowwise().norm().maxCoeff(), 1e-7);
   }
+}
+
+// kAutomatic: Sumner's unknowns are factored once per step (CG would need thousands of
+// iterations), lagged fourth vertices go by CG.
+TEST(NonRigidIcpTest, AutomaticSolvesFactorTheUnknownsAndIterateTheLaggedMode) {
+  const BentTubes tubes = MakeBentTubes();
+  const std::vector<Marker> markers = {{0, 0}, {8, 12}, {24 * 16 + 4, 30 * 24 + 6}};
+  NonRigidIcpOptions options;
+  ASSERT_EQ(options.fourth_vertices, FourthVertices::kUnknowns);
+  ASSERT_EQ(options.solves, IcpSolves::kAutomatic);
+  absl::StatusOr<NonRigidIcpResult> unknowns =
+      NonRigidIcp(tubes.thin, tubes.thick, markers, options);
+  ASSERT_TRUE(unknowns.ok()) << unknowns.status();
+  EXPECT_EQ(unknowns->factorizations, 1 + options.closest_weight_steps);
+  EXPECT_EQ(unknowns->cg_iterations, 0);
+  options.fourth_vertices = FourthVertices::kFromPositions;
+  absl::StatusOr<NonRigidIcpResult> lagged = NonRigidIcp(tubes.thin, tubes.thick, markers, options);
+  ASSERT_TRUE(lagged.ok()) << lagged.status();
+  EXPECT_LE(lagged->factorizations, 1);
+  EXPECT_GT(lagged->cg_iterations, 0);
 }
 
 // A bent thin tube onto a bent thicker tube of another resolution, markers at both end rings.
