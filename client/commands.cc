@@ -158,6 +158,13 @@ void PrintMeasurements(const google::protobuf::RepeatedPtrField<v1::MeasurementV
   }
 }
 
+// A result's warnings, one a line on stderr, so a script piping stdout still sees them.
+void PrintWarnings(const v1::JobResult& result) {
+  for (const std::string& warning : result.warnings()) {
+    std::cerr << "  warning: " << warning << "\n";
+  }
+}
+
 void PrintEvent(const v1::JobEvent& event) {
   if (event.has_accepted()) {
     std::cout << "job " << event.job_id() << " accepted (queue position "
@@ -176,6 +183,7 @@ void PrintEvent(const v1::JobEvent& event) {
     if (r.measurements_size() > 0) PrintMeasurements(r.measurements());
     std::cout << "  result: " << r.meshes_size() << " mesh(es);" << StatsText(r.quality()) << "\n"
               << absl::StrFormat("  total: queue %.2f ms, run %.2f ms\n", r.queue_ms(), r.run_ms());
+    PrintWarnings(r);
   } else if (event.has_error()) {
     std::cout << "  error " << event.error().code_name() << ": " << event.error().message() << "\n";
   }
@@ -377,6 +385,7 @@ int GetCommand(const Args& args) {
     if (job.has_result()) {
       std::cout << "  result: " << job.result().meshes_size() << " mesh(es);"
                 << StatsText(job.result().quality()) << "\n";
+      PrintWarnings(job.result());
     }
   }
   if (absl::Status s = WriteResults(job.result(), a.output); !s.ok()) return Fail(s);

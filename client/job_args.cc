@@ -30,6 +30,10 @@ constexpr char kTransferUsage[] =
     "                 --target-pattern give them; --merge-* / --split-* reshape panels\n"
     "  markers        any two meshes: --markers FILE, one 'source_index target_index' pair per\n"
     "                 line (0-based, # comments); auto picks it for markers without patterns\n"
+    "The pattern and markers modes lay the source onto the target by Sumner & Popovic's\n"
+    "non-rigid ICP; --icp-* steer it (defaults: the paper's weights and schedule; fourth vertices\n"
+    "as unknowns in markers mode, lagged in pattern mode, see docs/ALGORITHMS.md). A result whose\n"
+    "correspondence leaves over 1% of a mesh's triangles unmatched carries a warning.\n"
     "\n"
     "  tryon run transfer --source-ref S.obj --source-deformed S_posed.obj --target T.obj -o "
     "out.obj\n"
@@ -47,9 +51,11 @@ constexpr char kAdaptUsage[] =
     "waistcircumference=780\n"
     "\n"
     "The waist, chest and hip are taken where ANSUR II takes them: horizontally at the\n"
-    "waistheightomphalion, chestheight and buttockheight given (--measure) or predicted. The table\n"
+    "waistheightomphalion, chestheight and buttockheight given (--measure) or predicted. The "
+    "table\n"
     "printed lists first what the body carries: each value asked, its source, and what the body\n"
-    "measures (for a girth, at which height above the floor); then the survey's other predictions.\n"
+    "measures (for a girth, at which height above the floor); then the survey's other "
+    "predictions.\n"
     "\n"
     "Optionally the body is then refined to the customer's silhouette (front and side widths, mm,\n"
     "arms left out; below the crotch both legs together). --silhouette FILE takes one level a\n"
@@ -240,6 +246,9 @@ absl::StatusOr<JobArgs> ParseTransfer(const std::vector<std::string>& rest) {
   int iterations = 0, bits = 0;
   int64_t timeout_ms = 0;
   std::string tag;
+  std::string fourth_vertices = "auto";
+  double identity_weight = 0, smoothness_weight = 0, closest_start = 0, closest_end = 0;
+  int icp_steps = 0, icp_iterations = 0;
   util::FlagParser p(kTransferUsage);
   p.AddString("source-ref", &source_ref, "source in its reference pose (.obj/.drc/asset:SHA)");
   p.AddRepeated("source-deformed", &pose_flags,
@@ -261,6 +270,14 @@ absl::StatusOr<JobArgs> ParseTransfer(const std::vector<std::string>& rest) {
   p.AddString("smoothing", &smoothing,
               "default (none; humphrey in pattern mode), none, taubin or humphrey");
   p.AddInt("smoothing-iterations", &iterations, "smoothing iterations (0 = default 10)");
+  p.AddString("icp-fourth-vertices", &fourth_vertices,
+              "auto, unknowns (Sumner's minimiser) or lagged (faster, for dense markers)");
+  p.AddDouble("icp-identity-weight", &identity_weight, "wi (0 = default 0.001)");
+  p.AddDouble("icp-smoothness-weight", &smoothness_weight, "ws (0 = default 1)");
+  p.AddDouble("icp-closest-start", &closest_start, "wc at the first step (0 = default 1)");
+  p.AddDouble("icp-closest-end", &closest_end, "wc at the last step (0 = default 5000)");
+  p.AddInt("icp-steps", &icp_steps, "wc steps (0 = default 4)");
+  p.AddInt("icp-iterations", &icp_iterations, "closest-point iterations per step (0 = default 3)");
   bool raw_result = false;
   p.AddBool("raw-result", &raw_result,
             "results as raw float32 positions, rebuilt here on --target's topology (no Draco "
@@ -363,6 +380,21 @@ absl::StatusOr<JobArgs> ParseTransfer(const std::vector<std::string>& rest) {
         absl::StrCat("--smoothing '", smoothing, "' is not default, none, taubin or humphrey"));
   }
   job->mutable_options()->set_smoothing_iterations(iterations);
+  v1::IcpOptions* icp = job->mutable_icp();
+  if (fourth_vertices == "unknowns") {
+    icp->set_fourth_vertices(v1::FOURTH_VERTICES_UNKNOWNS);
+  } else if (fourth_vertices == "lagged") {
+    icp->set_fourth_vertices(v1::FOURTH_VERTICES_LAGGED);
+  } else if (fourth_vertices != "auto") {
+    return absl::InvalidArgumentError(absl::StrCat("--icp-fourth-vertices '", fourth_vertices,
+                                                   "' is not auto, unknowns or lagged"));
+  }
+  icp->set_identity_weight(identity_weight);
+  icp->set_smoothness_weight(smoothness_weight);
+  icp->set_closest_weight_start(closest_start);
+  icp->set_closest_weight_end(closest_end);
+  icp->set_closest_weight_steps(icp_steps);
+  icp->set_iterations_per_step(icp_iterations);
   if (!pattern_view.empty()) {
     if (source->is_asset || target_spec->is_asset) {
       return absl::InvalidArgumentError(

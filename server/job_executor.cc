@@ -102,6 +102,45 @@ absl::StatusOr<pattern::PairingOptions> PairingFromProto(const v1::PatternOption
   return pairing;
 }
 
+// The request's ICP options over the core's defaults (every zero is a default), checked by the
+// core's own rules before any mesh is decoded.
+absl::Status IcpFromProto(const v1::IcpOptions& p, jobs::CorrespondenceOptions* options) {
+  correspondence::NonRigidIcpOptions& icp = options->icp;
+  switch (p.fourth_vertices()) {
+    case v1::FOURTH_VERTICES_UNKNOWNS:
+      options->fourth_vertices = correspondence::FourthVertices::kUnknowns;
+      break;
+    case v1::FOURTH_VERTICES_LAGGED:
+      options->fourth_vertices = correspondence::FourthVertices::kFromPositions;
+      break;
+    case v1::FOURTH_VERTICES_AUTO:
+      options->fourth_vertices.reset();
+      break;
+    default:
+      return absl::InvalidArgumentError(
+          absl::StrCat("icp.fourth_vertices: unknown value ", p.fourth_vertices()));
+  }
+  auto set = [](double value, double* field) {
+    if (value != 0) *field = value;
+  };
+  set(p.smoothness_weight(), &icp.smoothness_weight);
+  set(p.identity_weight(), &icp.identity_weight);
+  set(p.closest_weight_start(), &icp.closest_weight_start);
+  set(p.closest_weight_end(), &icp.closest_weight_end);
+  if (p.closest_weight_steps() != 0) icp.closest_weight_steps = p.closest_weight_steps();
+  if (p.iterations_per_step() != 0) icp.iterations_per_step = p.iterations_per_step();
+  // Zero steps means the default here, so a request cannot ask for none: the rule is [1, 100].
+  if (p.closest_weight_steps() < 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("icp.closest_weight_steps = ", p.closest_weight_steps(),
+                     " must be in [1, 100] (0 = the default, 4)"));
+  }
+  if (absl::Status s = correspondence::ValidateNonRigidIcpOptions(icp); !s.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("icp: ", s.message()));
+  }
+  return absl::OkStatus();
+}
+
 // How results are encoded: lossless (the default) skips Draco's entropy coding, 3 ms less on
 // the critical path of a 100k-triangle job for 15% more bytes; quantized results asked for size.
 mesh::DracoEncodeOptions ResultEncodeOptions(const Job& job) {
@@ -211,6 +250,9 @@ grpc::Status JobExecutor::RunTransfer(Job& job, jobs::StageRunner& runner, v1::J
   } else {
     return ToGrpcStatus(pairing.status());
   }
+  if (absl::Status s = IcpFromProto(request.icp(), &options.correspondence); !s.ok()) {
+    return ToGrpcStatus(s);
+  }
   options.correspondence.pattern_uv_tolerance = request.pattern().uv_tolerance();
   if (!(options.correspondence.pattern_uv_tolerance >= 0)) {
     return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
@@ -316,6 +358,10 @@ grpc::Status JobExecutor::RunTransfer(Job& job, jobs::StageRunner& runner, v1::J
     return ToGrpcStatus(s);
   }
   for (const auto& [key, value] : output->quality) (*result->mutable_quality())[key] = value;
+  for (const std::string& warning : output->warnings) {
+    spdlog::warn("job {}: {}", job.id(), warning);
+    result->add_warnings(warning);
+  }
   return grpc::Status::OK;
 }
 

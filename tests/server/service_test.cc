@@ -197,6 +197,81 @@ TEST(ServiceTest, MarkersModeTransfersSeveralPosesInOneJob) {
   EXPECT_THAT(status.error_message(), HasSubstr("marker 0"));
 }
 
+// The icp stage's stats of a job's events.
+const v1::StageTiming* IcpStage(const std::vector<v1::JobEvent>& events) {
+  for (const v1::JobEvent& e : events) {
+    if (e.has_stage_finished() && e.stage_finished().name() == "icp") return &e.stage_finished();
+  }
+  return nullptr;
+}
+
+// Markers mode runs Sumner's minimiser unless asked otherwise, takes the request's ICP options
+// (checked before any mesh is decoded), and warns when a mesh's triangles are left unmatched.
+TEST(ServiceTest, MarkersModeTakesIcpOptionsAndWarnsOfUnmatchedTriangles) {
+  TestServer server;
+  ASSERT_TRUE(server.start_status().ok());
+  auto client = server.Client();
+  mesh::TriMesh source = geometry::MakeTube(20, 10, 50, 400);
+  mesh::TriMesh target = geometry::MakeTube(27, 13, 60, 400);
+  for (mesh::TriMesh* m : {&source, &target}) {
+    m->uvs.resize(0, 2);
+    m->uv_faces.resize(0, 3);
+    m->face_labels.clear();
+    m->label_names.clear();
+  }
+  v1::JobRequest request =
+      TransferRequest(source, Mapped(source, Similarity(), Eigen::Vector3d::Zero()), target);
+  v1::TransferJob* job = request.mutable_transfer();
+  for (int k = 0; k < 20; k += 5) {
+    v1::Marker* bottom = job->add_markers();
+    bottom->set_source(k);
+    bottom->set_target(k * 27 / 20);
+    v1::Marker* top = job->add_markers();
+    top->set_source(10 * 20 + k);
+    top->set_target(13 * 27 + k * 27 / 20);
+  }
+  grpc::Status status;
+  auto events = RunJob(client, request, &status);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  ASSERT_NE(IcpStage(events), nullptr);
+  EXPECT_EQ(IcpStage(events)->stats().at("fourth_vertex_unknowns"), 1);
+  EXPECT_EQ(events.back().result().warnings_size(), 0);
+
+  job->mutable_icp()->set_fourth_vertices(v1::FOURTH_VERTICES_LAGGED);
+  job->mutable_icp()->set_iterations_per_step(2);
+  events = RunJob(client, request, &status);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  EXPECT_EQ(IcpStage(events)->stats().at("fourth_vertex_unknowns"), 0);
+  EXPECT_EQ(IcpStage(events)->stats().at("iterations"), 4 * 2);
+  EXPECT_EQ(events.back().result().quality().at("correspondence_cache_hit"), 0)
+      << "the options are part of the correspondence's key";
+
+  // A bad option is refused before anything is decoded, naming the field.
+  job->mutable_icp()->set_identity_weight(-1);
+  events = RunJob(client, request, &status);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(), HasSubstr("icp: "));
+  EXPECT_THAT(status.error_message(), HasSubstr("identity_weight"));
+  EXPECT_THAT(FinishedStages(events), ::testing::IsEmpty());
+  job->mutable_icp()->Clear();
+
+  // A second tube beside the target, far from anything of the source: its triangles have no
+  // counterpart, and the result says so.
+  mesh::TriMesh doubled = target;
+  const int n = target.num_vertices(), f = target.num_faces();
+  doubled.positions.conservativeResize(2 * n, 3);
+  doubled.positions.bottomRows(n) = target.positions.rowwise() + Eigen::RowVector3d(1000, 0, 0);
+  doubled.faces.conservativeResize(2 * f, 3);
+  doubled.faces.bottomRows(f) = target.faces.array() + n;
+  *job->mutable_target() = Inline(doubled);
+  events = RunJob(client, request, &status);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  const v1::JobResult& result = events.back().result();
+  ASSERT_EQ(result.warnings_size(), 1);
+  EXPECT_THAT(result.warnings(0), HasSubstr("of the target's"));
+  EXPECT_THAT(result.warnings(0), HasSubstr("no counterpart"));
+}
+
 TEST(ServiceTest, SecondPoseOfTheSameTargetUsesTheCachedFactorization) {
   TestServer server;
   ASSERT_TRUE(server.start_status().ok());
