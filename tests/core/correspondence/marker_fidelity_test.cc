@@ -121,17 +121,28 @@ TEST(MarkerFidelityTest, DefaultMinimiserIsAsGoodAsThePapers) {
       Evaluate(*pair, testing::ReferenceCorrespondence(pair->source, pair->target, markers));
   Print("reference (V+F, paper's weights, direct)", reference);
 
-  absl::StatusOr<NonRigidIcpResult> icp = NonRigidIcp(pair->source, pair->target, pair->markers);
+  // Wall times are printed for the record (docs/BENCHMARKS.md), not asserted.
+  auto timed = [&](const NonRigidIcpOptions& options, double* seconds) {
+    const auto start = std::chrono::steady_clock::now();
+    absl::StatusOr<NonRigidIcpResult> r =
+        NonRigidIcp(pair->source, pair->target, pair->markers, options);
+    *seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return r;
+  };
+  double icp_s = 0, lagged_s = 0;
+  absl::StatusOr<NonRigidIcpResult> icp = timed({}, &icp_s);
   ASSERT_TRUE(icp.ok()) << icp.status();
   const Score ours = Evaluate(*pair, icp->deformed);
   Print("NonRigidIcp defaults", ours);
 
   NonRigidIcpOptions lagged_options;
   lagged_options.fourth_vertices = FourthVertices::kFromPositions;
-  absl::StatusOr<NonRigidIcpResult> lagged =
-      NonRigidIcp(pair->source, pair->target, pair->markers, lagged_options);
+  absl::StatusOr<NonRigidIcpResult> lagged = timed(lagged_options, &lagged_s);
   ASSERT_TRUE(lagged.ok()) << lagged.status();
   Print("NonRigidIcp lagged fourth vertices", Evaluate(*pair, lagged->deformed));
+  std::cout << "ICP wall time: defaults " << icp_s << " s (" << icp->factorizations
+            << " factorisations), lagged " << lagged_s << " s (" << lagged->cg_iterations
+            << " CG iterations)\n";
 
   // Do nothing: the target left at rest.
   std::vector<double> still;
