@@ -149,24 +149,30 @@ absl::StatusOr<mesh::Positions> SyntheticGarmentPose(const mesh::TriMesh& g,
   for (int v = 0; v < nv; ++v) {
     Eigen::Vector3d p = g.positions.row(v).transpose();
     const Part pv = part_of(v);
-    // Folds down the torso panels, varying across the panel's width only (see the header) and
-    // zero at its side seams.
-    if (pv == Part::kTorso && vertex_uv[v] >= 0) {
+    // Folds down the torso panels (and along the sleeves when asked), varying across the
+    // panel's width only (see the header) and zero at its side seams.
+    const bool torso_folds =
+        pv == Part::kTorso &&
+        (options.wrinkle_label.empty() ||
+         absl::StrContains(g.label_names[vertex_label[v]], options.wrinkle_label));
+    const bool sleeve_folds = (pv == Part::kLeftSleeve || pv == Part::kRightSleeve) &&
+                              options.sleeve_wrinkle_amplitude != 0;
+    if ((torso_folds || sleeve_folds) && vertex_uv[v] >= 0 && normals.row(v).squaredNorm() > 0) {
       const PanelWidth& width = panel_width[vertex_label[v]];
       const double u = width.Normalise(g.uvs.row(vertex_uv[v]).transpose());
-      if (normals.row(v).squaredNorm() > 0) {
-        const double amplitude = options.wrinkle_amplitude * width.width();
-        const double fold = amplitude * std::sin(2 * std::numbers::pi * options.wrinkle_folds * u) *
-                            std::sin(std::numbers::pi * u);
-        p += fold * normals.row(v).transpose();
-      }
+      const double share =
+          torso_folds ? options.wrinkle_amplitude : options.sleeve_wrinkle_amplitude;
+      const double folds = torso_folds ? options.wrinkle_folds : options.sleeve_wrinkle_folds;
+      const double fold = share * width.width() * std::sin(2 * std::numbers::pi * folds * u) *
+                          std::sin(std::numbers::pi * u);
+      p += fold * normals.row(v).transpose();
     }
     // Sleeves bend down about the shoulder pivot, around the front axis (+Z).
     if (pv == Part::kLeftSleeve || pv == Part::kRightSleeve) {
       const int side = pv == Part::kLeftSleeve ? 0 : 1;
       const double s = std::clamp(
           (std::abs(p.x()) - x_root[side]) / std::max(1e-12, x_tip[side] - x_root[side]), 0.0, 1.0);
-      const double e = std::min(1.0, 2 * s);
+      const double e = std::min(1.0, s / std::max(1e-6, options.sleeve_bend_span));
       const double ease = e * e * (3 - 2 * e);
       const double angle = Radians(options.sleeve_bend_degrees) * ease * (side == 0 ? -1 : 1);
       p = pivot[side] + Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitZ()) * (p - pivot[side]);

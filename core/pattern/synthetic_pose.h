@@ -20,18 +20,31 @@
 // face label: a label containing "sleeve" is a sleeve (left or right by the side of its
 // centroid's x), "front" or "back" a torso panel; others only twist.
 
+#include <string>
+
 #include "absl/status/statusor.h"
 #include "core/mesh/tri_mesh.h"
 
 namespace tryon::pattern {
 
 struct SyntheticPoseOptions {
-  double sleeve_bend_degrees = 35;  // reached half-way down the sleeve: smoothstep(2 s)
-  double turn_degrees = 15;         // the whole garment, about the world's Y axis
-  double torso_twist_degrees = 0;   // at the hem, easing to 0 at the top: (1 - t)^2
+  // Each sleeve's bend, reached at `sleeve_bend_span` of the sleeve's length (smoothstep of
+  // s / span): 0.5 eases in over the first half and turns the rest rigidly; 1 bends
+  // progressively all the way to the cuff.
+  double sleeve_bend_degrees = 35;
+  double sleeve_bend_span = 0.5;
+  double turn_degrees = 15;        // the whole garment, about the world's Y axis
+  double torso_twist_degrees = 0;  // at the hem, easing to 0 at the top: (1 - t)^2
   // Fold amplitude along the normal as a share of the panel's pattern width.
   double wrinkle_amplitude = 0.02;
   double wrinkle_folds = 3;  // folds across each torso panel
+  // Only torso panels whose label contains this get folds; empty = every torso panel.
+  std::string wrinkle_label;
+  // Folds along the sleeves, same units; 0 = none. A sleeve panel's "width" coordinate is the UV
+  // direction along which x grows, i.e. its length, so these are rings from armhole to cuff (as
+  // a bent sleeve creases), zero at both ends.
+  double sleeve_wrinkle_amplitude = 0;
+  double sleeve_wrinkle_folds = 2;
 };
 
 // The deformed positions (garment vertex order). INVALID_ARGUMENT (naming the mesh) without UVs
