@@ -145,28 +145,19 @@ TEST(ServiceTest, PatternModeTransfersBetweenGarmentsOfOtherTopology) {
   EXPECT_EQ(events.back().result().quality().at("correspondence_cache_hit"), 1);
 }
 
-// Markers between two tubes of other topology, three poses in one job: one result each.
-TEST(ServiceTest, MarkersModeTransfersSeveralPosesInOneJob) {
-  TestServer server;
-  ASSERT_TRUE(server.start_status().ok());
-  auto client = server.Client();
-  mesh::TriMesh source = geometry::MakeTube(20, 10, 50, 400);
-  mesh::TriMesh target = geometry::MakeTube(27, 13, 60, 400);
-  for (mesh::TriMesh* m : {&source, &target}) {  // plain meshes: no UVs, no labels
-    m->uvs.resize(0, 2);
-    m->uv_faces.resize(0, 3);
-    m->face_labels.clear();
-    m->label_names.clear();
-  }
-  v1::JobRequest request;
-  v1::TransferJob* job = request.mutable_transfer();
-  *job = TransferRequest(source, source, target).transfer();
-  job->clear_source_deformed();
-  const Eigen::Vector3d shifts[3] = {{0, 0, 0}, {5, 0, 0}, {0, 0, 9}};
-  for (const Eigen::Vector3d& shift : shifts) {
-    job->add_source_deformed()->set_draco(*mesh::EncodeDraco(Mapped(source, Similarity(), shift)));
-  }
-  // Rim vertices at the same angles: source vertex (k, i) at index i * 20 + k.
+// A tube without UVs or labels (a plain mesh for the markers mode).
+mesh::TriMesh PlainTube(int around, int along, double radius) {
+  mesh::TriMesh m = geometry::MakeTube(around, along, radius, 400);
+  m.uvs.resize(0, 2);
+  m.uv_faces.resize(0, 3);
+  m.face_labels.clear();
+  m.label_names.clear();
+  return m;
+}
+
+// Markers between PlainTube(20, 10, ...) and PlainTube(27, 13, ...): rim vertices at the same
+// angles (vertex (k, i) of a tube with `around` columns is at index i * around + k).
+void AddRimMarkers(v1::TransferJob* job) {
   for (int k = 0; k < 20; k += 5) {
     v1::Marker* bottom = job->add_markers();
     bottom->set_source(k);
@@ -175,6 +166,24 @@ TEST(ServiceTest, MarkersModeTransfersSeveralPosesInOneJob) {
     top->set_source(10 * 20 + k);
     top->set_target(13 * 27 + k * 27 / 20);
   }
+}
+
+// Markers between two tubes of other topology, three poses in one job: one result each.
+TEST(ServiceTest, MarkersModeTransfersSeveralPosesInOneJob) {
+  TestServer server;
+  ASSERT_TRUE(server.start_status().ok());
+  auto client = server.Client();
+  const mesh::TriMesh source = PlainTube(20, 10, 50);
+  const mesh::TriMesh target = PlainTube(27, 13, 60);
+  v1::JobRequest request;
+  v1::TransferJob* job = request.mutable_transfer();
+  *job = TransferRequest(source, source, target).transfer();
+  job->clear_source_deformed();
+  const Eigen::Vector3d shifts[3] = {{0, 0, 0}, {5, 0, 0}, {0, 0, 9}};
+  for (const Eigen::Vector3d& shift : shifts) {
+    job->add_source_deformed()->set_draco(*mesh::EncodeDraco(Mapped(source, Similarity(), shift)));
+  }
+  AddRimMarkers(job);
   grpc::Status status;
   auto events = RunJob(client, request, &status);
   ASSERT_TRUE(status.ok()) << status.error_message();
@@ -211,25 +220,12 @@ TEST(ServiceTest, MarkersModeTakesIcpOptionsAndWarnsOfUnmatchedTriangles) {
   TestServer server;
   ASSERT_TRUE(server.start_status().ok());
   auto client = server.Client();
-  mesh::TriMesh source = geometry::MakeTube(20, 10, 50, 400);
-  mesh::TriMesh target = geometry::MakeTube(27, 13, 60, 400);
-  for (mesh::TriMesh* m : {&source, &target}) {
-    m->uvs.resize(0, 2);
-    m->uv_faces.resize(0, 3);
-    m->face_labels.clear();
-    m->label_names.clear();
-  }
+  const mesh::TriMesh source = PlainTube(20, 10, 50);
+  const mesh::TriMesh target = PlainTube(27, 13, 60);
   v1::JobRequest request =
       TransferRequest(source, Mapped(source, Similarity(), Eigen::Vector3d::Zero()), target);
   v1::TransferJob* job = request.mutable_transfer();
-  for (int k = 0; k < 20; k += 5) {
-    v1::Marker* bottom = job->add_markers();
-    bottom->set_source(k);
-    bottom->set_target(k * 27 / 20);
-    v1::Marker* top = job->add_markers();
-    top->set_source(10 * 20 + k);
-    top->set_target(13 * 27 + k * 27 / 20);
-  }
+  AddRimMarkers(job);
   grpc::Status status;
   auto events = RunJob(client, request, &status);
   ASSERT_TRUE(status.ok()) << status.error_message();
