@@ -8,6 +8,7 @@
 
 #include <google/protobuf/util/json_util.h>
 
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "client/bench.h"
@@ -24,19 +25,52 @@
 
 namespace tryon::client {
 
+namespace {
+
+// The one list of connection flags: ConnectionFlagLength, ExtractConnection and
+// ConnectionFlagUsage read it, and through them main.cc for flags before the command. A null
+// value_name is a switch.
+struct ConnectionFlag {
+  const char* name;
+  const char* value_name;
+};
+constexpr ConnectionFlag kConnectionFlags[] = {
+    {"--server", "HOST:PORT"}, {"--timeout", "SECONDS"}, {"--tls", nullptr},
+    {"--ca", "FILE"},          {"--cert", "FILE"},       {"--key", "FILE"},
+    {"--server-name", "NAME"},
+};
+
+const ConnectionFlag* FindConnectionFlag(const std::string& arg) {
+  const std::string name = arg.substr(0, arg.find('='));
+  for (const ConnectionFlag& flag : kConnectionFlags) {
+    if (name == flag.name) return &flag;
+  }
+  return nullptr;
+}
+
+}  // namespace
+
 int ConnectionFlagLength(const Args& args, size_t i) {
   if (i >= args.size()) return 0;
   const std::string& a = args[i];
-  for (const char* name : {"--server", "--timeout"}) {
-    if (a == name) return i + 1 < args.size() ? 2 : -1;
-    if (a.rfind(std::string(name) + "=", 0) == 0) return 1;
-  }
-  return 0;
+  const ConnectionFlag* flag = FindConnectionFlag(a);
+  if (flag == nullptr) return 0;
+  if (flag->value_name == nullptr || a.find('=') != std::string::npos) return 1;
+  return i + 1 < args.size() ? 2 : -1;
+}
+
+std::string ConnectionFlagUsage(const std::string& arg) {
+  const ConnectionFlag* flag = FindConnectionFlag(arg);
+  if (flag == nullptr) return "";
+  return flag->value_name == nullptr ? flag->name : absl::StrCat(flag->name, " ", flag->value_name);
 }
 
 namespace {
 
 constexpr int kOk = 0, kFailed = 1, kUsage = 2;
+
+// The TLS settings of this command's connection, for Fail's hint (one command per process).
+TlsOptions g_command_tls;
 
 int Fail(const absl::Status& status) {
   std::cerr << "tryon: " << absl::StatusCodeToString(status.code()) << ": " << status.message()
@@ -63,6 +97,11 @@ int Fail(const grpc::Status& status) {
   std::cerr << "tryon: "
             << absl::StatusCodeToString(static_cast<absl::StatusCode>(status.error_code())) << ": "
             << status.error_message() << "\n";
+  // A TLS mismatch: a server answered, but not in the language the client spoke.
+  if (const std::string hint = TransportHint(status, g_command_tls); !hint.empty()) {
+    std::cerr << "tryon: " << hint << "\n";
+    return kFailed;
+  }
   // No server answered at all: say how to get one.
   if (status.error_code() == grpc::StatusCode::UNAVAILABLE &&
       status.error_message().find("failed to connect") != std::string::npos) {
@@ -78,38 +117,64 @@ int Usage(const absl::Status& status, const std::string& hint) {
   return kUsage;
 }
 
-// Takes --server and --timeout out of `args` wherever they stand, so job flags and connection
-// flags can be mixed freely.
+// Takes the connection flags out of `args` wherever they stand, so job flags and connection
+// flags can be mixed freely; then reads the TLS files. INVALID_ARGUMENT is bad usage, any other
+// error a file that could not be used.
 absl::Status ExtractConnection(Args& args, ConnectionOptions* options) {
   if (const char* env = std::getenv("TRYON_SERVER"); env != nullptr && *env != '\0') {
     options->server = env;
   }
+  ApplyTlsEnvironment(&options->tls);
   Args rest;
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     const int length = ConnectionFlagLength(args, i);
     if (length < 0) {
-      return absl::InvalidArgumentError(a == "--server" ? "--server needs HOST:PORT"
-                                                        : "--timeout needs SECONDS");
+      return absl::InvalidArgumentError(
+          absl::StrCat(a, " needs ", FindConnectionFlag(a)->value_name));
     }
     if (length == 0) {
       rest.push_back(a);
       continue;
     }
-    const bool server = a.rfind("--server", 0) == 0;
-    const std::string value = length == 2 ? args[++i] : a.substr(a.find('=') + 1);
-    if (server) {
+    const std::string name = a.substr(0, a.find('='));
+    const bool inline_value = a.find('=') != std::string::npos;
+    const std::string value = length == 2    ? args[++i]
+                              : inline_value ? a.substr(a.find('=') + 1)
+                                             : "";
+    if (name == "--server") {
       options->server = value;
-      continue;
+    } else if (name == "--timeout") {
+      double seconds = 0;
+      if (!absl::SimpleAtod(value, &seconds) || seconds <= 0) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("--timeout '", value, "' is not > 0 seconds"));
+      }
+      options->timeout = std::chrono::milliseconds(static_cast<int64_t>(seconds * 1000));
+    } else if (name == "--tls") {
+      if (inline_value && !absl::SimpleAtob(value, &options->tls.enabled)) {
+        return absl::InvalidArgumentError(absl::StrCat("--tls='", value, "' is not true or false"));
+      }
+      if (!inline_value) options->tls.enabled = true;
+    } else if (name == "--ca") {
+      options->tls.ca_file = value;
+    } else if (name == "--cert") {
+      options->tls.cert_file = value;
+    } else if (name == "--key") {
+      options->tls.key_file = value;
+    } else if (name == "--server-name") {
+      options->tls.server_name = value;
     }
-    double seconds = 0;
-    if (!absl::SimpleAtod(value, &seconds) || seconds <= 0) {
-      return absl::InvalidArgumentError(absl::StrCat("--timeout '", value, "' is not > 0 seconds"));
-    }
-    options->timeout = std::chrono::milliseconds(static_cast<int64_t>(seconds * 1000));
   }
   args = std::move(rest);
-  return absl::OkStatus();
+  absl::Status loaded = LoadTlsFiles(&options->tls);
+  g_command_tls = options->tls;
+  return loaded;
+}
+
+// ExtractConnection's error: bad usage (exit 2), or a TLS file that could not be used (exit 1).
+int ConnectionFailure(const absl::Status& status, const std::string& usage) {
+  return absl::IsInvalidArgument(status) ? Usage(status, usage) : Fail(status);
 }
 
 // Integers as integers (byte counts), everything else with 4 significant digits.
@@ -240,7 +305,8 @@ absl::Status WriteResults(const v1::JobResult& result, const std::string& output
 
 // Parses "[--server X] [--timeout S] JOB [job flags]" into a connection and a job.
 int ParseJobCommand(Args args, const char* hint, ConnectionOptions* connection, JobArgs* job) {
-  if (absl::Status s = ExtractConnection(args, connection); !s.ok()) return Usage(s, hint);
+  if (absl::Status s = ExtractConnection(args, connection); !s.ok())
+    return ConnectionFailure(s, hint);
   auto parsed = ParseJobArgs(args);
   if (absl::IsNotFound(parsed.status()) &&
       (args.empty() || args.back() == "--help" || args.front() == "--help" ||
@@ -312,7 +378,8 @@ struct IdArgs {
 };
 
 int ParseIdCommand(Args args, const std::string& usage, bool with_output, IdArgs* out) {
-  if (absl::Status s = ExtractConnection(args, &out->connection); !s.ok()) return Usage(s, usage);
+  if (absl::Status s = ExtractConnection(args, &out->connection); !s.ok())
+    return ConnectionFailure(s, usage);
   util::FlagParser p(usage);
   if (with_output) {
     p.AddString("output", &out->output, "write the result meshes here (.obj/.drc)");
@@ -430,7 +497,8 @@ int HealthCommand(const Args& args_in) {
   ConnectionOptions connection;
   connection.timeout = std::chrono::seconds(5);
   const std::string usage = "usage: tryon health [--service NAME]";
-  if (absl::Status s = ExtractConnection(args, &connection); !s.ok()) return Usage(s, usage);
+  if (absl::Status s = ExtractConnection(args, &connection); !s.ok())
+    return ConnectionFailure(s, usage);
   std::string service;
   util::FlagParser p(usage);
   p.AddString("service", &service, "service name (\"\" = the whole server)");
@@ -489,7 +557,8 @@ int PredictCommand(const Args& args_in) {
       "weightkg in kg), each with its source (given or predicted) and uncertainty (conditional\n"
       "standard deviation). Answered at once by the server, without the job queue.\n"
       "  e.g. tryon predict --gender female --measure stature=1650 --measure weightkg=62";
-  if (absl::Status s = ExtractConnection(args, &connection); !s.ok()) return Usage(s, usage);
+  if (absl::Status s = ExtractConnection(args, &connection); !s.ok())
+    return ConnectionFailure(s, usage);
   std::string gender, method, format = "text";
   std::vector<std::string> measures;
   util::FlagParser p(usage);
@@ -568,7 +637,7 @@ int BenchCommand(const Args& args_in) {
       "Inputs are encoded once; each request is a full Run stream.";
   BenchOptions options;
   if (absl::Status s = ExtractConnection(args, &options.connection); !s.ok()) {
-    return Usage(s, usage);
+    return ConnectionFailure(s, usage);
   }
   // Bench flags stand before the job type; everything from the job type on belongs to the job.
   size_t job_at = 0;
@@ -624,7 +693,8 @@ int DemoCommand(const Args& args_in) {
       "size of it (the target); runs a real transfer job and writes the meshes as OBJ into DIR.\n"
       "Without --server it starts tryon-server (next to this binary) on a free loopback port\n"
       "and stops it afterwards.";
-  if (absl::Status s = ExtractConnection(args, &connection); !s.ok()) return Usage(s, usage);
+  if (absl::Status s = ExtractConnection(args, &connection); !s.ok())
+    return ConnectionFailure(s, usage);
   const bool own_server = connection.server.empty() || std::getenv("TRYON_SERVER") != nullptr
                               ? connection.server.empty()
                               : false;

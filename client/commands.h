@@ -10,10 +10,14 @@ namespace tryon::client {
 
 using Args = std::vector<std::string>;
 
-// The connection flags every command takes, wherever they stand: how many of args[i..] the flag
-// at args[i] takes (--server or --timeout: "--flag VALUE" 2, "--flag=VALUE" 1), 0 for any other
-// argument, -1 when the flag's value is missing.
+// The connection flags every command takes, wherever they stand (--server, --timeout, --tls,
+// --ca, --cert, --key, --server-name): how many of args[i..] the flag at args[i] takes
+// ("--flag VALUE" 2, "--flag=VALUE" or the switch --tls 1), 0 for any other argument, -1 when
+// the flag's value is missing.
 int ConnectionFlagLength(const Args& args, size_t i);
+
+// "--ca FILE" for the connection flag `arg` (also given as --ca=...), "" for any other argument.
+std::string ConnectionFlagUsage(const std::string& arg);
 
 int RunCommand(const Args& args);
 int SubmitCommand(const Args& args);

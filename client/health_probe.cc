@@ -7,6 +7,7 @@
 //                                      4  the service answered, but not SERVING
 //
 // Example: health_probe --addr 127.0.0.1:50051 --service tryon.v1.Tryon
+//          health_probe --addr tryon:50051 --tls --ca ca.crt [--cert c.crt --key c.key]
 
 #include <chrono>
 #include <cstdint>
@@ -16,6 +17,7 @@
 
 #include <grpcpp/grpcpp.h>
 
+#include "client/transport_security.h"
 #include "grpc/health/v1/health.grpc.pb.h"
 
 namespace {
@@ -39,6 +41,14 @@ Flags (also accepted as -flag, and as --flag=value):
                           e.g. tryon.v1.Tryon for the try-on API
   --connect-timeout MS    how long to wait for the connection (default 1000)
   --rpc-timeout MS        deadline of the Check call (default 1000)
+  --tls                   connect with TLS (env TRYON_TLS=1); implied by the flags below
+  --ca FILE               PEM CA that signed the server's certificate (env TRYON_CA;
+                          default the system roots)
+  --cert FILE --key FILE  client certificate and key, for mutual TLS (TRYON_CERT, TRYON_KEY)
+  --server-name NAME      name the server's certificate carries, when it is not the address
+                          (env TRYON_SERVER_NAME)
+                          grpc_health_probe's -tls-ca-cert, -tls-client-cert,
+                          -tls-client-key and -tls-server-name are accepted too
   -v, --verbose           print what is done and how long it took to stderr
   -h, --help              print this help and exit 0
 
@@ -55,6 +65,7 @@ struct Options {
   int64_t rpc_timeout_ms = 1000;
   bool verbose = false;
   bool help = false;
+  tryon::client::TlsOptions tls;
 };
 
 // Parses "250", "250ms" or "2s" into milliseconds; rejects zero, negatives and junk.
@@ -94,16 +105,25 @@ std::string ParseArgs(int argc, char** argv, Options* opts) {
       has_value = true;
     }
 
-    if (name == "h" || name == "help" || name == "v" || name == "verbose") {
+    if (name == "h" || name == "help" || name == "v" || name == "verbose" || name == "tls") {
       if (has_value) return "flag --" + std::string(name) + " takes no value";
-      if (name[0] == 'h') {
+      if (name == "tls") {
+        opts->tls.enabled = true;
+      } else if (name[0] == 'h') {
         opts->help = true;
       } else {
         opts->verbose = true;
       }
       continue;
     }
-    if (name != "addr" && name != "service" && name != "connect-timeout" && name != "rpc-timeout") {
+    // grpc_health_probe's names for the TLS files, so its scripts work here too.
+    if (name == "tls-ca-cert") name = "ca";
+    if (name == "tls-client-cert") name = "cert";
+    if (name == "tls-client-key") name = "key";
+    if (name == "tls-server-name") name = "server-name";
+    const bool tls_file = name == "ca" || name == "cert" || name == "key" || name == "server-name";
+    if (name != "addr" && name != "service" && name != "connect-timeout" && name != "rpc-timeout" &&
+        !tls_file) {
       return "unknown flag \"" + std::string(arg) + "\"";
     }
     if (!has_value) {
@@ -116,6 +136,14 @@ std::string ParseArgs(int argc, char** argv, Options* opts) {
       opts->addr = value[0] == ':' ? "127.0.0.1" + std::string(value) : std::string(value);
     } else if (name == "service") {
       opts->service = std::string(value);
+    } else if (name == "ca") {
+      opts->tls.ca_file = std::string(value);
+    } else if (name == "cert") {
+      opts->tls.cert_file = std::string(value);
+    } else if (name == "key") {
+      opts->tls.key_file = std::string(value);
+    } else if (name == "server-name") {
+      opts->tls.server_name = std::string(value);
     } else {
       int64_t* target =
           name == "connect-timeout" ? &opts->connect_timeout_ms : &opts->rpc_timeout_ms;
@@ -202,7 +230,9 @@ int Probe(const Options& opts) {
   args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 100);
   args.SetInt(GRPC_ARG_MIN_RECONNECT_BACKOFF_MS, 100);
   args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 250);
-  auto channel = grpc::CreateCustomChannel(opts.addr, grpc::InsecureChannelCredentials(), args);
+  tryon::client::ApplyTlsChannelArguments(opts.tls, &args);
+  auto channel =
+      grpc::CreateCustomChannel(opts.addr, tryon::client::MakeChannelCredentials(opts.tls), args);
 
   const auto connect_start = std::chrono::steady_clock::now();
   if (opts.verbose) std::fprintf(stderr, "connecting to %s\n", opts.addr.c_str());
@@ -212,6 +242,19 @@ int Probe(const Options& opts) {
     std::fprintf(stderr, "error: failed to connect to %s within %lld ms (channel state %s)\n",
                  opts.addr.c_str(), static_cast<long long>(opts.connect_timeout_ms),
                  ChannelStateName(channel->GetState(/*try_to_connect=*/false)));
+    // A fail-fast call on the failed channel returns the last connection error: it tells a
+    // refused connection from a TLS mismatch.
+    auto stub = grpc::health::v1::Health::NewStub(channel);
+    grpc::ClientContext context;
+    context.set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(200));
+    grpc::health::v1::HealthCheckResponse response;
+    const grpc::Status status = stub->Check(&context, {}, &response);
+    if (!status.ok()) {
+      std::fprintf(stderr, "last error: %s\n", status.error_message().c_str());
+      if (const std::string hint = tryon::client::TransportHint(status, opts.tls); !hint.empty()) {
+        std::fprintf(stderr, "hint: %s\n", hint.c_str());
+      }
+    }
     return kConnectFailure;
   }
   if (opts.verbose) {
@@ -269,6 +312,7 @@ int Probe(const Options& opts) {
 
 int main(int argc, char** argv) {
   Options opts;
+  tryon::client::ApplyTlsEnvironment(&opts.tls);  // flags, parsed next, win
   if (std::string error = ParseArgs(argc, argv, &opts); !error.empty()) {
     std::fprintf(stderr, "health_probe: %s (see health_probe --help)\n", error.c_str());
     return kBadArgs;
@@ -276,6 +320,10 @@ int main(int argc, char** argv) {
   if (opts.help) {
     std::fwrite(kUsage.data(), 1, kUsage.size(), stdout);
     return kServing;
+  }
+  if (absl::Status s = tryon::client::LoadTlsFiles(&opts.tls); !s.ok()) {
+    std::fprintf(stderr, "health_probe: %s\n", std::string(s.message()).c_str());
+    return kBadArgs;
   }
   return Probe(opts);
 }

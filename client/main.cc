@@ -36,9 +36,14 @@ constexpr char kHelp[] =
     "  tryon run transfer --source-ref S.obj --source-deformed S_posed.obj --target T.obj -o "
     "out.obj\n"
     "\n"
-    "Every command takes --server HOST:PORT (env TRYON_SERVER, default 127.0.0.1:50051) and\n"
-    "--timeout SECONDS (the call's deadline), after the command or before it, as in\n"
-    "  tryon --server tryon.internal:50051 --timeout 30 run transfer ...\n"
+    "Every command takes the connection flags --server HOST:PORT (env TRYON_SERVER, default\n"
+    "127.0.0.1:50051) and --timeout SECONDS (the call's deadline), and for TLS --tls (env\n"
+    "TRYON_TLS=1), --ca FILE (TRYON_CA: the CA that signed the server's certificate; default the\n"
+    "system roots), --cert FILE --key FILE (TRYON_CERT, TRYON_KEY: a client certificate for\n"
+    "mutual TLS) and --server-name NAME (TRYON_SERVER_NAME: the name the server's certificate\n"
+    "carries, when it is not the address); --ca, --cert and --server-name imply --tls. They go\n"
+    "after the command or before it, as in\n"
+    "  tryon --server tryon.internal:50051 --tls --ca ca.crt --timeout 30 run transfer ...\n"
     "Exit codes: 0 ok, 1 the server or a file refused (\"tryon: CODE: message\" on stderr),\n"
     "2 bad usage.\n";
 
@@ -59,8 +64,8 @@ int main(int argc, char** argv) {
   while (true) {
     const int length = ConnectionFlagLength(all, command);
     if (length < 0) {
-      std::cerr << "tryon: " << all[command] << " needs a value (--server HOST:PORT, --timeout "
-                << "SECONDS)\n\n"
+      std::cerr << "tryon: " << all[command] << " needs a value ("
+                << ConnectionFlagUsage(all[command]) << ")\n\n"
                 << kHelp;
       return 2;
     }

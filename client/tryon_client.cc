@@ -10,7 +10,8 @@ std::shared_ptr<grpc::Channel> MakeChannel(const ConnectionOptions& options, int
   args.SetMaxSendMessageSize(options.max_message_mb << 20);
   // A distinct argument per index gives each channel its own TCP connection (bench --connections).
   args.SetInt("tryon.channel_index", index);
-  return grpc::CreateCustomChannel(options.server, grpc::InsecureChannelCredentials(), args);
+  ApplyTlsChannelArguments(options.tls, &args);
+  return grpc::CreateCustomChannel(options.server, MakeChannelCredentials(options.tls), args);
 }
 
 void TryonClient::SetDeadline(grpc::ClientContext& context) const {

@@ -9,6 +9,7 @@
 
 #include <grpcpp/grpcpp.h>
 
+#include "client/transport_security.h"
 #include "tryon/v1/tryon.grpc.pb.h"
 
 namespace tryon::client {
@@ -17,6 +18,7 @@ struct ConnectionOptions {
   std::string server = "127.0.0.1:50051";
   std::chrono::milliseconds timeout{600'000};  // deadline of each call
   int max_message_mb = 256;
+  TlsOptions tls;  // files already loaded (LoadTlsFiles)
 };
 
 std::shared_ptr<grpc::Channel> MakeChannel(const ConnectionOptions& options, int index = 0);

@@ -10,6 +10,7 @@ add_library(tryon_server_lib STATIC
   server_config.cc
   sha256.cc
   status_convert.cc
+  tls_credentials.cc
   stream_notifier.cc
   tryon_server.cc
   tryon_service.cc

@@ -1,10 +1,13 @@
-// tryon-server: parses flags, starts the service, drains on SIGTERM/SIGINT, exits 0.
+// tryon-server: parses flags, starts the service, re-checks its TLS files on SIGHUP, drains on
+// SIGTERM/SIGINT, exits 0.
 
 #include <unistd.h>
 
 #include <csignal>
 #include <cstdio>
 #include <iostream>
+#include <string_view>
+#include <vector>
 
 #include <spdlog/spdlog.h>
 
@@ -30,6 +33,7 @@ void InstallSignalHandlers() {
   action.sa_flags = SA_RESTART;
   sigaction(SIGTERM, &action, nullptr);
   sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGHUP, &action, nullptr);
   signal(SIGPIPE, SIG_IGN);
 }
 
@@ -68,8 +72,23 @@ int main(int argc, char** argv) {
   spdlog::set_level(spdlog::level::from_str(config->log_level));
   for (const std::string& line : config->Describe()) spdlog::info("config {}", line);
   spdlog::info("workers={} (effective)", server.pool().workers());
+  auto log_lines = [](const std::vector<std::string>& lines) {
+    for (const std::string& line : lines) {
+      constexpr std::string_view kWarning = "WARNING ";
+      if (line.rfind(kWarning, 0) == 0) {
+        spdlog::warn("{}", line.substr(kWarning.size()));
+      } else {
+        spdlog::info("{}", line);
+      }
+    }
+  };
+  log_lines(server.TransportLog());
 
-  const int signal = WaitForSignal();
+  int signal = WaitForSignal();
+  while (signal == SIGHUP) {
+    log_lines(server.CheckTlsFilesNow());
+    signal = WaitForSignal();
+  }
   spdlog::info("received {}, shutting down", signal == SIGTERM ? "SIGTERM" : "SIGINT");
   server.Drain(std::chrono::seconds(config->shutdown_grace_seconds));
   spdlog::info("tryon-server stopped");

@@ -4,6 +4,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/util/flag_parser.h"
+#include "server/tls_credentials.h"
 
 namespace tryon::server {
 namespace {
@@ -16,7 +17,10 @@ constexpr char kUsage[] =
     "Serves gRPC on --listen (with grpc.health.v1 and server reflection) and Prometheus metrics\n"
     "at http://METRICS/metrics. Port 0 picks a free port; the first log line names the ports.\n"
     "SIGTERM or SIGINT drains: health turns NOT_SERVING, new jobs get UNAVAILABLE, running jobs\n"
-    "get --shutdown-grace-seconds to finish before they are cancelled; then exit 0.\n";
+    "get --shutdown-grace-seconds to finish before they are cancelled; then exit 0.\n"
+    "TLS: --tls-cert and --tls-key (and --tls-client-ca for mutual TLS); the files are re-read\n"
+    "every --tls-reload-seconds, so rotated certificates apply to new connections without a\n"
+    "restart. The metrics endpoint stays plaintext HTTP.\n";
 
 void Register(util::FlagParser& p, ServerConfig& c) {
   p.AddString("listen", &c.listen, "gRPC address HOST:PORT", "TRYON_LISTEN");
@@ -53,6 +57,17 @@ void Register(util::FlagParser& p, ServerConfig& c) {
               "directory of body templates (.drc from `tryon template import-makehuman`) for "
               "adapt_body",
               "TRYON_TEMPLATES");
+  p.AddString("tls-cert", &c.tls.cert,
+              "PEM certificate chain: serve gRPC over TLS (with --tls-key; default plaintext)",
+              "TRYON_TLS_CERT");
+  p.AddString("tls-key", &c.tls.key, "PEM private key of --tls-cert", "TRYON_TLS_KEY");
+  p.AddString("tls-client-ca", &c.tls.client_ca,
+              "PEM CA bundle: mutual TLS, clients must present a certificate it signed",
+              "TRYON_TLS_CLIENT_CA");
+  p.AddInt("tls-reload-seconds", &c.tls.reload_seconds,
+           "how often the TLS files are re-read (rotation without a restart; SIGHUP re-checks "
+           "them at once)",
+           "TRYON_TLS_RELOAD_SECONDS");
 }
 
 }  // namespace
@@ -74,6 +89,10 @@ std::vector<std::string> ServerConfig::Describe() const {
       absl::StrCat("warm_heap_mb=", warm_heap_mb),
       absl::StrCat("ansur_dir=", ansur_dir.empty() ? "(none)" : ansur_dir),
       absl::StrCat("templates=", templates_dir.empty() ? "(none)" : templates_dir),
+      absl::StrCat("tls_cert=", tls.cert.empty() ? "(none: plaintext)" : tls.cert),
+      absl::StrCat("tls_key=", tls.key.empty() ? "(none)" : tls.key),
+      absl::StrCat("tls_client_ca=", tls.client_ca.empty() ? "(none)" : tls.client_ca),
+      absl::StrCat("tls_reload_seconds=", tls.reload_seconds),
   };
 }
 
@@ -105,6 +124,8 @@ absl::StatusOr<ServerConfig> ParseServerFlags(int argc, char** argv) {
                                                    "' is not one of trace, debug, info, "
                                                    "warn, error, critical, off"));
   }
+  // The TLS files are checked here too, so a bad one stops the server before anything starts.
+  if (absl::Status s = ValidateTlsFiles(config.tls); !s.ok()) return s;
   return config;
 }
 

@@ -9,6 +9,17 @@
 
 namespace tryon::server {
 
+// TLS on the gRPC port; all empty = plaintext.
+struct TlsFiles {
+  std::string cert;        // TRYON_TLS_CERT: PEM chain, the server's own certificate first
+  std::string key;         // TRYON_TLS_KEY: its PEM private key
+  std::string client_ca;   // TRYON_TLS_CLIENT_CA: PEM CA bundle; set = client certificates required
+  int reload_seconds = 5;  // TRYON_TLS_RELOAD_SECONDS: how often gRPC re-reads the three files
+
+  bool enabled() const { return !cert.empty() || !key.empty() || !client_ca.empty(); }
+  bool mutual() const { return !client_ca.empty(); }
+};
+
 struct ServerConfig {
   std::string listen = "0.0.0.0:50051";         // TRYON_LISTEN
   std::string metrics_listen = "0.0.0.0:9464";  // TRYON_METRICS_LISTEN ("" or "off" = none)
@@ -25,6 +36,7 @@ struct ServerConfig {
   int64_t warm_heap_mb = 256;                   // TRYON_WARM_HEAP_MB (0 = glibc malloc defaults)
   std::string ansur_dir;      // TRYON_ANSUR_DIR ("" = no Predict, no prediction in adapt_body)
   std::string templates_dir;  // TRYON_TEMPLATES ("" = no adapt_body)
+  TlsFiles tls;
 
   // One line per setting, for the start-up log.
   std::vector<std::string> Describe() const;

@@ -8,6 +8,7 @@
 #include <spdlog/spdlog.h>
 
 #include "absl/strings/str_cat.h"
+#include "server/tls_credentials.h"
 
 namespace tryon::server {
 namespace {
@@ -63,10 +64,11 @@ absl::Status TryonServer::Start() {
   if (absl::Status s = body_models_.Load(config_.ansur_dir, config_.templates_dir); !s.ok()) {
     return s;
   }
+  if (absl::Status s = ValidateTlsFiles(config_.tls); !s.ok()) return s;
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
-  builder.AddListeningPort(config_.listen, grpc::InsecureServerCredentials(), &grpc_port_);
+  builder.AddListeningPort(config_.listen, MakeServerCredentials(config_.tls), &grpc_port_);
   builder.RegisterService(service_.get());
   const int max_bytes = static_cast<int>(config_.max_message_mb << 20);
   builder.SetMaxReceiveMessageSize(max_bytes);
@@ -89,6 +91,41 @@ absl::Status TryonServer::Start() {
     }
   }
   return absl::OkStatus();
+}
+
+std::vector<std::string> TryonServer::TransportLog() const {
+  if (!config_.tls.enabled()) {
+    if (IsLoopbackListenAddress(config_.listen)) return {"gRPC is plaintext (loopback only)"};
+    return {absl::StrCat("WARNING gRPC on ", config_.listen,
+                         " is plaintext on a non-loopback address: anyone on the network can read "
+                         "and send requests. Enable TLS with --tls-cert FILE --tls-key FILE "
+                         "[--tls-client-ca FILE] (env TRYON_TLS_CERT, TRYON_TLS_KEY, "
+                         "TRYON_TLS_CLIENT_CA), or keep the port behind a TLS proxy or mesh")};
+  }
+  std::vector<std::string> lines = {absl::StrCat(
+      "gRPC is TLS", config_.tls.mutual() ? " with client certificates required (mutual TLS)" : "",
+      "; the files are re-read every ", config_.tls.reload_seconds, " s")};
+  if (auto cert = DescribeCertificateFile(config_.tls.cert); cert.ok()) {
+    lines.push_back(absl::StrCat("TLS certificate ", config_.tls.cert, ": ", *cert));
+  }
+  return lines;
+}
+
+std::vector<std::string> TryonServer::CheckTlsFilesNow() const {
+  if (!config_.tls.enabled()) return {"SIGHUP: plaintext server, no TLS files to re-read"};
+  if (absl::Status s = ValidateTlsFiles(config_.tls); !s.ok()) {
+    return {absl::StrCat("WARNING SIGHUP: the TLS files are not usable: ", s.message(),
+                         ". From the watcher's next read (within ", config_.tls.reload_seconds,
+                         " s) new connections fail until the files are fixed; open connections "
+                         "stay up")};
+  }
+  std::vector<std::string> lines = {absl::StrCat(
+      "SIGHUP: the TLS files are valid; gRPC's watcher serves them to new connections within ",
+      config_.tls.reload_seconds, " s (open connections keep theirs)")};
+  if (auto cert = DescribeCertificateFile(config_.tls.cert); cert.ok()) {
+    lines.push_back(absl::StrCat("TLS certificate ", config_.tls.cert, ": ", *cert));
+  }
+  return lines;
 }
 
 void TryonServer::Drain(std::chrono::milliseconds grace) {

@@ -4,6 +4,7 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <grpcpp/server.h>
 
@@ -31,6 +32,14 @@ class TryonServer {
   // Graceful stop: health NOT_SERVING, refuse new jobs (UNAVAILABLE), give running and queued
   // jobs `grace` to finish, cancel what is left, then stop the gRPC server. Idempotent.
   void Drain(std::chrono::milliseconds grace);
+
+  // What the gRPC port speaks, one log line each; a warning line (prefixed "WARNING ") when it is
+  // plaintext on a non-loopback address.
+  std::vector<std::string> TransportLog() const;
+  // For SIGHUP: validates the TLS files now and says what the watcher will do with them. gRPC's
+  // FileWatcherCertificateProvider has no public "reload now", so the swap itself happens on its
+  // next read, at most tls.reload_seconds later.
+  std::vector<std::string> CheckTlsFilesNow() const;
 
   int grpc_port() const { return grpc_port_; }
   int metrics_port() const { return metrics_port_; }

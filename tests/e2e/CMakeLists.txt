@@ -44,6 +44,14 @@ add_test(NAME e2e.health_probe
 set_tests_properties(e2e.health_probe PROPERTIES LABELS e2e TIMEOUT 60
                      ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;PYTHONUNBUFFERED=1")
 
+# TLS and mutual TLS between the server, the CLI and health_probe, with certificates made by the
+# openssl command line (missing: skipped, exit 77).
+add_test(NAME e2e.tls
+         COMMAND ${TRYON_E2E_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/tls_test.py
+                 $<TARGET_FILE:tryon-server> $<TARGET_FILE:tryon> $<TARGET_FILE:health_probe>)
+set_tests_properties(e2e.tls PROPERTIES LABELS e2e TIMEOUT 120 SKIP_RETURN_CODE 77
+                     ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;PYTHONUNBUFFERED=1")
+
 # tryon's Draco output read by Google's draco3d from npm (the decoder three.js' DRACOLoader runs):
 # point i is vertex i in sequential files, vertex_id names the points of Edgebreaker ones. Needs
 # node and `npm ci` in tests/e2e/draco3d (scripts/install-deps.sh does both); without them the

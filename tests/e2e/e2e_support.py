@@ -12,10 +12,14 @@ import subprocess
 import threading
 import time
 
-# Child processes (and grpcio) must not route loopback traffic through a proxy.
+# Child processes (and grpcio) must not route loopback traffic through a proxy, nor pick up a
+# connection or TLS setting of the shell that runs the tests.
 CHILD_ENV = {k: v for k, v in os.environ.items()
              if k.lower() not in ("http_proxy", "https_proxy", "all_proxy", "grpc_proxy",
-                                  "tryon_server")}
+                                  "tryon_server", "tryon_tls", "tryon_ca", "tryon_cert",
+                                  "tryon_key", "tryon_server_name", "tryon_tls_cert",
+                                  "tryon_tls_key", "tryon_tls_client_ca",
+                                  "tryon_tls_reload_seconds")}
 
 
 def die_with_parent():

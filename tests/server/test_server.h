@@ -44,9 +44,14 @@ class TestServer {
   std::string address() const { return "127.0.0.1:" + std::to_string(server_->grpc_port()); }
 
   client::TryonClient Client(std::chrono::milliseconds timeout = std::chrono::seconds(60)) {
-    client::ConnectionOptions options;
+    return Client(client::ConnectionOptions{}, timeout);
+  }
+  // With the caller's options (TLS, a channel index for a connection of its own); the address is
+  // this server's.
+  client::TryonClient Client(client::ConnectionOptions options, std::chrono::milliseconds timeout,
+                             int channel_index = 0) {
     options.server = address();
-    return client::TryonClient(client::MakeChannel(options), timeout);
+    return client::TryonClient(client::MakeChannel(options, channel_index), timeout);
   }
 
  private:
