@@ -7,6 +7,7 @@ target_include_directories(tryon_transport PUBLIC ${CMAKE_SOURCE_DIR})
 add_library(tryon_client_lib STATIC
   bench.cc
   commands.cc
+  correspondence_view.cc
   demo_meshes.cc
   job_args.cc
   latency_stats.cc

@@ -12,6 +12,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "client/bench.h"
+#include "client/correspondence_view.h"
 #include "client/demo_meshes.h"
 #include "client/job_args.h"
 #include "client/mesh_files.h"
@@ -326,6 +327,9 @@ int ParseJobCommand(Args args, const char* hint, ConnectionOptions* connection, 
   if (!job->output.empty()) {
     if (absl::Status s = CheckOutputPath(job->output); !s.ok()) return Usage(s, hint);
   }
+  if (!job->correspondence_view.empty()) {
+    if (absl::Status s = CheckOutputPath(job->correspondence_view); !s.ok()) return Usage(s, hint);
+  }
   return -1;  // go on
 }
 
@@ -348,6 +352,17 @@ int RunCommand(const Args& args) {
   if (!status.ok()) return FailJob(status, job);
   if (absl::Status s = WriteResults(result, job.output, job.raw_base.get()); !s.ok()) {
     return Fail(s);
+  }
+  if (!job.correspondence_view.empty()) {
+    if (absl::Status s = WriteCorrespondenceView(result.correspondence(), job.view_target.get(),
+                                                 job.correspondence_view);
+        !s.ok()) {
+      return Fail(s);
+    }
+    std::cout << "  correspondence view: " << job.correspondence_view
+              << (job.view_target == nullptr ? " (the deformed source only: the target is an asset)"
+                                             : "")
+              << "\n";
   }
   return kOk;
 }

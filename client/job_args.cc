@@ -33,7 +33,8 @@ constexpr char kTransferUsage[] =
     "The pattern and markers modes lay the source onto the target by Sumner & Popovic's\n"
     "non-rigid ICP; --icp-* steer it (defaults: the paper's weights and schedule; fourth vertices\n"
     "as unknowns in markers mode, lagged in pattern mode, see docs/ALGORITHMS.md). A result whose\n"
-    "correspondence leaves over 1% of a mesh's triangles unmatched carries a warning.\n"
+    "correspondence leaves over 1% of a mesh's triangles unmatched carries a warning;\n"
+    "--correspondence-view FILE.obj writes the correspondence the job used, to look at.\n"
     "\n"
     "  tryon run transfer --source-ref S.obj --source-deformed S_posed.obj --target T.obj -o "
     "out.obj\n"
@@ -267,6 +268,9 @@ absl::StatusOr<JobArgs> ParseTransfer(const std::vector<std::string>& rest) {
   p.AddRepeated("split-target", &target_splits, "LABEL[@H]=ABOVE/BELOW: cut a target panel");
   p.AddString("pattern-view", &pattern_view,
               "write the pattern correspondence as an OBJ to look at (computed here)");
+  p.AddString("correspondence-view", &args.correspondence_view,
+              "write the correspondence the job used as an OBJ: the target, the source laid onto "
+              "it by the ICP, lines between paired triangles (pattern and markers modes)");
   p.AddString("smoothing", &smoothing,
               "default (none; humphrey in pattern mode), none, taubin or humphrey");
   p.AddInt("smoothing-iterations", &iterations, "smoothing iterations (0 = default 10)");
@@ -395,13 +399,28 @@ absl::StatusOr<JobArgs> ParseTransfer(const std::vector<std::string>& rest) {
   icp->set_closest_weight_end(closest_end);
   icp->set_closest_weight_steps(icp_steps);
   icp->set_iterations_per_step(icp_iterations);
+  if (!args.correspondence_view.empty()) {
+    if (!absl::EndsWithIgnoreCase(args.correspondence_view, ".obj")) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "--correspondence-view '", args.correspondence_view, "': give a file ending in .obj"));
+    }
+    job->set_correspondence_view(true);
+    if (!target_spec->is_asset) {
+      // --raw-result has moved the loaded target into raw_base already.
+      args.view_target = args.raw_base != nullptr
+                             ? args.raw_base
+                             : std::make_shared<const mesh::TriMesh>(target_spec->mesh);
+    }
+  }
   if (!pattern_view.empty()) {
     if (source->is_asset || target_spec->is_asset) {
       return absl::InvalidArgumentError(
           "--pattern-view is computed on this machine: give --source-ref and --target as files");
     }
-    if (absl::Status s = WritePatternView(source->mesh, target_spec->mesh, source_pattern,
-                                          target_pattern, pairing, pattern_view);
+    const mesh::TriMesh& target_mesh =
+        args.raw_base != nullptr ? *args.raw_base : target_spec->mesh;
+    if (absl::Status s = WritePatternView(source->mesh, target_mesh, source_pattern, target_pattern,
+                                          pairing, pattern_view);
         !s.ok())
       return s;
   }

@@ -21,6 +21,10 @@ struct JobArgs {
   // transfer --raw-result: the target as loaded here; the results' raw positions go into copies
   // of it (a transfer result has the target's topology).
   std::shared_ptr<const mesh::TriMesh> raw_base;
+  // transfer --correspondence-view: where to write it, and the target as loaded here (null when
+  // it was sent as an asset).
+  std::string correspondence_view;
+  std::shared_ptr<const mesh::TriMesh> view_target;
 };
 
 // args[0] names the job (transfer, adapt-body, fit). NOT_FOUND carries the help text (--help).

@@ -253,6 +253,7 @@ grpc::Status JobExecutor::RunTransfer(Job& job, jobs::StageRunner& runner, v1::J
   if (absl::Status s = IcpFromProto(request.icp(), &options.correspondence); !s.ok()) {
     return ToGrpcStatus(s);
   }
+  options.correspondence_view = request.correspondence_view();
   options.correspondence.pattern_uv_tolerance = request.pattern().uv_tolerance();
   if (!(options.correspondence.pattern_uv_tolerance >= 0)) {
     return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
@@ -361,6 +362,24 @@ grpc::Status JobExecutor::RunTransfer(Job& job, jobs::StageRunner& runner, v1::J
   for (const std::string& warning : output->warnings) {
     spdlog::warn("job {}: {}", job.id(), warning);
     result->add_warnings(warning);
+  }
+  if (output->view != nullptr) {
+    mesh::TriMesh deformed = *references.source_reference;  // its faces, labels and UVs
+    deformed.name = "deformed_source";
+    deformed.positions = output->view->deformed_source;
+    deformed.normals.resize(0, 3);
+    auto bytes = mesh::EncodeDraco(deformed, ResultEncodeOptions(job));
+    if (!bytes.ok()) return ToGrpcStatus(bytes.status());
+    v1::CorrespondenceView* view = result->mutable_correspondence();
+    v1::MeshOutput* out = view->mutable_deformed_source();
+    out->set_name(deformed.name);
+    out->set_draco(*std::move(bytes));
+    out->set_num_vertices(deformed.num_vertices());
+    out->set_num_faces(deformed.num_faces());
+    for (const correspondence::TrianglePair& p : output->view->pairs) {
+      view->add_source_faces(p.source_face);
+      view->add_target_faces(p.target_face);
+    }
   }
   return grpc::Status::OK;
 }

@@ -293,6 +293,8 @@ absl::StatusOr<PreparedCorrespondence> BuildCorrespondence(const CorrespondenceI
     return absl::OkStatus();
   }));
   prepared.quality.emplace_back("triangle_pairs", static_cast<double>(tc.pairs.size()));
+  prepared.view =
+      std::make_shared<const CorrespondenceView>(CorrespondenceView{icp.deformed, tc.pairs});
   for (const auto& [count, total, role, consequence] :
        {std::tuple(tc.unmatched_source_faces, source.num_faces(), "source_reference",
                    "they take no part in the transfer"),

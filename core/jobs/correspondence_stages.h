@@ -50,8 +50,21 @@ struct CorrespondenceOptions {
   int max_threads = 2;
 };
 
+// What a correspondence is made of, for a person to look at: the source reference laid onto the
+// target by the non-rigid ICP (the source's vertex order), and the triangle pairs the transfer
+// averages over. Kept with the cached correspondence, so a later pose shows the same one.
+struct CorrespondenceView {
+  mesh::Positions deformed_source;
+  std::vector<correspondence::TrianglePair> pairs;
+  size_t memory_bytes() const {
+    return sizeof(double) * static_cast<size_t>(deformed_source.size()) +
+           sizeof(correspondence::TrianglePair) * pairs.size();
+  }
+};
+
 struct PreparedCorrespondence {
   std::shared_ptr<const correspondence::CorrespondenceTransfer> transfer;
+  std::shared_ptr<const CorrespondenceView> view;
   std::vector<std::pair<std::string, double>> quality;
   // For the user, e.g. more than kUnmatchedWarningShare of a mesh's triangles without a
   // counterpart (kept with the cached correspondence, so every pose through it says so).

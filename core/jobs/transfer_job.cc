@@ -189,12 +189,14 @@ absl::StatusOr<PreparedTransfer> PrepareTransfer(const TransferReferences& refer
                        BuildCorrespondence(inputs, options.correspondence, runner));
       built = std::make_shared<const PreparedCorrespondence>(std::move(fresh));
       if (caches.correspondences != nullptr) {
-        caches.correspondences->Put(key, built, built->transfer->memory_bytes());
+        caches.correspondences->Put(key, built,
+                                    built->transfer->memory_bytes() + built->view->memory_bytes());
       }
     }
     prepared.correspondence = built->transfer;
     prepared.quality.insert(prepared.quality.end(), built->quality.begin(), built->quality.end());
     prepared.warnings = built->warnings;
+    prepared.view = built->view;
     prepared.quality.emplace_back("correspondence_cache_hit", prepared.cache_hit ? 1 : 0);
     prepared.quality.emplace_back("components",
                                   prepared.correspondence->deformation_transfer().num_components());
@@ -275,6 +277,7 @@ absl::StatusOr<TransferJobOutput> ApplyTransfer(const PreparedTransfer& prepared
   }));
   output.quality.insert(output.quality.end(), prepared.quality.begin(), prepared.quality.end());
   output.warnings = prepared.warnings;
+  if (options.correspondence_view) output.view = prepared.view;
   return output;
 }
 

@@ -39,6 +39,8 @@ struct TransferJobOptions {
   int smoothing_iterations = 10;
   mesh::MeshLimits limits;
   CorrespondenceOptions correspondence;  // pattern and markers modes
+  // Pattern and markers modes: return the correspondence the job used (TransferJobOutput::view).
+  bool correspondence_view = false;
 };
 
 using MeshPtr = std::shared_ptr<const mesh::TriMesh>;
@@ -61,6 +63,8 @@ struct TransferJobOutput {
   std::vector<mesh::TriMesh> results;  // the target's topology, posed like each source_deformed
   std::vector<std::pair<std::string, double>> quality;
   std::vector<std::string> warnings;
+  // With TransferJobOptions::correspondence_view in the pattern and markers modes; else null.
+  std::shared_ptr<const CorrespondenceView> view;
 };
 
 // A prepared target kept between jobs: a new pose of a known target is a back-substitution.
@@ -84,6 +88,7 @@ struct PreparedTransfer {
   mesh::Positions target_reference;                 // after smoothing (what the result deforms)
   std::shared_ptr<const transfer::DeformationTransfer> solver;                   // same topology
   std::shared_ptr<const correspondence::CorrespondenceTransfer> correspondence;  // other modes
+  std::shared_ptr<const CorrespondenceView> view;                                // other modes
   bool cache_hit = false;
   std::vector<std::pair<std::string, double>> quality;
   std::vector<std::string> warnings;  // for the user (see PreparedCorrespondence::warnings)

@@ -375,11 +375,36 @@ class MarkersTest(CliTestCase):
             for (i, j) in ((0, 0), (1, 0), (0, 1), (1, 1)):
                 f.write("%d %d\n" % (j * (n - 1) * n + i * (n - 1), j * (m - 1) * m + i * (m - 1)))
         out = self.path("sheet_out.obj")
+        view = self.path("view.obj")
         proc = self.ok("run", "transfer", "--source-ref", self.ref, "--source-deformed",
                        os.path.join(poses_dir, "pose_*.obj"), "--target", target, "--markers",
-                       markers, "-o", out, *self.server_args())
+                       markers, "-o", out, "--correspondence-view", view, *self.server_args())
         for stage in ("icp", "match_triangles", "prepare", "transfer"):
             self.assertRegex(proc.stdout, r"(?m)^\s*stage %s\s+[\d.]+ ms" % stage)
+        # The job's own correspondence: the target, the source laid onto it and the pair lines.
+        # The source is the same bent surface at another resolution, so each deformed vertex lies
+        # on the target: within a target grid spacing of its nearest target vertex.
+        groups = {}
+        current = None
+        with open(view) as f:
+            for line in f:
+                word = line.split()
+                if not word:
+                    continue
+                if word[0] == "o":
+                    current = groups.setdefault(word[1], {"v": [], "f": 0, "l": 0})
+                elif word[0] == "v":
+                    current["v"].append(tuple(float(x) for x in word[1:4]))
+                elif word[0] in ("f", "l"):
+                    current[word[0]] += 1
+        self.assertEqual(sorted(groups), ["deformed_source", "pairs", "target"])
+        self.assertEqual(len(groups["target"]["v"]), len(tgt_v))
+        self.assertEqual(len(groups["deformed_source"]["v"]), len(self.ref_v))
+        self.assertEqual(groups["deformed_source"]["f"], len(self.faces))
+        self.assertGreater(groups["pairs"]["l"], len(self.faces) // 20)
+        spacing = 1.0 / (m - 1)
+        worst = max(min(math.dist(p, q) for q in tgt_v) for p in groups["deformed_source"]["v"])
+        self.assertLess(worst, spacing)
         for k, t in enumerate(shifts):
             path = self.path("sheet_out_%d.obj" % k)
             verts = read_obj(path)

@@ -226,12 +226,33 @@ TEST(ServiceTest, MarkersModeTakesIcpOptionsAndWarnsOfUnmatchedTriangles) {
       TransferRequest(source, Mapped(source, Similarity(), Eigen::Vector3d::Zero()), target);
   v1::TransferJob* job = request.mutable_transfer();
   AddRimMarkers(job);
+  job->set_correspondence_view(true);
   grpc::Status status;
   auto events = RunJob(client, request, &status);
   ASSERT_TRUE(status.ok()) << status.error_message();
   ASSERT_NE(IcpStage(events), nullptr);
   EXPECT_EQ(IcpStage(events)->stats().at("fourth_vertex_unknowns"), 1);
   EXPECT_EQ(events.back().result().warnings_size(), 0);
+  // The correspondence the job used: the source laid onto the thicker tube (radius 50 -> 60:
+  // every deformed vertex within a few mm of radius 60), and pairs in range.
+  const v1::CorrespondenceView& view = events.back().result().correspondence();
+  auto deformed = mesh::DecodeDraco(view.deformed_source().draco(), "deformed_source");
+  ASSERT_TRUE(deformed.ok()) << deformed.status();
+  ASSERT_EQ(deformed->num_vertices(), source.num_vertices());
+  double worst = 0;
+  for (int v = 0; v < deformed->num_vertices(); ++v) {
+    const double radius =
+        Eigen::Vector2d(deformed->positions(v, 0), deformed->positions(v, 2)).norm();
+    worst = std::max(worst, std::abs(radius - 60.0));
+  }
+  EXPECT_LT(worst, 5.0) << "the source at rest is 10 mm off";
+  ASSERT_EQ(view.source_faces_size(), view.target_faces_size());
+  EXPECT_GE(view.source_faces_size(), target.num_faces());
+  for (int i = 0; i < view.source_faces_size(); ++i) {
+    ASSERT_LT(view.source_faces(i), source.num_faces());
+    ASSERT_LT(view.target_faces(i), target.num_faces());
+  }
+  job->set_correspondence_view(false);
 
   job->mutable_icp()->set_fourth_vertices(v1::FOURTH_VERTICES_LAGGED);
   job->mutable_icp()->set_iterations_per_step(2);
