@@ -1,10 +1,16 @@
 #include "client/commands.h"
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstring>
 #include <filesystem>
+#include <functional>
 #include <iostream>
+#include <mutex>
+#include <random>
+#include <thread>
 
 #include <google/protobuf/util/json_util.h>
 
@@ -335,6 +341,83 @@ int ParseJobCommand(Args args, const char* hint, ConnectionOptions* connection, 
 
 }  // namespace
 
+// A fresh idempotency key per invocation (JobRequest.request_id): 128 random bits in hex.
+std::string NewRequestId() {
+  std::random_device device;
+  std::mt19937_64 random(static_cast<uint64_t>(device()) << 32 | device());
+  return absl::StrFormat("%016x%016x", random(), random());
+}
+
+// Calls `call` and retries it while it fails UNAVAILABLE and `retry` allows (the request carries
+// a request_id, so a retry of a job that did reach the server attaches to it instead of running
+// it twice): 3 retries after 0.25, 0.5 and 1 s.
+grpc::Status WithRetries(const std::function<grpc::Status()>& call,
+                         const std::function<bool()>& retry) {
+  grpc::Status status = call();
+  int wait_ms = 250;
+  for (int attempt = 1;
+       attempt <= 3 && status.error_code() == grpc::StatusCode::UNAVAILABLE && retry();
+       ++attempt, wait_ms *= 2) {
+    std::cerr << "tryon: the server is unavailable (" << status.error_message() << "); retrying in "
+              << wait_ms << " ms (" << attempt << " of 3)\n";
+    std::this_thread::sleep_for(std::chrono::milliseconds(wait_ms));
+    status = call();
+  }
+  return status;
+}
+
+// SIGINT during `run`: a thread notices the flag the handler sets, cancels the job by its id
+// and ends the current call.
+std::atomic<bool> g_interrupted{false};
+
+class InterruptWatch {
+ public:
+  explicit InterruptWatch(TryonClient& client) : client_(client) {
+    g_interrupted = false;
+    previous_ = std::signal(SIGINT, [](int) { g_interrupted = true; });
+    thread_ = std::thread([this] { Watch(); });
+  }
+  ~InterruptWatch() {
+    done_ = true;
+    thread_.join();
+    std::signal(SIGINT, previous_);
+  }
+  void Attach(grpc::ClientContext* context) {
+    std::lock_guard<std::mutex> lock(mu_);
+    context_ = context;
+  }
+  void SetJobId(const std::string& id) {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (job_id_.empty()) job_id_ = id;
+  }
+  bool interrupted() const { return g_interrupted; }
+
+ private:
+  void Watch() {
+    while (!done_ && !g_interrupted) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    if (!g_interrupted) return;
+    std::string id;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      id = job_id_;
+    }
+    if (!id.empty()) {
+      v1::CancelResponse response;
+      (void)client_.Cancel(id, &response);
+    }
+    std::lock_guard<std::mutex> lock(mu_);
+    if (context_ != nullptr) context_->TryCancel();
+  }
+
+  TryonClient& client_;
+  std::mutex mu_;
+  grpc::ClientContext* context_ = nullptr;
+  std::string job_id_;
+  std::atomic<bool> done_{false};
+  void (*previous_)(int) = SIG_DFL;
+  std::thread thread_;
+};
+
 int RunCommand(const Args& args) {
   ConnectionOptions connection;
   JobArgs job;
@@ -344,11 +427,34 @@ int RunCommand(const Args& args) {
     return rc;
   }
   TryonClient client(MakeChannel(connection), connection.timeout);
+  if (job.request.request_id().empty()) job.request.set_request_id(NewRequestId());
   v1::JobResult result;
-  grpc::Status status = client.Run(job.request, [&](const v1::JobEvent& event) {
-    PrintEvent(event);
-    if (event.has_result()) result = event.result();
-  });
+  bool finished = false;
+  // Ctrl-C: with a request_id the server keeps a job whose stream drops (so that a retry can
+  // attach to it), so the job is cancelled explicitly, from a thread (RPCs are not
+  // async-signal-safe), before the stream is ended.
+  InterruptWatch interrupt(client);
+  grpc::Status status = WithRetries(
+      [&] {
+        grpc::ClientContext context;
+        interrupt.Attach(&context);
+        grpc::Status s = client.Run(
+            job.request,
+            [&](const v1::JobEvent& event) {
+              interrupt.SetJobId(event.job_id());
+              PrintEvent(event);
+              if (event.has_result()) result = event.result();
+              finished = finished || event.has_result() || event.has_error();
+            },
+            &context);
+        interrupt.Attach(nullptr);
+        return s;
+      },
+      [&] { return !finished && !interrupt.interrupted(); });
+  if (interrupt.interrupted()) {
+    std::cerr << "tryon: interrupted; the job was cancelled\n";
+    return 130;
+  }
   if (!status.ok()) return FailJob(status, job);
   if (absl::Status s = WriteResults(result, job.output, job.raw_base.get()); !s.ok()) {
     return Fail(s);
@@ -375,12 +481,19 @@ int SubmitCommand(const Args& args) {
     return rc;
   }
   TryonClient client(MakeChannel(connection), connection.timeout);
+  if (job.request.request_id().empty()) job.request.set_request_id(NewRequestId());
   v1::SubmitResponse response;
-  grpc::Status status = client.Submit(job.request, &response);
+  grpc::Status status =
+      WithRetries([&] { return client.Submit(job.request, &response); }, [] { return true; });
   if (!status.ok()) return FailJob(status, job);
   std::cout << response.job_id() << "\n";
-  std::cerr << "queued at position " << response.queue_position() << "; follow with: tryon watch "
-            << response.job_id() << "\n";
+  if (response.existing()) {
+    std::cerr << "already submitted (a retry reached it); follow with: tryon watch "
+              << response.job_id() << "\n";
+  } else {
+    std::cerr << "queued at position " << response.queue_position() << "; follow with: tryon watch "
+              << response.job_id() << "\n";
+  }
   return kOk;
 }
 

@@ -230,12 +230,16 @@ void AddCommon(util::FlagParser& p, JobArgs& args, int* bits, int64_t* timeout_m
   p.AddInt("quantization-bits", bits, "result position quantization (0 = lossless)");
   p.AddInt64("job-timeout-ms", timeout_ms, "server-side job deadline (0 = the call's deadline)");
   p.AddString("tag", tag, "free text echoed in the server's logs");
+  p.AddString("request-id", &args.request_id,
+              "idempotency key (run and submit set a fresh one; a retry with the same key and "
+              "request gets the job it made, another request ALREADY_EXISTS)");
 }
 
 void ApplyCommon(JobArgs& args, int bits, int64_t timeout_ms, const std::string& tag) {
   args.request.mutable_output()->set_position_quantization_bits(bits);
   args.request.set_timeout_ms(timeout_ms);
   args.request.set_client_tag(tag);
+  args.request.set_request_id(args.request_id);
 }
 
 absl::StatusOr<JobArgs> ParseTransfer(const std::vector<std::string>& rest) {

@@ -15,7 +15,8 @@ namespace tryon::client {
 
 struct JobArgs {
   v1::JobRequest request;
-  std::string output;  // -o: where results go ("" = do not write)
+  std::string output;      // -o: where results go ("" = do not write)
+  std::string request_id;  // --request-id (run and submit make one when it is not given)
   // Role as the server names it ("source_reference", "target", ...) -> the file given.
   std::vector<std::pair<std::string, std::string>> inputs;
   // transfer --raw-result: the target as loaded here; the results' raw positions go into copies

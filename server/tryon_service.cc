@@ -3,8 +3,11 @@
 #include <algorithm>
 #include <cmath>
 #include <deque>
+#include <optional>
 #include <random>
 
+#include <google/protobuf/io/coded_stream.h>
+#include <google/protobuf/io/zero_copy_stream_impl_lite.h>
 #include <spdlog/spdlog.h>
 
 #include "absl/strings/str_cat.h"
@@ -419,7 +422,8 @@ std::string TryonService::NewJobId() {
 
 grpc::Status TryonService::Admit(grpc::CallbackServerContext* context,
                                  const v1::JobRequest& request, std::shared_ptr<Job>* job_out,
-                                 int* position_out) {
+                                 int* position_out, bool* existing_out) {
+  *existing_out = false;
   std::string type;
   Job::AssetMap pinned;
   switch (request.job_case()) {
@@ -462,6 +466,20 @@ grpc::Status TryonService::Admit(grpc::CallbackServerContext* context,
   }
   if (request.timeout_ms() < 0) return Invalid("timeout_ms must be >= 0");
   if (request.client_tag().size() > 128) return Invalid("client_tag is over 128 bytes");
+  if (request.request_id().size() > 128) return Invalid("request_id is over 128 bytes");
+  // A retry must be the same request byte for byte: its deterministic serialization's hash.
+  const std::string request_id = request.request_id();
+  std::string fingerprint;
+  if (!request_id.empty()) {
+    std::string bytes;
+    {
+      google::protobuf::io::StringOutputStream stream(&bytes);
+      google::protobuf::io::CodedOutputStream coded(&stream);
+      coded.SetSerializationDeterministic(true);
+      request.SerializeToCodedStream(&coded);
+    }
+    fingerprint = Sha256Hex(bytes);
+  }
 
   const Job::Clock::time_point deadline = Deadline(context, request.timeout_ms());
   // gRPC allocates the request it hands over as const (mutable underneath) and owns it until the
@@ -470,6 +488,24 @@ grpc::Status TryonService::Admit(grpc::CallbackServerContext* context,
   v1::JobRequest owned;
   owned.Swap(const_cast<v1::JobRequest*>(&request));
   auto job = std::make_shared<Job>(NewJobId(), type, std::move(owned), deadline);
+  if (!request_id.empty()) {
+    if (std::optional<JobRegistry::Claim> earlier =
+            registry_.ClaimRequestId(request_id, fingerprint, job)) {
+      // A retry. `request` was swapped into `job`, which is dropped here unqueued.
+      if (earlier->fingerprint != fingerprint) {
+        return grpc::Status(
+            grpc::StatusCode::ALREADY_EXISTS,
+            absl::StrCat("request_id '", request_id, "' was used by job ", earlier->job->id(),
+                         " for another request; send a new request_id"));
+      }
+      spdlog::info("job {}: a retry of request_id {} from {}", earlier->job->id(), request_id,
+                   context->peer());
+      *existing_out = true;
+      *position_out = 0;
+      *job_out = std::move(earlier->job);
+      return grpc::Status::OK;
+    }
+  }
   job->PinAssets(std::move(pinned));
   grpc::Status admitted = pool_.TrySubmit(job, [&](int position) {
     *position_out = position;
@@ -477,7 +513,10 @@ grpc::Status TryonService::Admit(grpc::CallbackServerContext* context,
     accepted.mutable_accepted()->set_queue_position(position);
     job->Publish(std::move(accepted));
   });
-  if (!admitted.ok()) return admitted;
+  if (!admitted.ok()) {
+    if (!request_id.empty()) registry_.ReleaseRequestId(request_id, job.get());
+    return admitted;
+  }
   registry_.Add(job);
   spdlog::info("job {} accepted: {} from {} at queue position {}{}", job->id(), type,
                context->peer(), *position_out,
@@ -492,13 +531,16 @@ grpc::ServerWriteReactor<v1::JobEvent>* TryonService::Run(grpc::CallbackServerCo
                                                           const v1::JobRequest* request) {
   std::shared_ptr<Job> job;
   int position = 0;
-  grpc::Status status = Admit(context, *request, &job, &position);
+  bool existing = false;
+  grpc::Status status = Admit(context, *request, &job, &position, &existing);
   if (!status.ok()) {
     metrics_.RpcRejected("Run", StatusCodeName(status.error_code()));
     spdlog::warn("Run refused {}: {}", StatusCodeName(status.error_code()), status.error_message());
     return new FailedStreamReactor(status);
   }
-  return new EventStreamReactor(std::move(job), /*owns_job=*/true, notifier_);
+  // With a request_id the stream does not own the job: a retry may come back for it.
+  const bool owns_job = job->request().request_id().empty();
+  return new EventStreamReactor(std::move(job), owns_job, notifier_);
 }
 
 grpc::ServerUnaryReactor* TryonService::Submit(grpc::CallbackServerContext* context,
@@ -506,10 +548,12 @@ grpc::ServerUnaryReactor* TryonService::Submit(grpc::CallbackServerContext* cont
                                                v1::SubmitResponse* response) {
   std::shared_ptr<Job> job;
   int position = 0;
-  grpc::Status status = Admit(context, *request, &job, &position);
+  bool existing = false;
+  grpc::Status status = Admit(context, *request, &job, &position, &existing);
   if (status.ok()) {
     response->set_job_id(job->id());
     response->set_queue_position(position);
+    response->set_existing(existing);
   } else {
     metrics_.RpcRejected("Submit", StatusCodeName(status.error_code()));
     spdlog::warn("Submit refused {}: {}", StatusCodeName(status.error_code()),

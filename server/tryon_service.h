@@ -51,9 +51,11 @@ class TryonService final : public v1::Tryon::CallbackService {
                                     v1::PredictResponse* response) override;
 
  private:
-  // Validates and queues a job. On success *job is registered and its accepted event published.
+  // Validates and queues a job. On success *job is registered and its accepted event published;
+  // or, for a retry of a known request_id with the same request, *job is the job it made before
+  // and *existing is true (ALREADY_EXISTS for the same request_id with another request).
   grpc::Status Admit(grpc::CallbackServerContext* context, const v1::JobRequest& request,
-                     std::shared_ptr<Job>* job, int* position);
+                     std::shared_ptr<Job>* job, int* position, bool* existing);
   std::string NewJobId();
   // The registered job, or NOT_FOUND naming the id.
   grpc::Status FindJob(const std::string& id, std::shared_ptr<Job>* job) const;

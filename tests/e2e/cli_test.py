@@ -455,6 +455,49 @@ class JobCommandsTest(CliTestCase):
         proc = self.ok("cancel", job_id, *self.server_args())
         self.assertIn("JOB_STATE_SUCCEEDED", proc.stdout, "a finished job stays finished")
 
+    def test_submit_twice_with_one_request_id_makes_one_job(self):
+        first = self.ok("submit", *self.transfer_args(), "--request-id", "shop-order-7",
+                        *self.server_args())
+        again = self.ok("submit", *self.transfer_args(), "--request-id", "shop-order-7",
+                        *self.server_args())
+        self.assertEqual(again.stdout.strip(), first.stdout.strip())
+        self.assertIn("already submitted", again.stderr)
+        # The same key with another request is refused, naming the job it made.
+        proc = tryon("submit", *self.transfer_args(), "--job-timeout-ms", "5000", "--request-id",
+                     "shop-order-7", *self.server_args())
+        self.assertEqual(proc.returncode, 1, describe(proc))
+        self.assertIn("ALREADY_EXISTS", proc.stderr)
+        self.assertIn(first.stdout.strip(), proc.stderr)
+
+    def test_ctrl_c_cancels_the_job_it_runs(self):
+        # A job of a few seconds: 40 poses of a 250 x 250 sheet. `run` sets a request_id, so the
+        # server keeps a job whose stream drops; on SIGINT the CLI cancels it explicitly.
+        big_v, big_f = grid(250, bent)
+        ref = self.path("big_ref.obj")
+        write_obj(ref, big_v, big_f)
+        poses = os.path.join(self.dir, "big_poses")
+        os.makedirs(poses, exist_ok=True)
+        for k in range(40):
+            write_obj(os.path.join(poses, "p%02d.obj" % k),
+                      apply_affine(MAP_A, (0.01 * k, 0, 0), big_v), big_f)
+        proc = subprocess.Popen(
+            [CLI_BIN, "run", "transfer", "--source-ref", ref, "--source-deformed",
+             os.path.join(poses, "p*.obj"), "--target", ref, *self.server_args()],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=CHILD_ENV, cwd=WORK)
+        job_id = None
+        for line in proc.stdout:
+            if line.startswith("job ") and " accepted" in line:
+                job_id = line.split()[1]
+            if "stage prepare" in line:
+                proc.send_signal(signal.SIGINT)
+                break
+        _, err = proc.communicate(timeout=30)
+        self.assertEqual(proc.returncode, 130, err)
+        self.assertIn("interrupted", err)
+        self.assertIsNotNone(job_id)
+        state = self.ok("get", job_id, *self.server_args()).stdout
+        self.assertIn("JOB_STATE_CANCELLED", state)
+
     def test_unknown_job_id(self):
         for command in ("get", "watch", "cancel"):
             with self.subTest(command=command):

@@ -600,6 +600,91 @@ TEST(ServiceTest, ClientCancellingRunCancelsTheJob) {
   EXPECT_LT(ms, 200 * kTimingScale);
 }
 
+// Idempotent submits: a retry with the same request_id and request gets the job it made, by
+// Submit or Run, also when retries race; another request with that id is ALREADY_EXISTS.
+TEST(ServiceTest, RetriesWithTheSameRequestIdGetTheSameJob) {
+  TestServer server;
+  ASSERT_TRUE(server.start_status().ok());
+  auto client = server.Client();
+  const mesh::TriMesh source = geometry::MakeTube(16, 8, 50, 400);
+  v1::JobRequest request =
+      TransferRequest(source, Mapped(source, Similarity(), Eigen::Vector3d::Zero()), source);
+  request.set_request_id("order-1234");
+  v1::SubmitResponse first, again;
+  ASSERT_TRUE(client.Submit(request, &first).ok());
+  EXPECT_FALSE(first.existing());
+  ASSERT_TRUE(client.Submit(request, &again).ok());
+  EXPECT_TRUE(again.existing());
+  EXPECT_EQ(again.job_id(), first.job_id());
+  // Run with the same id attaches to that job and streams it to its result.
+  grpc::Status status;
+  const std::vector<v1::JobEvent> events = RunJob(client, request, &status);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  ASSERT_FALSE(events.empty());
+  EXPECT_EQ(events.back().job_id(), first.job_id());
+  EXPECT_TRUE(events.back().has_result());
+  // The same id with another request.
+  v1::JobRequest other = request;
+  other.set_timeout_ms(12345);
+  v1::SubmitResponse refused;
+  status = client.Submit(other, &refused);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::ALREADY_EXISTS);
+  EXPECT_THAT(status.error_message(), HasSubstr(first.job_id()));
+  // Another id is another job; an id over 128 bytes is refused.
+  other.set_request_id("order-1235");
+  v1::SubmitResponse second;
+  ASSERT_TRUE(client.Submit(other, &second).ok());
+  EXPECT_NE(second.job_id(), first.job_id());
+  other.set_request_id(std::string(129, 'x'));
+  EXPECT_EQ(client.Submit(other, &refused).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+
+  // Four retries racing: one job, made once.
+  request.set_request_id("order-race");
+  std::vector<v1::SubmitResponse> responses(4);
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 4; ++t) {
+    threads.emplace_back([&, t] { EXPECT_TRUE(client.Submit(request, &responses[t]).ok()); });
+  }
+  for (std::thread& thread : threads) thread.join();
+  int made = 0;
+  for (const v1::SubmitResponse& r : responses) {
+    EXPECT_EQ(r.job_id(), responses[0].job_id());
+    made += r.existing() ? 0 : 1;
+  }
+  EXPECT_EQ(made, 1);
+}
+
+// With a request_id, a Run stream that drops does not cancel the job: the retry attaches to it.
+TEST(ServiceTest, ADroppedRunWithARequestIdLeavesItsJobRunning) {
+  TestServer server(TestConfig(/*workers=*/1));
+  ASSERT_TRUE(server.start_status().ok());
+  auto client = server.Client();
+  v1::JobRequest request = LongJob(client);
+  request.set_request_id("long-1");
+  grpc::ClientContext context;
+  std::string job_id;
+  grpc::Status status = client.Run(
+      request,
+      [&](const v1::JobEvent& e) {
+        job_id = e.job_id();
+        if (e.has_stage_finished() && e.stage_finished().name() == "prepare") context.TryCancel();
+      },
+      &context);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::CANCELLED);
+  ASSERT_FALSE(job_id.empty());
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  v1::JobStatus state;
+  status = client.Get(job_id, true, &state);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  EXPECT_NE(state.state(), v1::JOB_STATE_CANCELLED);
+  v1::SubmitResponse retry;
+  ASSERT_TRUE(client.Submit(request, &retry).ok());
+  EXPECT_TRUE(retry.existing());
+  EXPECT_EQ(retry.job_id(), job_id);
+  v1::CancelResponse cancelled;
+  EXPECT_TRUE(client.Cancel(job_id, &cancelled).ok());  // so the test ends without waiting
+}
+
 TEST(ServiceTest, RunDeadlineCancelsTheJob) {
   TestServer server(TestConfig(/*workers=*/1));
   ASSERT_TRUE(server.start_status().ok());
