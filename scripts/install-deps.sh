@@ -20,11 +20,16 @@ runtime_pkgs=(libgrpc++1.51 libprotobuf32 libdraco7 libspdlog1.10 libprometheus-
 
 pkgs=("${build_pkgs[@]}")
 [[ "${1:-}" == "--runtime" ]] && pkgs=("${runtime_pkgs[@]}")
-# The draco3d e2e test (node, npm and its npm packages), only where that test is: not for
-# --runtime, nor in the image's build stage, which copies this script alone.
-draco3d_dir="$(cd "$(dirname "$0")/.." && pwd)/tests/e2e/draco3d"
-draco3d=false
-[[ "${1:-}" != "--runtime" && -f "$draco3d_dir/package-lock.json" ]] && draco3d=true
+# The Node folders (tests/e2e/draco3d, examples/node): node, npm and their npm packages, only
+# where they are: not for --runtime, nor in the image's build stage, which copies this script
+# alone.
+root="$(cd "$(dirname "$0")/.." && pwd)"
+node_dirs=()
+if [[ "${1:-}" != "--runtime" ]]; then
+  for d in "$root/tests/e2e/draco3d" "$root/examples/node"; do
+    [[ -f "$d/package-lock.json" ]] && node_dirs+=("$d")
+  done
+fi
 
 missing=()
 for p in "${pkgs[@]}"; do
@@ -32,7 +37,7 @@ for p in "${pkgs[@]}"; do
 done
 # node and npm asked by command, not by package: a NodeSource nodejs brings its own npm and
 # conflicts with Debian's.
-if $draco3d; then
+if ((${#node_dirs[@]} > 0)); then
   command -v node >/dev/null || missing+=(nodejs)
   command -v npm >/dev/null || missing+=(npm)
 fi
@@ -47,12 +52,12 @@ else
   $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
 
-# The test's npm packages, as its package-lock.json pins them; only when the lock is newer than
-# what npm ci last installed.
-if $draco3d; then
-  installed_lock="$draco3d_dir/node_modules/.package-lock.json"
-  if [[ ! -f "$installed_lock" || "$draco3d_dir/package-lock.json" -nt "$installed_lock" ]]; then
-    echo "install-deps: npm ci in tests/e2e/draco3d"
-    (cd "$draco3d_dir" && npm ci --no-audit --no-fund --loglevel=error >/dev/null)
+# Each folder's npm packages, as its package-lock.json pins them; only when the lock is newer
+# than what npm ci last installed.
+for d in "${node_dirs[@]}"; do
+  installed_lock="$d/node_modules/.package-lock.json"
+  if [[ ! -f "$installed_lock" || "$d/package-lock.json" -nt "$installed_lock" ]]; then
+    echo "install-deps: npm ci in ${d#"$root"/}"
+    (cd "$d" && npm ci --no-audit --no-fund --loglevel=error >/dev/null)
   fi
-fi
+done

@@ -66,3 +66,11 @@ else()
            COMMAND sh -c "echo 'SKIPPED: node not found; scripts/install-deps.sh installs nodejs and npm'; exit 77")
 endif()
 set_tests_properties(e2e.draco3d_vertex_order PROPERTIES LABELS e2e TIMEOUT 60 SKIP_RETURN_CODE 77)
+
+# examples/node/transfer.js, the Node client a shop can start from, against a real server (needs
+# node and `npm ci` in examples/node, which scripts/install-deps.sh does; else skipped, exit 77).
+add_test(NAME e2e.node_example
+         COMMAND ${TRYON_E2E_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/node_example_test.py
+                 $<TARGET_FILE:tryon-server> ${CMAKE_CURRENT_BINARY_DIR}/node_example)
+set_tests_properties(e2e.node_example PROPERTIES LABELS e2e TIMEOUT 120 SKIP_RETURN_CODE 77
+                     ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;PYTHONUNBUFFERED=1")
