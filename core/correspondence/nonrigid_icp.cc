@@ -10,8 +10,6 @@
 #include <utility>
 
 #include <Eigen/Dense>
-#include <Eigen/OrderingMethods>
-#include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
 
 #include "absl/strings/str_cat.h"
@@ -37,20 +35,6 @@ constexpr int kCgMaxIterations = 1000;
 constexpr int kMarkersOnlyCgIterations = 300;
 
 using SparseMatrix = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
-using Ldlt = Eigen::SimplicialLDLT<SparseMatrix, Eigen::Lower, Eigen::AMDOrdering<int>>;
-// The factor, with the cost of a factorisation known after the symbolic analysis: the sum over
-// the columns of L of their squared nonzero counts (the multiply-adds of a left-looking LDLT).
-class Solver : public Ldlt {
- public:
-  double FactorFlops() const {
-    double flops = 0.0;
-    for (Eigen::Index j = 0; j < m_nonZerosPerCol.size(); ++j) {
-      const double column = 1.0 + m_nonZerosPerCol[j];  // with the diagonal
-      flops += column * column;
-    }
-    return flops;
-  }
-};
 using Rows3 = Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>;
 using Triplet = Eigen::Triplet<double, int>;
 
@@ -256,14 +240,14 @@ Eigen::Array3d ColumnDots(const Rows3& a, const Rows3& b) {
 // x is then the solution (otherwise a partial iterate, which the callers replace by a direct
 // solve).
 bool Pcg(const SparseMatrix& matrix, const Eigen::VectorXd& vertex_jacobi,
-         const Solver* fourth_block, const Rows3& rhs, int max_iterations, Rows3& x,
+         const util::SparseCholesky* fourth_block, const Rows3& rhs, int max_iterations, Rows3& x,
          int* iterations) {
   const Eigen::Index nv = vertex_jacobi.size();
   const Eigen::Index n = rhs.rows();
   Rows3 r(n, 3), z(n, 3), p(n, 3), ap(n, 3);
   auto precondition = [&]() {
     z.topRows(nv) = vertex_jacobi.asDiagonal() * r.topRows(nv);
-    if (n > nv) z.bottomRows(n - nv) = fourth_block->solve(r.bottomRows(n - nv));
+    if (n > nv) z.bottomRows(n - nv) = fourth_block->Solve(Rows3(r.bottomRows(n - nv)));
   };
   MultiplySymmetric(matrix, x, ap);
   r = rhs - ap;
@@ -521,7 +505,7 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
   }
   if (absl::Status s = cancel.Check(); !s.ok()) return s;
 
-  util::SparseCholesky solver;  // CHOLMOD supernodal; analysed on first use (CG may not need it)
+  util::SparseCholesky solver;  // analysed on first use (CG may not need it)
   NonRigidIcpResult result;
   const double inv_l2 = 1.0 / (length_scale * length_scale);
   auto factor = [&](double wc) -> absl::Status {
@@ -554,7 +538,7 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
   // The iterative solver's matrix (full storage) and preconditioner for a given wc.
   SparseMatrix full;
   Eigen::VectorXd vertex_jacobi;
-  Solver fourth_block;
+  util::SparseCholesky fourth_block;
   bool fourth_block_ready = false, fourth_block_ok = false;
   auto setup_iterative = [&](double wc) -> bool {
     double* values = sys.matrix.valuePtr();
@@ -565,8 +549,7 @@ absl::StatusOr<NonRigidIcpResult> NonRigidIcp(const mesh::TriMesh& source_refere
     if (lagged) return true;
     if (!fourth_block_ready) {
       const SparseMatrix block = sys.matrix.bottomRightCorner(num_faces, num_faces);
-      fourth_block.compute(block);
-      fourth_block_ok = fourth_block.info() == Eigen::Success;
+      fourth_block_ok = fourth_block.Factorize(block).ok();
       fourth_block_ready = true;
     }
     return fourth_block_ok;

@@ -26,8 +26,8 @@
 // paper's minimiser with that vertex's term removed). So the sparsity pattern is analysed once.
 //
 // Solves (NonRigidIcpOptions::solves). With Sumner's fourth-vertex unknowns the matrix is
-// factored (sparse LDLT, AMD, the pattern analysed once) at the markers-only solve and once per wc
-// step, and each closest-point iteration of a step is a back-substitution: conjugate gradients
+// factored (util::SparseCholesky, the pattern analysed once) at the markers-only solve and once per
+// wc step, and each closest-point iteration of a step is a back-substitution: conjugate gradients
 // need thousands of iterations on that matrix (the fourth vertices are coupled to their
 // neighbours' through Es only, which wc does not touch), 6.6x the time at 14k triangles
 // (tests/core/correspondence/marker_fidelity_test.cc prints both). With lagged fourth vertices

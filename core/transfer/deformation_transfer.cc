@@ -137,8 +137,8 @@ struct DeformationTransfer::Impl {
   geometry::Components components;
   std::vector<Eigen::Vector3d> reference_centroids;
   std::vector<int> component_sizes;
-  // CHOLMOD's supernodal factor (core/util/sparse_cholesky.h): the three coordinates are three
-  // columns of one solve, so each supernode's block is read once for x, y and z.
+  // The factor (core/util/sparse_cholesky.h); its three-column solve reads the factor once for
+  // x, y and z.
   util::SparseCholesky solver;
 
   absl::StatusOr<mesh::Positions> Solve(const DeformationGradients& gradients,

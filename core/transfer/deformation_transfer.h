@@ -12,7 +12,7 @@
 //
 // Implementation notes. The per-face equations are the same for x, y and z, so A (3F x unknowns)
 // is kept implicitly as one 4 x 3 block per face and A^T W A is assembled from per-face blocks
-// (lower triangle only) and factored by Eigen::SimplicialLDLT with AMD ordering (MPL-2). By
+// (lower triangle only) and factored by util::SparseCholesky (Eigen's LDLT, AMD or METIS). By
 // default each fourth vertex is eliminated in closed form first (it only touches its own face):
 // the same minimiser with V instead of V + F unknowns, a smaller factor and a faster solve. Apply
 // solves the three right-hand sides together, reading the factor once per substitution. The

@@ -158,11 +158,6 @@ SparseCholesky::Rows3 SparseCholesky::Solve(const Rows3& b) const {
   return impl_->use_metis ? SolveThreeColumns(impl_->metis, b) : SolveThreeColumns(impl_->amd, b);
 }
 
-SparseCholesky::Dense SparseCholesky::Solve(const Dense& b) const {
-  if (impl_->n == 0) return Dense(0, b.cols());
-  return impl_->use_metis ? Dense(impl_->metis.solve(b)) : Dense(impl_->amd.solve(b));
-}
-
 int64_t SparseCholesky::memory_bytes() const {
   const int64_t n = impl_->n;
   // L: a double and an int32 row index per nonzero, plus its column pointers; D; the permutation

@@ -30,7 +30,6 @@ namespace tryon::util {
 class SparseCholesky {
  public:
   using Matrix = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
-  using Dense = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor>;
   // Right-hand sides with one row per unknown (x, y, z side by side), the meshes' layout.
   using Rows3 = Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>;
 
@@ -47,10 +46,9 @@ class SparseCholesky {
   bool analysed() const { return analysed_; }
   bool factored() const { return factored_; }
 
-  // A x = b. Requires a successful Factorize. The three-column form streams the factor once for
-  // all three coordinates (Eigen's own solve streams it twice per column).
+  // A x = b. Requires a successful Factorize. The three columns share one pass over the factor
+  // per substitution (Eigen's own solve streams it twice per column).
   Rows3 Solve(const Rows3& b) const;
-  Dense Solve(const Dense& b) const;
 
   // From the analysis: the factor's nonzeros and the multiply-adds of one factorisation.
   double factor_nonzeros() const { return factor_nonzeros_; }

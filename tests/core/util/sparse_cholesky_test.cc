@@ -40,15 +40,15 @@ SparseCholesky::Matrix Grid(int side, double shift) {
   return m;
 }
 
-SparseCholesky::Dense Multiply(const SparseCholesky::Matrix& lower,
-                               const SparseCholesky::Dense& x) {
+SparseCholesky::Rows3 Multiply(const SparseCholesky::Matrix& lower,
+                               const SparseCholesky::Rows3& x) {
   const SparseCholesky::Matrix full = lower.selfadjointView<Eigen::Lower>();
   return full * x;
 }
 
 TEST(SparseCholeskyTest, SolvesSeveralColumnsAndRefactorsTheSamePattern) {
   const int n = 500;
-  SparseCholesky::Dense x = SparseCholesky::Dense::Random(n, 3);
+  const SparseCholesky::Rows3 x = SparseCholesky::Rows3::Random(n, 3);
   SparseCholesky chol;
   const SparseCholesky::Matrix a = Tridiagonal(n, 0.5);
   ASSERT_TRUE(chol.Analyze(a).ok());
@@ -56,10 +56,6 @@ TEST(SparseCholeskyTest, SolvesSeveralColumnsAndRefactorsTheSamePattern) {
   EXPECT_GT(chol.factor_flops(), 0);
   ASSERT_TRUE(chol.Factorize(a).ok());
   EXPECT_LT((chol.Solve(Multiply(a, x)) - x).cwiseAbs().maxCoeff(), 1e-12);
-  // The meshes' row-major three-column form, solved by its own substitutions.
-  const SparseCholesky::Rows3 rows = x;
-  EXPECT_LT((chol.Solve(SparseCholesky::Rows3(Multiply(a, x))) - rows).cwiseAbs().maxCoeff(),
-            1e-12);
   // New values, same pattern: only the numeric factorisation.
   const SparseCholesky::Matrix b = Tridiagonal(n, 3.0);
   ASSERT_TRUE(chol.Factorize(b).ok());
@@ -77,7 +73,6 @@ TEST(SparseCholeskyTest, AnIndefiniteMatrixIsFailedPrecondition) {
 TEST(SparseCholeskyTest, AnEmptySystemHasAnEmptySolution) {
   SparseCholesky chol;
   ASSERT_TRUE(chol.Factorize(SparseCholesky::Matrix(0, 0)).ok());
-  EXPECT_EQ(chol.Solve(SparseCholesky::Dense(0, 3)).rows(), 0);
   EXPECT_EQ(chol.Solve(SparseCholesky::Rows3(0, 3)).rows(), 0);
 }
 
@@ -90,8 +85,8 @@ TEST(SparseCholeskyTest, ConcurrentSolvesOnOneFactorAgree) {
   ASSERT_TRUE(chol.Factorize(a).ok());
   std::vector<SparseCholesky::Rows3> truths, rhs;
   for (int t = 0; t < 4; ++t) {
-    truths.push_back(SparseCholesky::Dense::Random(n, 3));
-    rhs.push_back(Multiply(a, SparseCholesky::Dense(truths.back())));
+    truths.push_back(SparseCholesky::Rows3::Random(n, 3));
+    rhs.push_back(Multiply(a, truths.back()));
   }
   std::vector<double> worst(4, 0);
   std::vector<std::thread> threads;
