@@ -20,18 +20,17 @@ size_t InMemoryJobRegistry::size() const {
   return jobs_.size();
 }
 
-std::optional<JobRegistry::Claim> InMemoryJobRegistry::ClaimRequestId(
-    const std::string& request_id, const std::string& fingerprint, std::shared_ptr<Job> job) {
+std::shared_ptr<Job> InMemoryJobRegistry::ClaimRequestId(const std::string& request_id,
+                                                         std::shared_ptr<Job> job) {
   std::lock_guard<std::mutex> lock(mu_);
-  auto [it, inserted] = claims_.try_emplace(request_id, Claim{std::move(job), fingerprint});
-  if (inserted) return std::nullopt;
-  return it->second;
+  auto [it, inserted] = claims_.try_emplace(request_id, std::move(job));
+  return inserted ? nullptr : it->second;
 }
 
 void InMemoryJobRegistry::ReleaseRequestId(const std::string& request_id, const Job* job) {
   std::lock_guard<std::mutex> lock(mu_);
   auto it = claims_.find(request_id);
-  if (it != claims_.end() && it->second.job.get() == job) claims_.erase(it);
+  if (it != claims_.end() && it->second.get() == job) claims_.erase(it);
 }
 
 void InMemoryJobRegistry::EvictLocked() {
@@ -51,7 +50,7 @@ void InMemoryJobRegistry::EvictLocked() {
       // Its request_id goes with it: a later request with that id makes a new job.
       if (const std::string& request_id = job.request().request_id(); !request_id.empty()) {
         auto claim = claims_.find(request_id);
-        if (claim != claims_.end() && claim->second.job.get() == &job) claims_.erase(claim);
+        if (claim != claims_.end() && claim->second.get() == &job) claims_.erase(claim);
       }
       jobs_.erase(job_it);
       it = order_.erase(it);

@@ -7,7 +7,6 @@
 #include <deque>
 #include <memory>
 #include <mutex>
-#include <optional>
 #include <string>
 #include <unordered_map>
 
@@ -22,16 +21,10 @@ class JobRegistry {
   virtual std::shared_ptr<Job> Find(const std::string& id) const = 0;
   virtual size_t size() const = 0;
 
-  // Idempotent submits (JobRequest.request_id): the job a request_id made and the fingerprint of
-  // the request that made it.
-  struct Claim {
-    std::shared_ptr<Job> job;
-    std::string fingerprint;
-  };
-  // Atomically: the earlier claim of `request_id` if there is one, else `job` becomes its claim
-  // (returns nullopt). A claim lives as long as its job is retained.
-  virtual std::optional<Claim> ClaimRequestId(const std::string& request_id,
-                                              const std::string& fingerprint,
+  // Idempotent submits (JobRequest.request_id), atomically: the job that claimed `request_id`
+  // before if there is one, else `job` claims it (returns null). A claim lives as long as its
+  // job is retained.
+  virtual std::shared_ptr<Job> ClaimRequestId(const std::string& request_id,
                                               std::shared_ptr<Job> job) = 0;
   // Drops the claim of `request_id` if `job` holds it (its admission failed).
   virtual void ReleaseRequestId(const std::string& request_id, const Job* job) = 0;
@@ -45,7 +38,7 @@ class InMemoryJobRegistry : public JobRegistry {
   void Add(std::shared_ptr<Job> job) override;
   std::shared_ptr<Job> Find(const std::string& id) const override;
   size_t size() const override;
-  std::optional<Claim> ClaimRequestId(const std::string& request_id, const std::string& fingerprint,
+  std::shared_ptr<Job> ClaimRequestId(const std::string& request_id,
                                       std::shared_ptr<Job> job) override;
   void ReleaseRequestId(const std::string& request_id, const Job* job) override;
 
@@ -56,8 +49,8 @@ class InMemoryJobRegistry : public JobRegistry {
   const std::chrono::seconds max_age_;
   mutable std::mutex mu_;
   std::unordered_map<std::string, std::shared_ptr<Job>> jobs_;
-  std::deque<std::string> order_;                  // submission order, for eviction
-  std::unordered_map<std::string, Claim> claims_;  // request_id -> its job
+  std::deque<std::string> order_;                                 // submission order, for eviction
+  std::unordered_map<std::string, std::shared_ptr<Job>> claims_;  // request_id -> its job
 };
 
 }  // namespace tryon::server

@@ -3,11 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <deque>
-#include <optional>
 #include <random>
 
-#include <google/protobuf/io/coded_stream.h>
-#include <google/protobuf/io/zero_copy_stream_impl_lite.h>
+#include <google/protobuf/util/message_differencer.h>
 #include <spdlog/spdlog.h>
 
 #include "absl/strings/str_cat.h"
@@ -467,19 +465,7 @@ grpc::Status TryonService::Admit(grpc::CallbackServerContext* context,
   if (request.timeout_ms() < 0) return Invalid("timeout_ms must be >= 0");
   if (request.client_tag().size() > 128) return Invalid("client_tag is over 128 bytes");
   if (request.request_id().size() > 128) return Invalid("request_id is over 128 bytes");
-  // A retry must be the same request byte for byte: its deterministic serialization's hash.
   const std::string request_id = request.request_id();
-  std::string fingerprint;
-  if (!request_id.empty()) {
-    std::string bytes;
-    {
-      google::protobuf::io::StringOutputStream stream(&bytes);
-      google::protobuf::io::CodedOutputStream coded(&stream);
-      coded.SetSerializationDeterministic(true);
-      request.SerializeToCodedStream(&coded);
-    }
-    fingerprint = Sha256Hex(bytes);
-  }
 
   const Job::Clock::time_point deadline = Deadline(context, request.timeout_ms());
   // gRPC allocates the request it hands over as const (mutable underneath) and owns it until the
@@ -489,20 +475,21 @@ grpc::Status TryonService::Admit(grpc::CallbackServerContext* context,
   owned.Swap(const_cast<v1::JobRequest*>(&request));
   auto job = std::make_shared<Job>(NewJobId(), type, std::move(owned), deadline);
   if (!request_id.empty()) {
-    if (std::optional<JobRegistry::Claim> earlier =
-            registry_.ClaimRequestId(request_id, fingerprint, job)) {
-      // A retry. `request` was swapped into `job`, which is dropped here unqueued.
-      if (earlier->fingerprint != fingerprint) {
+    if (std::shared_ptr<Job> earlier = registry_.ClaimRequestId(request_id, job)) {
+      // A retry. `request` was swapped into `job`, which is dropped here unqueued; the earlier
+      // job keeps its own request, so the two are compared only now, on a retry (no hash of
+      // every request's megabytes on the common path).
+      if (!google::protobuf::util::MessageDifferencer::Equals(earlier->request(), job->request())) {
         return grpc::Status(
             grpc::StatusCode::ALREADY_EXISTS,
-            absl::StrCat("request_id '", request_id, "' was used by job ", earlier->job->id(),
+            absl::StrCat("request_id '", request_id, "' was used by job ", earlier->id(),
                          " for another request; send a new request_id"));
       }
-      spdlog::info("job {}: a retry of request_id {} from {}", earlier->job->id(), request_id,
+      spdlog::info("job {}: a retry of request_id {} from {}", earlier->id(), request_id,
                    context->peer());
       *existing_out = true;
       *position_out = 0;
-      *job_out = std::move(earlier->job);
+      *job_out = std::move(earlier);
       return grpc::Status::OK;
     }
   }
