@@ -3,16 +3,11 @@
 #include <fstream>
 
 #include "absl/strings/str_cat.h"
+#include "core/geometry/mesh_normals.h"
 #include "core/mesh/draco_codec.h"
 
 namespace tryon::client {
 namespace {
-
-Eigen::RowVector3d Centroid(const mesh::TriMesh& m, int f) {
-  return (m.positions.row(m.faces(f, 0)) + m.positions.row(m.faces(f, 1)) +
-          m.positions.row(m.faces(f, 2))) /
-         3.0;
-}
 
 // Vertices and faces of `m` as OBJ group `name`; `base` is the number of vertices written before.
 void WriteMesh(std::ostream& out, const mesh::TriMesh& m, const char* name, int base) {
@@ -58,6 +53,8 @@ absl::Status WriteCorrespondenceView(const v1::CorrespondenceView& view,
   base += deformed->num_vertices();
   if (target != nullptr) {
     out << "o pairs\n";
+    const mesh::Positions from = geometry::FaceCentroids(deformed->positions, deformed->faces);
+    const mesh::Positions to = geometry::FaceCentroids(target->positions, target->faces);
     int lines = 0;
     for (int i = 0; i < view.source_faces_size(); i += pair_stride) {
       const int s = view.source_faces(i), t = view.target_faces(i);
@@ -65,7 +62,7 @@ absl::Status WriteCorrespondenceView(const v1::CorrespondenceView& view,
         return absl::InvalidArgumentError(
             absl::StrCat("triangle pair ", i, " (", s, ", ", t, ") is out of range"));
       }
-      const Eigen::RowVector3d a = Centroid(*deformed, s), b = Centroid(*target, t);
+      const Eigen::RowVector3d a = from.row(s), b = to.row(t);
       out << "v " << a.x() << " " << a.y() << " " << a.z() << "\n"
           << "v " << b.x() << " " << b.y() << " " << b.z() << "\n"
           << "l " << base + 2 * lines + 1 << " " << base + 2 * lines + 2 << "\n";

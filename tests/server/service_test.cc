@@ -206,14 +206,6 @@ TEST(ServiceTest, MarkersModeTransfersSeveralPosesInOneJob) {
   EXPECT_THAT(status.error_message(), HasSubstr("marker 0"));
 }
 
-// The icp stage's stats of a job's events.
-const v1::StageTiming* IcpStage(const std::vector<v1::JobEvent>& events) {
-  for (const v1::JobEvent& e : events) {
-    if (e.has_stage_finished() && e.stage_finished().name() == "icp") return &e.stage_finished();
-  }
-  return nullptr;
-}
-
 // Markers mode runs Sumner's minimiser unless asked otherwise, takes the request's ICP options
 // (checked before any mesh is decoded), and warns when a mesh's triangles are left unmatched.
 TEST(ServiceTest, MarkersModeTakesIcpOptionsAndWarnsOfUnmatchedTriangles) {
@@ -230,8 +222,8 @@ TEST(ServiceTest, MarkersModeTakesIcpOptionsAndWarnsOfUnmatchedTriangles) {
   grpc::Status status;
   auto events = RunJob(client, request, &status);
   ASSERT_TRUE(status.ok()) << status.error_message();
-  ASSERT_NE(IcpStage(events), nullptr);
-  EXPECT_EQ(IcpStage(events)->stats().at("fourth_vertex_unknowns"), 1);
+  ASSERT_NE(FinishedStage(events, "icp"), nullptr);
+  EXPECT_EQ(FinishedStage(events, "icp")->stats().at("fourth_vertex_unknowns"), 1);
   EXPECT_EQ(events.back().result().warnings_size(), 0);
   // The correspondence the job used: the source laid onto the thicker tube (radius 50 -> 60:
   // every deformed vertex within a few mm of radius 60), and pairs in range.
@@ -258,8 +250,8 @@ TEST(ServiceTest, MarkersModeTakesIcpOptionsAndWarnsOfUnmatchedTriangles) {
   job->mutable_icp()->set_iterations_per_step(2);
   events = RunJob(client, request, &status);
   ASSERT_TRUE(status.ok()) << status.error_message();
-  EXPECT_EQ(IcpStage(events)->stats().at("fourth_vertex_unknowns"), 0);
-  EXPECT_EQ(IcpStage(events)->stats().at("iterations"), 4 * 2);
+  EXPECT_EQ(FinishedStage(events, "icp")->stats().at("fourth_vertex_unknowns"), 0);
+  EXPECT_EQ(FinishedStage(events, "icp")->stats().at("iterations"), 4 * 2);
   EXPECT_EQ(events.back().result().quality().at("correspondence_cache_hit"), 0)
       << "the options are part of the correspondence's key";
 
@@ -301,12 +293,8 @@ TEST(ServiceTest, SecondPoseOfTheSameTargetUsesTheCachedFactorization) {
     auto events =
         RunJob(client, TransferRequest(source, Mapped(source, r, {0, 0, 0}), target), &status);
     EXPECT_TRUE(status.ok()) << status.error_message();
-    for (const auto& e : events) {
-      if (e.has_stage_finished() && e.stage_finished().name() == "prepare") {
-        return e.stage_finished().stats().at("cache_hit");
-      }
-    }
-    return -1.0;
+    const v1::StageTiming* prepare = FinishedStage(events, "prepare");
+    return prepare != nullptr ? prepare->stats().at("cache_hit") : -1.0;
   };
   EXPECT_EQ(prepare_cache_hit(0.3), 0.0);
   EXPECT_EQ(prepare_cache_hit(0.6), 1.0);

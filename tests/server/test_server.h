@@ -76,6 +76,15 @@ inline v1::JobRequest TransferRequest(const mesh::TriMesh& source_ref,
   return request;
 }
 
+// The first finished-stage report named `name` among a job's events, or null.
+inline const v1::StageTiming* FinishedStage(const std::vector<v1::JobEvent>& events,
+                                            const std::string& name) {
+  for (const v1::JobEvent& e : events) {
+    if (e.has_stage_finished() && e.stage_finished().name() == name) return &e.stage_finished();
+  }
+  return nullptr;
+}
+
 // The names of the stages a job's events report finished, in order.
 inline std::vector<std::string> FinishedStages(const std::vector<v1::JobEvent>& events) {
   std::vector<std::string> stages;
