@@ -26,6 +26,14 @@ double MsSince(Job::Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Job::Clock::now() - start).count();
 }
 
+// A job's warnings for the user: in the result and in the log, with the job id.
+void AddWarnings(const Job& job, const std::vector<std::string>& warnings, v1::JobResult* result) {
+  for (const std::string& warning : warnings) {
+    spdlog::warn("job {}: {}", job.id(), warning);
+    result->add_warnings(warning);
+  }
+}
+
 // Publishes stage reports as events, logs them with the job id and records their durations.
 class EventObserver : public jobs::JobObserver {
  public:
@@ -359,10 +367,7 @@ grpc::Status JobExecutor::RunTransfer(Job& job, jobs::StageRunner& runner, v1::J
     return ToGrpcStatus(s);
   }
   for (const auto& [key, value] : output->quality) (*result->mutable_quality())[key] = value;
-  for (const std::string& warning : output->warnings) {
-    spdlog::warn("job {}: {}", job.id(), warning);
-    result->add_warnings(warning);
-  }
+  AddWarnings(job, output->warnings, result);
   if (output->view != nullptr) {
     mesh::TriMesh deformed = *references.source_reference;  // its faces, labels and UVs
     deformed.name = "deformed_source";
@@ -504,6 +509,7 @@ grpc::Status JobExecutor::RunAdaptBody(Job& job, jobs::StageRunner& runner, v1::
     level->set_legs(asked.legs);
   }
   for (const auto& [key, value] : output->quality) (*result->mutable_quality())[key] = value;
+  AddWarnings(job, output->warnings, result);
   return grpc::Status::OK;
 }
 

@@ -10,7 +10,9 @@
 #include <Eigen/Dense>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
+#include "core/body/landmark_lift.h"
 #include "core/body/laplacian_system.h"
 #include "core/geometry/vertex_adjacency.h"
 #include "core/status_macros.h"
@@ -29,6 +31,11 @@ constexpr double kAnchorWeight = 1e-6;
 constexpr double kRigidAnchorWeight = 1e-2;
 // Neighbour-averaging passes that blend the per-vertex girth maps across body-part borders.
 constexpr int kSmoothingPasses = 20;
+// No stretch of the torso between two landmarks is squashed below this share of its length by
+// the landmark lift (an asked buttock height a few mm above the crotch is met only that far).
+constexpr double kMinLiftSlope = 0.15;
+// The most a landmark's knot is set beyond its asked height to make up for the girth step (mm).
+constexpr double kMaxLiftCorrection = 50.0;
 
 Eigen::Vector3d Row(const mesh::Positions& p, int v) { return p.row(v).transpose(); }
 
@@ -279,6 +286,15 @@ struct BodyAdapter::Impl {
   std::shared_ptr<const RingConstrainedLaplacian> system;
   // The contour refinement on the same system (§3.4).
   std::unique_ptr<ContourRefiner> contour;
+  // The torso landmarks moved to their asked heights (waistheightomphalion, chestheight,
+  // buttockheight) between the crotch and the cervicale, which stay where the lengths put them.
+  LandmarkLift lift;
+  struct LiftedLandmark {
+    int definition = -1;  // the height measurement
+    int vertex = -1;
+  };
+  std::vector<LiftedLandmark> lifted;
+  int crotch = -1, cervicale = -1;
 
   // Linear blend skinning with every bone of each group scaled by `scale[group]` along its axis
   // and the upper arms (abduction[0]) and thighs (abduction[1]) turned sideways away from the
@@ -410,6 +426,17 @@ absl::StatusOr<std::shared_ptr<const BodyAdapter>> BodyAdapter::Prepare(
       }
     }
   }
+  impl.lift = LandmarkLift::Create(body.mesh.faces, ms.parts, kSmoothingPasses);
+  impl.crotch = ms.Landmark("crotch");
+  impl.cervicale = ms.Landmark("cervicale");
+  for (const auto& [name, landmark] :
+       {std::pair{"waistheightomphalion", "navel"}, std::pair{"chestheight", "bust.L"},
+        std::pair{"buttockheight", "buttock"}}) {
+    const int d = ms.Find(name), v = ms.Landmark(landmark);
+    if (d < 0 || v < 0) return error(absl::StrCat("no landmark '", landmark, "' for ", name));
+    impl.lifted.push_back({d, v});
+  }
+  if (impl.crotch < 0 || impl.cervicale < 0) return error("no crotch or cervicale landmark");
   // Length groups: the bones and everything a foot carries (toes).
   impl.groups = MakeLengthGroups();
   impl.group_of_bone.assign(skeleton.num_bones(), -1);
@@ -953,10 +980,45 @@ absl::StatusOr<AdaptedBody> BodyAdapter::Adapt(const MeasurementMap& targets,
   std::array<double, 2> abduction = {0.0, 0.0};
   AdaptedBody result;
   result.requested = targets;
+  // The asked landmark heights, and per landmark how far its knot is set beyond the asked height
+  // (the girth step moves a landmark a little; each round corrects by the last round's miss).
+  struct AskedLandmark {
+    int vertex = -1;
+    int definition = -1;
+    double height = 0.0;
+    double correction = 0.0;
+    bool reachable = true;  // false when the map's slope bound held the knot back
+  };
+  std::vector<AskedLandmark> asked_landmarks;
+  for (const Impl::LiftedLandmark& l : impl.lifted) {
+    if (!std::isnan(target[l.definition])) {
+      asked_landmarks.push_back({l.vertex, l.definition, target[l.definition], 0.0, true});
+    }
+  }
   mesh::Positions x;
   for (int round = 0;; ++round) {
     RETURN_IF_ERROR(cancel.Check());
-    const mesh::Positions lengthened = impl.Lengthen(scale, abduction);
+    mesh::Positions lengthened = impl.Lengthen(scale, abduction);
+    if (!asked_landmarks.empty()) {
+      const double floor = lengthened.col(1).minCoeff();
+      const double low = lengthened(impl.crotch, 1), high = lengthened(impl.cervicale, 1);
+      std::vector<HeightKnot> knots = {{low, low}, {high, high}};
+      for (AskedLandmark& l : asked_landmarks) {
+        const double from = lengthened(l.vertex, 1);
+        if (!(from > low && from < high)) {
+          l.reachable = false;
+          continue;
+        }
+        knots.push_back({from, floor + l.height + l.correction});
+      }
+      const HeightMap map(knots, kMinLiftSlope);
+      for (AskedLandmark& l : asked_landmarks) {
+        const double from = lengthened(l.vertex, 1);
+        if (!(from > low && from < high)) continue;
+        l.reachable = std::abs(map(from) - (floor + l.height + l.correction)) < 1e-6;
+      }
+      lengthened = impl.lift.Apply(lengthened, map);
+    }
 
     // Girth deformation of the rings.
     std::vector<double> ring_scale(num_rings, nan);
@@ -1056,6 +1118,11 @@ absl::StatusOr<AdaptedBody> BodyAdapter::Adapt(const MeasurementMap& targets,
       const double m = values[impl.rings[r].definition][impl.rings[r].instance];
       worst_girth = std::max(worst_girth, std::abs(m - ring_target[r]));
     }
+    for (AskedLandmark& l : asked_landmarks) {
+      const double miss = l.height - (x(l.vertex, 1) - floor);
+      if (l.reachable) worst_length = std::max(worst_length, std::abs(miss));
+      l.correction = std::clamp(l.correction + miss, -kMaxLiftCorrection, kMaxLiftCorrection);
+    }
     Eigen::VectorXd measured_lengths(num_groups);
     for (int g = 0; g < num_groups; ++g) {
       measured_lengths(g) = Mean(values[impl.groups[g].definition]);
@@ -1088,6 +1155,16 @@ absl::StatusOr<AdaptedBody> BodyAdapter::Adapt(const MeasurementMap& targets,
     if (done || round >= options.max_iterations) {
       result.measured.clear();
       for (int d = 0; d < num_defs; ++d) result.measured[ms.definitions[d].name] = Mean(values[d]);
+      for (const AskedLandmark& l : asked_landmarks) {
+        const double met = x(l.vertex, 1) - floor;
+        if (l.reachable || std::abs(met - l.height) <= options.length_tolerance) continue;
+        const MeasurementDefinition& def = ms.definitions[l.definition];
+        result.warnings.push_back(absl::StrFormat(
+            "%s = %.0f mm is out of this body's reach: its landmark keeps at least %.0f%% of "
+            "its unlifted distance to the crotch (%.0f mm), the cervicale and the other "
+            "landmarks, so it is at %.0f mm; the girth it places is still taken at %.0f mm",
+            def.name, l.height, 100.0 * kMinLiftSlope, x(impl.crotch, 1) - floor, met, l.height));
+      }
       result.girth_heights.clear();
       for (int r = 0; r < num_rings; ++r) {
         const MeasurementDefinition& def = ms.definitions[impl.rings[r].definition];

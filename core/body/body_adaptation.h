@@ -63,10 +63,13 @@
 // predicted), the girth is measured in the horizontal plane at that height (MeasureGirthAtHeight)
 // and its ring, the handle that shapes the body there, is corrected until that section meets the
 // target (a secant step: the section follows a ring at another height less than one to one). The
-// body's own landmarks are not moved to those heights: splitting the spine's length group at the
-// navel met the navel to 0.2 mm but folded the groin and distorted the calves of survey subjects
-// (see the test GivenGirthsWhereTheSurveyTakesThem), and the bust point's height is the breasts'
-// shape more than the skeleton's. AdaptedBody::girth_heights says where each girth was taken.
+// body's own landmarks (navel, bust point, buttock point) are moved to those heights too, by a
+// vertical remap of the torso between the crotch and the cervicale (LandmarkLift, applied after
+// the length deformation each round and corrected by the round's miss), so the waist is taken at
+// the navel, as the survey takes it. A landmark the remap cannot reach without squashing the torso
+// (a buttock point asked a few mm above the crotch) is met as far as it allows and named in
+// AdaptedBody::warnings. (Splitting the spine's length group at the navel instead met it too, but
+// folded the groin.) AdaptedBody::girth_heights says where each girth was taken.
 //
 // The skeleton: MakeHuman defines a joint as the mean of some vertices, but 236 of its 326 joints
 // sit on helper cubes that are not part of the body (fixed joints), so they would not move with
@@ -159,6 +162,9 @@ struct AdaptedBody {
   // How far the upper arms and the thighs were turned away from the body (radians, [0] arms,
   // [1] legs) to keep the skin from folding at the armpits and the groin (see Adapt).
   std::array<double, 2> abduction = {0.0, 0.0};
+  // What the body could not be given, for the user: an asked landmark height the torso cannot
+  // reach (a buttock point asked a few mm above the crotch, or below it).
+  std::vector<std::string> warnings;
 };
 
 // An adapted body refined to silhouette widths.

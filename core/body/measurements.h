@@ -220,7 +220,7 @@ struct MeasurementSet {
   int Find(std::string_view name) const;
   int Landmark(std::string_view name) const;  // vertex or -1
   // Whether `name` is a girth's landmark height (height_measurement): asked, it says where that
-  // girth is taken; the body's own landmark is reported, not moved there.
+  // girth is taken, and the adapter moves the body's own landmark there (LandmarkLift).
   bool IsGirthHeight(std::string_view name) const;
 };
 

@@ -88,6 +88,7 @@ absl::StatusOr<AdaptBodyJobOutput> RunAdaptBodyJob(const AdaptBodyJobInput& inpu
   body::AdaptedBody adapted;
   RETURN_IF_ERROR(runner.Run("adapt", [&](StageStats& stats) -> absl::Status {
     ASSIGN_OR_RETURN(adapted, adapter.Adapt(targets, runner.cancel()));
+    output.warnings = adapted.warnings;
     double worst = 0;
     for (MeasurementRow& row : output.table) {
       if (auto at = adapted.girth_heights.find(row.name); at != adapted.girth_heights.end()) {
@@ -95,8 +96,7 @@ absl::StatusOr<AdaptBodyJobOutput> RunAdaptBodyJob(const AdaptBodyJobInput& inpu
       }
       if (auto it = adapted.measured.find(row.name); it != adapted.measured.end()) {
         row.measured = it->second;
-        // A girth's landmark height says where the girth was taken; the body's own is reported.
-        if (targets.count(row.name) != 0 && !adapter.measurements().IsGirthHeight(row.name)) {
+        if (targets.count(row.name) != 0) {
           worst = std::max(worst, std::abs(it->second - row.value));
         }
       }
@@ -132,7 +132,7 @@ absl::StatusOr<AdaptBodyJobOutput> RunAdaptBodyJob(const AdaptBodyJobInput& inpu
         if (row.measured) drift = std::max(drift, std::abs(it->second - *row.measured));
         row.measured = it->second;
         if (!row.in_survey) row.value = it->second;  // the body's own: what it measures
-        if (targets.count(row.name) != 0 && !adapter.measurements().IsGirthHeight(row.name)) {
+        if (targets.count(row.name) != 0) {
           worst = std::max(worst, std::abs(it->second - row.value));
         }
       }

@@ -51,6 +51,7 @@ struct AdaptBodyJobOutput {
   body::BodyTemplate body;  // adapted (and posed): mesh, skeleton, weights
   std::vector<MeasurementRow> table;
   std::vector<std::pair<std::string, double>> quality;
+  std::vector<std::string> warnings;  // for the user (see body::AdaptedBody::warnings)
   // With a silhouette: its levels (heights resolved) and the widths before and after refinement.
   std::vector<body::SilhouetteWidth> silhouette_target, silhouette_before, silhouette_after;
 };

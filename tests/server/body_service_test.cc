@@ -161,7 +161,13 @@ TEST_F(BodyServiceTest, AdaptBodyMeetsTheGivenMeasurementsAndCarriesTheSkeleton)
       ASSERT_TRUE(m.has_measured_at_height());
       EXPECT_NEAR(m.measured_at_height(), asked.at("waistheightomphalion"), 1e-6);
     }
+    // The body's own landmarks are moved to the predicted heights (the 5 mm).
+    if (m.name() == "waistheightomphalion" || m.name() == "chestheight" ||
+        m.name() == "buttockheight") {
+      EXPECT_NEAR(m.measured(), m.value(), 1.0) << m.name();
+    }
   }
+  EXPECT_EQ(result.warnings_size(), 0);
   EXPECT_EQ(carried, static_cast<int>(measurements_->definitions.size()));
   EXPECT_EQ(girths, 12);  // the underbust too, tryon's own ("measured")
   const double waist = IndependentMeasure(body->mesh.positions, body->mesh.faces, *measurements_,
@@ -169,6 +175,34 @@ TEST_F(BodyServiceTest, AdaptBodyMeetsTheGivenMeasurementsAndCarriesTheSkeleton)
   EXPECT_NEAR(waist, 780, 1.0);
   EXPECT_NEAR(IndependentMeasure(body->mesh.positions, body->mesh.faces, *measurements_, "stature"),
               1650, 0.5);
+}
+
+// A buttock point asked 3 mm above the crotch (ANSUR has such subjects) is out of the body's
+// reach: the job still succeeds, meets the hip girth at the asked height, and says so.
+TEST_F(BodyServiceTest, AdaptBodyWarnsOfALandmarkHeightOutOfReach) {
+  auto client = server_->Client();
+  std::vector<v1::JobEvent> events;
+  grpc::Status status = client.Run(Adapt({{"stature", 1650},
+                                          {"crotchheight", 760},
+                                          {"buttockheight", 763},
+                                          {"buttockcircumference", 980}}),
+                                   [&](const v1::JobEvent& e) { events.push_back(e); });
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  const v1::JobResult& result = events.back().result();
+  ASSERT_EQ(result.warnings_size(), 1);
+  EXPECT_THAT(result.warnings(0), ::testing::HasSubstr("buttockheight = 763 mm"));
+  EXPECT_THAT(result.warnings(0), ::testing::HasSubstr("out of this body's reach"));
+  for (const v1::MeasurementValue& m : result.measurements()) {
+    if (m.name() == "buttockheight") {
+      EXPECT_GT(m.measured(), 763.0 + 5.0);  // held back
+    }
+    if (m.name() == "buttockcircumference") {
+      EXPECT_NEAR(m.measured(), 980.0, 1.0);
+      EXPECT_NEAR(m.measured_at_height(), 763.0, 1e-6);
+    }
+  }
+  // The reported worst miss is the held-back landmark's, not hidden.
+  EXPECT_GT(result.quality().at("max_measurement_error_mm"), 5.0);
 }
 
 TEST_F(BodyServiceTest, AdaptBodyRejectsBadRequestsClearly) {

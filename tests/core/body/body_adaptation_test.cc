@@ -73,9 +73,11 @@ absl::StatusOr<BodyTemplate> FemaleTemplate(const BodyTemplate& base) {
   return DeformTemplate(base, p);
 }
 
-// A torso girth's landmark height: it says where the girth is taken (measurements.h).
-bool IsGirthHeight(const std::string& name) {
-  return name == "waistheightomphalion" || name == "chestheight" || name == "buttockheight";
+// Whether the adapter warned that it could not meet `name` (an asked landmark height out of the
+// body's reach, see AdaptedBody::warnings).
+bool WarnedOf(const AdaptedBody& body, const std::string& name) {
+  return std::any_of(body.warnings.begin(), body.warnings.end(),
+                     [&](const std::string& w) { return w.rfind(name + " ", 0) == 0; });
 }
 
 class BodyAdaptationTest : public ::testing::Test {
@@ -195,8 +197,6 @@ TEST_F(BodyAdaptationTest, AdaptsTwentySurveySubjects) {
     auto result = adapter().Adapt(targets);
     ASSERT_TRUE(result.ok()) << "subject " << row << ": " << result.status();
     for (const auto& [name, value] : targets) {
-      // Where the waist, the chest and the hip are taken, not properties the body is given.
-      if (Definition(name).kind == MeasurementKind::kHeight && IsGirthHeight(name)) continue;
       // The test's own tape at the place the definition names, or at the asked height
       // (independent_body_measures.h); the adapter's own figure must agree with it.
       const double tape = testing::IndependentMeasure(result->positions, faces,
@@ -271,12 +271,17 @@ TEST_F(BodyAdaptationTest, AdaptsTheBaseTemplateToMaleSubjects) {
     auto result = (*base_adapter)->Adapt(targets);
     ASSERT_TRUE(result.ok()) << result.status();
     for (const auto& [name, value] : targets) {
-      if (IsGirthHeight(name)) continue;  // where a girth is taken, not what the body has
       // By the test's own tape (the issue's 5 mm for girths, 3 mm for lengths); the template
       // is off by 20-200 mm on these subjects.
       const double tape = testing::IndependentMeasure(
           result->positions, base_->mesh.faces, (*base_adapter)->measurements(), name, &targets);
       const double limit = Definition(name).kind == MeasurementKind::kGirth ? 5.0 : 3.0;
+      // Subject 0's buttock point is asked 5 mm above his crotch: out of reach, and said so.
+      if (WarnedOf(*result, name)) {
+        EXPECT_EQ(row, 0) << name;
+        EXPECT_EQ(name, "buttockheight");
+        continue;
+      }
       EXPECT_NEAR(tape, value, limit) << "subject " << row << " " << name;
       EXPECT_NEAR(result->measured.at(name), tape, 1.0) << "subject " << row << " " << name;
     }
@@ -494,7 +499,9 @@ TEST_F(BodyAdaptationTest, GivenGirthsWhereTheSurveyTakesThem) {
   enum Variant { kAdapted, kTemplate, kWithoutHeights, kVariants };
   const char* kVariantNames[] = {"adapted", "the template", "adapted without the heights"};
   std::map<std::string, std::vector<double>> errors[kVariants];
-  std::vector<double> navel_error, stature_error;
+  std::vector<double> navel_error, stature_error, bust_error, buttock_error;
+  std::vector<double> buttock_close_to_crotch;  // asked less than 20 mm above the crotch
+  int head_flips = 0, body_flips = 0, crotch_flips = 0;
   int subjects = 0;
   for (Gender gender : {Gender::kFemale, Gender::kMale}) {
     const SurveyTable& table = survey->table(gender);
@@ -550,10 +557,42 @@ TEST_F(BodyAdaptationTest, GivenGirthsWhereTheSurveyTakesThem) {
         EXPECT_NEAR(result->girth_heights.at(girth), subject.at(height), 1e-9) << girth;
       }
       const mesh::Positions& p = result->positions;
+      // The landmark lift remaps heights monotonically: it must not turn a triangle over. Known
+      // and left (issue 15's note): on some heavy men a few tiny triangles inside the throat, where
+      // the mouth's cavity meets the neck (weighted half to the head, half to the neck bones),
+      // turn over whether or not the landmarks are lifted; they are counted apart.
+      const mesh::Positions& rest = body_adapter.body_template().mesh.positions;
+      for (int f = 0; f < faces.rows(); ++f) {
+        const Eigen::Vector3d a = rest.row(faces(f, 0)), b = rest.row(faces(f, 1)),
+                              c = rest.row(faces(f, 2));
+        const Eigen::Vector3d pa = p.row(faces(f, 0)), pb = p.row(faces(f, 1)),
+                              pc = p.row(faces(f, 2));
+        if ((b - a).cross(c - a).dot((pb - pa).cross(pc - pa)) > 0.0) continue;
+        const bool head = set.parts[faces(f, 0)] == BodyPart::kHead &&
+                          set.parts[faces(f, 1)] == BodyPart::kHead &&
+                          set.parts[faces(f, 2)] == BodyPart::kHead;
+        const bool near_crotch = subject.at("buttockheight") - subject.at("crotchheight") < 20.0;
+        ++(head ? head_flips : near_crotch ? crotch_flips : body_flips);
+        if (!head && !near_crotch) ADD_FAILURE() << "subject " << row << ": a flipped triangle";
+      }
       const double floor = p.col(1).minCoeff();
       stature_error.push_back(std::abs(p.col(1).maxCoeff() - floor - subject.at("stature")));
       navel_error.push_back(
           std::abs(p(set.Landmark("navel"), 1) - floor - subject.at("waistheightomphalion")));
+      bust_error.push_back(
+          std::abs(p(set.Landmark("bust.L"), 1) - floor - subject.at("chestheight")));
+      const double buttock_miss =
+          std::abs(p(set.Landmark("buttock"), 1) - floor - subject.at("buttockheight"));
+      // A miss the adapter does not own up to is a failure; one it warns of, out of reach.
+      if (buttock_miss > 1.0) {
+        EXPECT_TRUE(WarnedOf(*result, "buttockheight"))
+            << "subject " << row << ": " << buttock_miss;
+      }
+      if (subject.at("buttockheight") - subject.at("crotchheight") >= 20.0) {
+        buttock_error.push_back(buttock_miss);
+      } else {
+        buttock_close_to_crotch.push_back(buttock_miss);
+      }
       ++subjects;
     }
   }
@@ -569,30 +608,53 @@ TEST_F(BodyAdaptationTest, GivenGirthsWhereTheSurveyTakesThem) {
                   100 * testing::Quantile(e, 0.95), 100 * *std::max_element(e.begin(), e.end()));
     }
   }
-  std::printf("  navel height vs waistheightomphalion: mean %.2f mm, p95 %.2f mm, max %.2f mm\n",
-              testing::Mean(navel_error), testing::Quantile(navel_error, 0.95),
-              *std::max_element(navel_error.begin(), navel_error.end()));
+  auto print_miss = [](const char* what, const std::vector<double>& e) {
+    if (e.empty()) return;
+    std::printf("  %s: %zu subjects, mean %.2f mm, p95 %.2f mm, max %.2f mm\n", what, e.size(),
+                testing::Mean(e), testing::Quantile(e, 0.95),
+                *std::max_element(e.begin(), e.end()));
+  };
+  std::printf(" the body's own landmarks against the asked heights\n");
+  print_miss("navel vs waistheightomphalion", navel_error);
+  print_miss("bust point vs chestheight", bust_error);
+  print_miss("buttock point vs buttockheight (>= 20 mm above the crotch)", buttock_error);
+  print_miss("buttock point vs buttockheight (< 20 mm above the crotch)", buttock_close_to_crotch);
+  std::printf(
+      "  flipped triangles: %d on the head (inside the throat), %d on the bodies whose buttock\n"
+      "  point is asked < 20 mm above the crotch, %d elsewhere\n",
+      head_flips, crotch_flips, body_flips);
   std::printf("  stature: mean %.2f mm, max %.2f mm\n", testing::Mean(stature_error),
               *std::max_element(stature_error.begin(), stature_error.end()));
   EXPECT_GE(subjects, 100);
   // The issue's bounds: mean <= 1.5%, p95 <= 3% for the given circumferences, by the tape at the
-  // subject's own landmark heights. Measured: chest, waist, hip 0.02-0.11% mean, <= 0.05% p95
-  // (three subjects whose rounds run out reach 1.2-11.6%: an asked buttock height a few cm above
-  // the crotch, which the hip ring barely reaches); thigh and neck 0.00%; the calf 1.11% / 2.44%
-  // (ANSUR's calf is horizontal, the adapter's across the shin). The template scores 9-20% mean;
-  // the body adapted without the landmark heights meets its girths at the template's landmarks
-  // and scores 6.3% (chest), 3.2% (waist: the issue's finding) and 2.9% (hip) mean, 6-17% p95, so
-  // the bounds fail both.
+  // subject's own landmark heights. Measured: chest and waist 0.01-0.02% mean, <= 0.05% p95, the
+  // hip 0.07% / 0.03% (the one subject whose rounds run out, his buttock point asked 7 mm above his
+  // crotch, reaches 8.2%); thigh and neck 0.00%; the calf 1.05% / 2.43% (ANSUR's calf is
+  // horizontal, the adapter's across the shin). The template scores 9-20% mean; the body adapted
+  // without the landmark heights meets its girths at the template's landmarks and scores 6.3%
+  // (chest), 3.2% (waist: the issue's finding) and 2.9% (hip) mean, 6-17% p95, so the bounds
+  // fail both.
   for (const std::string& name : girths) {
     EXPECT_LE(testing::Mean(errors[kAdapted][name]), 0.015) << name;
     EXPECT_LE(testing::Quantile(errors[kAdapted][name], 0.95), 0.03) << name;
   }
-  // Stature: the issue's 2 mm (measured max 0.2 mm). The landmark heights: the girths are taken
-  // at the heights asked (girth_heights, checked per subject above), but the body's own navel is
-  // NOT moved there: measured 23 mm off on average (p95 50, max 82). Enforcing it by splitting
-  // the spine's length group at the navel was tried: it met the navel to 0.2 mm but folded the
-  // groin (4-6 inverted triangles on 3 of the 20 women of AdaptsTwentySurveySubjects, legs turned
-  // out to the 0.36 rad limit) and cost the calf (p95 2.4% -> 7.1%), so it is not done.
+  // The landmark heights, the issue's 5 mm: the body's own navel, bust point and buttock point at
+  // the asked heights (measured max 0.00 mm; 23 mm mean, 82 max before the landmark lift). The
+  // buttock point is held back when asked less than 20 mm above the crotch (6 of 120; ANSUR's men
+  // have it 42 mm above on average, 8 mm at the 5th percentile, some below; the template 93-102
+  // mm): the lift keeps 15% of the template's spacing, so those bodies have it up to ~24 mm off,
+  // and the adapter says so in a warning (checked per subject above).
+  EXPECT_LE(*std::max_element(navel_error.begin(), navel_error.end()), 5.0);
+  EXPECT_LE(*std::max_element(bust_error.begin(), bust_error.end()), 5.0);
+  EXPECT_LE(*std::max_element(buttock_error.begin(), buttock_error.end()), 5.0);
+  EXPECT_LE(buttock_close_to_crotch.size(), 12u);
+  // Flips: none off the head where the buttock point is reachable; measured 1 (at the crotch) on
+  // the 6 bodies where it is not, and 44 inside the throat of 7 heavy men (2-20 each; 10 subjects
+  // had throat or groin flips before the lift). Bounds a little over those figures.
+  EXPECT_EQ(body_flips, 0);
+  EXPECT_LE(crotch_flips, 4);
+  EXPECT_LE(head_flips, 60);
+  // Stature: the issue's 2 mm (measured max 0.06 mm).
   EXPECT_LE(*std::max_element(stature_error.begin(), stature_error.end()), 2.0);
 }
 
