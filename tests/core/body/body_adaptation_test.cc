@@ -474,6 +474,42 @@ std::map<std::string, double> TapeAtSurveyHeights(const mesh::Positions& p,
   return tape;
 }
 
+// The split the held-out checks use, per gender: a predictor fitted on four fifths of the survey
+// (5-fold, fixed seed) and the first `count` subjects of the fifth left out, each as column ->
+// value (survey units: mm).
+struct HeldOutFold {
+  std::unique_ptr<ConditionalGaussianPredictor> predictor;
+  std::vector<int> rows;
+  std::vector<std::map<std::string, double>> subjects;
+};
+
+absl::StatusOr<HeldOutFold> MakeHeldOutFold(const AnthropometricSurvey& survey, Gender gender,
+                                            int count) {
+  const SurveyTable& table = survey.table(gender);
+  const std::vector<std::vector<int>> folds = KFoldSplit(table.num_subjects(), 5, 20120601);
+  std::vector<int> train_rows;
+  for (size_t f = 1; f < folds.size(); ++f) {
+    train_rows.insert(train_rows.end(), folds[f].begin(), folds[f].end());
+  }
+  std::vector<SurveyTable> train;
+  train.push_back(table.SelectRows(train_rows));
+  auto train_survey = AnthropometricSurvey::Create(std::move(train));
+  if (!train_survey.ok()) return train_survey.status();
+  auto predictor = ConditionalGaussianPredictor::Fit(*train_survey);
+  if (!predictor.ok()) return predictor.status();
+  HeldOutFold fold;
+  fold.predictor = *std::move(predictor);
+  for (int k = 0; k < count && k < static_cast<int>(folds[0].size()); ++k) {
+    const int row = folds[0][k];
+    std::map<std::string, double> subject;
+    for (size_t c = 0; c < table.columns.size(); ++c)
+      subject[table.columns[c]] = table.values(row, c);
+    fold.rows.push_back(row);
+    fold.subjects.push_back(std::move(subject));
+  }
+  return fold;
+}
+
 // Body adaptation judged where the survey takes each measurement, on subjects the predictor never
 // saw (issue 15): per gender, the predictor is fitted on four fifths of the survey and 60
 // subjects come from the fifth left out. Each is given stature, shoulder breadth, the six girths
@@ -504,32 +540,21 @@ TEST_F(BodyAdaptationTest, GivenGirthsWhereTheSurveyTakesThem) {
   int head_flips = 0, body_flips = 0, crotch_flips = 0;
   int subjects = 0;
   for (Gender gender : {Gender::kFemale, Gender::kMale}) {
-    const SurveyTable& table = survey->table(gender);
-    const std::vector<std::vector<int>> folds = KFoldSplit(table.num_subjects(), 5, 20120601);
-    std::vector<int> train_rows;
-    for (size_t f = 1; f < folds.size(); ++f) {
-      train_rows.insert(train_rows.end(), folds[f].begin(), folds[f].end());
-    }
-    std::vector<SurveyTable> train;
-    train.push_back(table.SelectRows(train_rows));
-    auto train_survey = AnthropometricSurvey::Create(std::move(train));
-    ASSERT_TRUE(train_survey.ok()) << train_survey.status();
-    auto predictor = ConditionalGaussianPredictor::Fit(*train_survey);
-    ASSERT_TRUE(predictor.ok()) << predictor.status();
+    auto fold = MakeHeldOutFold(*survey, gender, 60);
+    ASSERT_TRUE(fold.ok()) << fold.status();
+    const ConditionalGaussianPredictor* predictor = fold->predictor.get();
     const BodyAdapter& body_adapter = gender == Gender::kFemale ? adapter() : **base_adapter;
     const mesh::Triangles& faces = body_adapter.body_template().mesh.faces;
     const MeasurementSet& set = body_adapter.measurements();
-    for (int k = 0; k < 60; ++k) {
-      const int row = folds[0][k];
-      std::map<std::string, double> subject;
-      for (size_t c = 0; c < table.columns.size(); ++c)
-        subject[table.columns[c]] = table.values(row, c);
+    for (size_t k = 0; k < fold->subjects.size(); ++k) {
+      const int row = fold->rows[k];
+      const std::map<std::string, double>& subject = fold->subjects[k];
       MeasurementMap known;
       for (const std::string& name : girths) known[name] = subject.at(name);
       for (const std::string& name : heights) known[name] = subject.at(name);
       known["stature"] = subject.at("stature");
       known["biacromialbreadth"] = subject.at("biacromialbreadth");
-      auto prediction = (*predictor)->Predict(known, gender);
+      auto prediction = predictor->Predict(known, gender);
       ASSERT_TRUE(prediction.ok()) << prediction.status();
       MeasurementMap targets, without_heights;
       for (const std::string& name : body_adapter.AcceptedNames()) {
@@ -656,6 +681,108 @@ TEST_F(BodyAdaptationTest, GivenGirthsWhereTheSurveyTakesThem) {
   EXPECT_LE(head_flips, 60);
   // Stature: the issue's 2 mm (measured max 0.06 mm).
   EXPECT_LE(*std::max_element(stature_error.begin(), stature_error.end()), 2.0);
+}
+
+// The issue's own scenario, on the same held-out subjects: a shop gives stature, chest, waist,
+// hip and shoulder breadth; everything else the body carries is predicted. Each carried survey
+// measurement is read on the result by the test's own tape twice: where the adapter was asked to
+// put it (the predicted landmark heights), against the value asked, which judges the adaptation;
+// and where the survey took it on the subject (TapeAtSurveyHeights for the torso girths and the
+// calf), against the subject's own value, which is what the shop gets, beside the predictor's own
+// miss (the floor no body can beat) and the template's.
+TEST_F(BodyAdaptationTest, PredictedMeasurementsAreOnTheBody) {
+  TRYON_REQUIRE_DATA("ansur2/ANSUR_II_FEMALE_train.csv");
+  TRYON_REQUIRE_DATA("ansur2/ANSUR_II_MALE_train.csv");
+  const AnthropometricSurvey* survey = testing::SharedAnsurSurvey();
+  ASSERT_NE(survey, nullptr);
+  auto base_adapter = BodyAdapter::Prepare(*base_);
+  ASSERT_TRUE(base_adapter.ok()) << base_adapter.status();
+  const std::vector<std::string> given = {"stature", "chestcircumference", "waistcircumference",
+                                          "buttockcircumference", "biacromialbreadth"};
+  // Per measurement, in mm: the body against the value asked, the body against the subject, the
+  // predicted value against the subject, the template against the subject.
+  struct Misses {
+    std::vector<double> asked, body, predictor, template_;
+  };
+  std::map<std::string, Misses> misses;
+  int subjects = 0;
+  for (Gender gender : {Gender::kFemale, Gender::kMale}) {
+    auto fold = MakeHeldOutFold(*survey, gender, 60);
+    ASSERT_TRUE(fold.ok()) << fold.status();
+    const BodyAdapter& body_adapter = gender == Gender::kFemale ? adapter() : **base_adapter;
+    const mesh::Triangles& faces = body_adapter.body_template().mesh.faces;
+    const mesh::Positions& rest = body_adapter.body_template().mesh.positions;
+    const MeasurementSet& set = body_adapter.measurements();
+    for (size_t k = 0; k < fold->subjects.size(); ++k) {
+      const std::map<std::string, double>& subject = fold->subjects[k];
+      MeasurementMap known;
+      for (const std::string& name : given) known[name] = subject.at(name);
+      auto prediction = fold->predictor->Predict(known, gender);
+      ASSERT_TRUE(prediction.ok()) << prediction.status();
+      MeasurementMap targets;
+      for (const std::string& name : body_adapter.AcceptedNames()) {
+        if (const PredictedMeasurement* m = prediction->Find(name)) targets[name] = m->value;
+      }
+      auto result = body_adapter.Adapt(targets);
+      ASSERT_TRUE(result.ok()) << "subject " << fold->rows[k] << ": " << result.status();
+      const std::map<std::string, double> body_tape =
+          TapeAtSurveyHeights(result->positions, faces, set, subject);
+      const std::map<std::string, double> template_tape =
+          TapeAtSurveyHeights(rest, faces, set, subject);
+      for (const auto& [name, asked] : targets) {
+        if (subject.count(name) == 0) continue;  // tryon's own (the underbust)
+        if (WarnedOf(*result, name)) continue;   // out of reach, and said so (see above)
+        const double truth = subject.at(name);
+        auto on_subject = [&](const std::map<std::string, double>& tape, const mesh::Positions& p) {
+          const auto it = tape.find(name);
+          return it != tape.end() ? it->second : testing::IndependentMeasure(p, faces, set, name);
+        };
+        Misses& m = misses[name];
+        m.asked.push_back(std::abs(
+            testing::IndependentMeasure(result->positions, faces, set, name, &targets) - asked));
+        m.body.push_back(std::abs(on_subject(body_tape, result->positions) - truth));
+        m.predictor.push_back(std::abs(asked - truth));
+        m.template_.push_back(std::abs(on_subject(template_tape, rest) - truth));
+      }
+      ++subjects;
+    }
+  }
+  std::printf(
+      "%d held-out subjects given stature, chest, waist, hip and shoulder breadth; the rest\n"
+      "predicted. Miss in mm, mean / p95: the body against the value asked | the body against\n"
+      "the subject | the prediction against the subject | the template against the subject\n",
+      subjects);
+  auto given_name = [&](const std::string& name) {
+    return std::find(given.begin(), given.end(), name) != given.end();
+  };
+  for (const auto& [name, m] : misses) {
+    std::printf("  %-26s %-9s %5.1f / %5.1f | %5.1f / %5.1f | %5.1f / %5.1f | %5.1f / %5.1f\n",
+                name.c_str(), given_name(name) ? "given" : "predicted", testing::Mean(m.asked),
+                testing::Quantile(m.asked, 0.95), testing::Mean(m.body),
+                testing::Quantile(m.body, 0.95), testing::Mean(m.predictor),
+                testing::Quantile(m.predictor, 0.95), testing::Mean(m.template_),
+                testing::Quantile(m.template_, 0.95));
+  }
+  EXPECT_GE(subjects, 100);
+  // Bounds. The body has what it was asked, given or predicted, where it was asked to put it:
+  // measured 0.0-0.1 mm mean, <= 0.4 mm p95; the issue's tolerances are 5 mm (girths) and 3 mm
+  // (lengths), the bound 1 mm mean and 3 mm p95. A predicted measurement then misses the subject
+  // by the prediction's own miss plus what the body adds: measured +0.7 mm at most (the calf,
+  // taken horizontally at its largest where the adapter meets it across the shin), bound +1.5 mm.
+  // A given torso girth is met at the predicted landmark height, not the subject's unknown one:
+  // 18-34 mm mean against 117-195 mm for the template, bound 40% of the template's. The template
+  // itself misses the predicted measurements by 1.3-12x the prediction's miss, so all but the
+  // ankle height fail it.
+  for (const auto& [name, m] : misses) {
+    ASSERT_GE(m.asked.size(), 90u) << name;
+    EXPECT_LE(testing::Mean(m.asked), 1.0) << name;
+    EXPECT_LE(testing::Quantile(m.asked, 0.95), 3.0) << name;
+    if (!given_name(name)) {
+      EXPECT_LE(testing::Mean(m.body), testing::Mean(m.predictor) + 1.5) << name;
+    } else {
+      EXPECT_LE(testing::Mean(m.body), 0.4 * testing::Mean(m.template_)) << name;
+    }
+  }
 }
 
 }  // namespace
