@@ -10,6 +10,8 @@ build_pkgs=(
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler
   libeigen3-dev libcgal-dev libdraco-dev draco libspdlog-dev prometheus-cpp-dev
   libgtest-dev libgmock-dev libbenchmark-dev libssl-dev nlohmann-json3-dev libmetis-dev
+  # libdraco's glTF decoder header includes tinygltf's
+  libtinygltf-dev
   # openssl: the TLS tests make their certificates with it
   openssl
   # test tools: the Python interop client, config checkers

@@ -1,0 +1,319 @@
+#include "core/mesh/gltf_codec.h"
+
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <map>
+#include <tuple>
+#include <vector>
+
+#include <draco/compression/draco_compression_options.h>
+#include <draco/core/decoder_buffer.h>
+#include <draco/core/encoder_buffer.h>
+#include <draco/io/gltf_decoder.h>
+#include <draco/io/gltf_encoder.h>
+#include <draco/mesh/mesh.h>
+#include <nlohmann/json.hpp>
+
+#include "absl/strings/str_cat.h"
+
+namespace tryon::mesh {
+namespace {
+
+constexpr double kMetresPerMm = 1e-3;
+constexpr uint32_t kGlbMagic = 0x46546C67;   // "glTF"
+constexpr uint32_t kJsonChunk = 0x4E4F534A;  // "JSON"
+constexpr uint32_t kBinChunk = 0x004E4942;   // "BIN\0"
+
+// Distinct, light panel colours (sRGB-ish linear factors), cycled for more labels.
+constexpr std::array<std::array<float, 3>, 10> kPalette = {{{0.85f, 0.33f, 0.31f},
+                                                            {0.30f, 0.55f, 0.85f},
+                                                            {0.40f, 0.75f, 0.40f},
+                                                            {0.95f, 0.70f, 0.25f},
+                                                            {0.60f, 0.45f, 0.80f},
+                                                            {0.35f, 0.75f, 0.75f},
+                                                            {0.90f, 0.50f, 0.70f},
+                                                            {0.60f, 0.60f, 0.35f},
+                                                            {0.50f, 0.50f, 0.50f},
+                                                            {0.80f, 0.60f, 0.45f}}};
+
+uint32_t ReadU32(std::string_view bytes, size_t at) {
+  uint32_t value = 0;
+  std::memcpy(&value, bytes.data() + at, sizeof(value));
+  return value;
+}
+
+void AppendU32(std::string& out, uint32_t value) {
+  char buffer[sizeof(value)];
+  std::memcpy(buffer, &value, sizeof(value));
+  out.append(buffer, sizeof(value));
+}
+
+absl::Status CheckWritable(const TriMesh& mesh) {
+  const int nv = mesh.num_vertices(), nf = mesh.num_faces();
+  if (nf == 0) return absl::InvalidArgumentError(absl::StrCat(mesh.name, ": no faces to write"));
+  if (!mesh.positions.allFinite()) {
+    return absl::InvalidArgumentError(absl::StrCat(mesh.name, ": non-finite positions"));
+  }
+  if (mesh.faces.minCoeff() < 0 || mesh.faces.maxCoeff() >= nv) {
+    return absl::InvalidArgumentError(absl::StrCat(mesh.name, ": a face index is out of range"));
+  }
+  if (mesh.has_normals() && mesh.normals.rows() != nv) {
+    return absl::InvalidArgumentError(absl::StrCat(mesh.name, ": normals do not fit the vertices"));
+  }
+  if (mesh.has_uvs() && (mesh.uv_faces.rows() != nf || mesh.uv_faces.minCoeff() < 0 ||
+                         mesh.uv_faces.maxCoeff() >= mesh.uvs.rows())) {
+    return absl::InvalidArgumentError(absl::StrCat(mesh.name, ": UV faces do not fit"));
+  }
+  if (mesh.has_face_labels()) {
+    if (static_cast<int>(mesh.face_labels.size()) != nf) {
+      return absl::InvalidArgumentError(absl::StrCat(mesh.name, ": labels do not fit the faces"));
+    }
+    for (int32_t label : mesh.face_labels) {
+      if (label < 0 || label >= static_cast<int32_t>(mesh.label_names.size())) {
+        return absl::InvalidArgumentError(absl::StrCat(mesh.name, ": a face label has no name"));
+      }
+    }
+  }
+  return absl::OkStatus();
+}
+
+// Adds an identity-mapped attribute of `num_points` values to `dm` and returns it.
+draco::PointAttribute* AddPointAttribute(draco::Mesh& dm, draco::GeometryAttribute::Type type,
+                                         draco::DataType data_type, int components, int byte_size) {
+  draco::GeometryAttribute ga;
+  ga.Init(type, nullptr, static_cast<int8_t>(components), data_type, false, byte_size * components,
+          0);
+  const int id = dm.AddAttribute(ga, /*identity_mapping=*/true, dm.num_points());
+  return dm.attribute(id);
+}
+
+}  // namespace
+
+bool LooksLikeGlb(std::string_view bytes) {
+  return bytes.size() >= 12 && ReadU32(bytes, 0) == kGlbMagic;
+}
+
+absl::StatusOr<std::string> EncodeGlb(const TriMesh& mesh, const GlbOptions& options) {
+  if (absl::Status s = CheckWritable(mesh); !s.ok()) return s;
+  if (options.position_quantization_bits < 1 || options.position_quantization_bits > 30) {
+    return absl::InvalidArgumentError("glb: position quantization must be 1..30 bits");
+  }
+  const int nv = mesh.num_vertices(), nf = mesh.num_faces();
+  const bool uvs = mesh.has_uvs(), labels = mesh.has_face_labels();
+  // Points: one per (vertex, UV, label) in use; point v is vertex v's first corner, so the plain
+  // file keeps the vertex order, and the split copies follow.
+  using Key = std::tuple<int, int, int>;
+  std::vector<Key> first(nv, Key{-1, -1, -1});
+  std::vector<Key> points;
+  points.reserve(nv);
+  for (int v = 0; v < nv; ++v) points.emplace_back(v, -1, -1);
+  std::map<Key, int> extra;
+  std::vector<std::array<int, 3>> corners(nf);
+  for (int f = 0; f < nf; ++f) {
+    for (int k = 0; k < 3; ++k) {
+      const int v = mesh.faces(f, k);
+      const Key key{v, uvs ? mesh.uv_faces(f, k) : -1, labels ? mesh.face_labels[f] : -1};
+      if (std::get<0>(first[v]) < 0) {
+        first[v] = key;
+        points[v] = key;
+        corners[f][k] = v;
+      } else if (first[v] == key) {
+        corners[f][k] = v;
+      } else {
+        auto [it, added] = extra.emplace(key, static_cast<int>(points.size()));
+        if (added) points.push_back(key);
+        corners[f][k] = it->second;
+      }
+    }
+  }
+  draco::Mesh dm;
+  dm.set_num_points(static_cast<uint32_t>(points.size()));
+  for (int f = 0; f < nf; ++f) {
+    draco::Mesh::Face face;
+    for (int k = 0; k < 3; ++k) face[k] = draco::PointIndex(static_cast<uint32_t>(corners[f][k]));
+    dm.AddFace(face);
+  }
+  draco::PointAttribute* position =
+      AddPointAttribute(dm, draco::GeometryAttribute::POSITION, draco::DT_FLOAT32, 3, 4);
+  draco::PointAttribute* normal =
+      mesh.has_normals()
+          ? AddPointAttribute(dm, draco::GeometryAttribute::NORMAL, draco::DT_FLOAT32, 3, 4)
+          : nullptr;
+  draco::PointAttribute* uv =
+      uvs ? AddPointAttribute(dm, draco::GeometryAttribute::TEX_COORD, draco::DT_FLOAT32, 2, 4)
+          : nullptr;
+  // The material attribute has one value per material and maps each point to its face's:
+  // Draco's glTF encoder splits the mesh into one primitive per value.
+  draco::PointAttribute* material = nullptr;
+  if (labels) {
+    draco::GeometryAttribute ga;
+    ga.Init(draco::GeometryAttribute::MATERIAL, nullptr, 1, draco::DT_UINT32, false, 4, 0);
+    const int id = dm.AddAttribute(ga, /*identity_mapping=*/false,
+                                   static_cast<uint32_t>(mesh.label_names.size()));
+    material = dm.attribute(id);
+    for (uint32_t m = 0; m < mesh.label_names.size(); ++m) {
+      material->SetAttributeValue(draco::AttributeValueIndex(m), &m);
+    }
+  }
+  for (size_t p = 0; p < points.size(); ++p) {
+    const auto [v, t, label] = points[p];
+    const draco::AttributeValueIndex index(static_cast<uint32_t>(p));
+    const std::array<float, 3> xyz = {static_cast<float>(mesh.positions(v, 0) * kMetresPerMm),
+                                      static_cast<float>(mesh.positions(v, 1) * kMetresPerMm),
+                                      static_cast<float>(mesh.positions(v, 2) * kMetresPerMm)};
+    position->SetAttributeValue(index, xyz.data());
+    if (normal != nullptr) {
+      Eigen::Vector3d n = mesh.normals.row(v).transpose();
+      n = n.norm() > 0.0 ? Eigen::Vector3d(n.normalized()) : Eigen::Vector3d::UnitY();
+      const std::array<float, 3> nxyz = {static_cast<float>(n.x()), static_cast<float>(n.y()),
+                                         static_cast<float>(n.z())};
+      normal->SetAttributeValue(index, nxyz.data());
+    }
+    if (uv != nullptr) {
+      // OBJ's convention (origin bottom left); Draco's glTF encoder flips v to glTF's.
+      const std::array<float, 2> st = {t >= 0 ? static_cast<float>(mesh.uvs(t, 0)) : 0.0f,
+                                       t >= 0 ? static_cast<float>(mesh.uvs(t, 1)) : 0.0f};
+      uv->SetAttributeValue(index, st.data());
+    }
+    if (material != nullptr) {
+      material->SetPointMapEntry(
+          draco::PointIndex(static_cast<uint32_t>(p)),
+          draco::AttributeValueIndex(static_cast<uint32_t>(std::max(label, 0))));
+    }
+  }
+  const int num_materials = labels ? static_cast<int>(mesh.label_names.size()) : 1;
+  for (int m = 0; m < num_materials; ++m) {
+    draco::Material* mat = dm.GetMaterialLibrary().MutableMaterial(m);
+    mat->SetName(labels ? mesh.label_names[m] : (mesh.name.empty() ? "mesh" : mesh.name));
+    const std::array<float, 3>& c = labels ? kPalette[m % kPalette.size()] : kPalette[8];
+    mat->SetColorFactor(draco::Vector4f(c[0], c[1], c[2], 1.0f));
+    mat->SetMetallicFactor(0.0f);
+    mat->SetRoughnessFactor(0.9f);
+    mat->SetDoubleSided(true);  // a garment is one sheet of cloth, seen from both sides
+  }
+  if (options.draco) {
+    draco::DracoCompressionOptions compression;
+    compression.quantization_position.SetQuantizationBits(options.position_quantization_bits);
+    compression.quantization_bits_normal = 10;
+    compression.quantization_bits_tex_coord = 12;
+    dm.SetCompressionEnabled(true);
+    dm.SetCompressionOptions(compression);
+  }
+  draco::GltfEncoder encoder;
+  draco::EncoderBuffer buffer;
+  const draco::Status status = encoder.EncodeToBuffer(dm, &buffer);
+  if (!status.ok()) {
+    return absl::InternalError(
+        absl::StrCat(mesh.name, ": Draco's glTF encoder failed: ", status.error_msg_string()));
+  }
+  return std::string(buffer.data(), buffer.size());
+}
+
+absl::StatusOr<std::string> WithGlbExtras(std::string_view glb, std::string_view extras_json) {
+  if (!LooksLikeGlb(glb) || ReadU32(glb, 4) != 2 || ReadU32(glb, 8) != glb.size() ||
+      glb.size() < 20 || ReadU32(glb, 16) != kJsonChunk) {
+    return absl::InvalidArgumentError("not a glTF 2.0 binary file with a JSON chunk first");
+  }
+  const size_t json_size = ReadU32(glb, 12);
+  if (20 + json_size > glb.size()) return absl::InvalidArgumentError("glb: JSON chunk overruns");
+  nlohmann::json asset = nlohmann::json::parse(glb.substr(20, json_size), nullptr, false);
+  nlohmann::json extras = nlohmann::json::parse(extras_json, nullptr, false);
+  if (asset.is_discarded() || !asset.is_object()) {
+    return absl::InvalidArgumentError("glb: its JSON chunk is not a JSON object");
+  }
+  if (extras.is_discarded() || !extras.is_object()) {
+    return absl::InvalidArgumentError("glb extras must be a JSON object");
+  }
+  asset["extras"] = std::move(extras);
+  std::string json = asset.dump();
+  json.append((4 - json.size() % 4) % 4, ' ');  // chunks are 4-byte aligned, JSON padded by spaces
+  const std::string_view rest = glb.substr(20 + json_size);  // the BIN chunk (if any), as it was
+  if (!rest.empty() && (rest.size() < 8 || ReadU32(rest, 4) != kBinChunk)) {
+    return absl::InvalidArgumentError("glb: the chunk after JSON is not BIN");
+  }
+  std::string out;
+  out.reserve(20 + json.size() + rest.size());
+  AppendU32(out, kGlbMagic);
+  AppendU32(out, 2);
+  AppendU32(out, static_cast<uint32_t>(20 + json.size() + rest.size()));
+  AppendU32(out, static_cast<uint32_t>(json.size()));
+  AppendU32(out, kJsonChunk);
+  out += json;
+  out.append(rest.data(), rest.size());
+  return out;
+}
+
+absl::StatusOr<TriMesh> DecodeGlb(std::string_view bytes, const std::string& name) {
+  draco::DecoderBuffer buffer;
+  buffer.Init(bytes.data(), bytes.size());
+  draco::GltfDecoder decoder;
+  auto decoded = decoder.DecodeFromBuffer(&buffer);
+  if (!decoded.ok()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(name, ": not a readable glTF: ", decoded.status().error_msg_string()));
+  }
+  const draco::Mesh& dm = *decoded.value();
+  const draco::PointAttribute* position = dm.GetNamedAttribute(draco::GeometryAttribute::POSITION);
+  if (position == nullptr || dm.num_faces() == 0) {
+    return absl::InvalidArgumentError(absl::StrCat(name, ": the glTF holds no triangles"));
+  }
+  const draco::PointAttribute* uv = dm.GetNamedAttribute(draco::GeometryAttribute::TEX_COORD);
+  const draco::PointAttribute* material = dm.GetNamedAttribute(draco::GeometryAttribute::MATERIAL);
+  TriMesh mesh;
+  mesh.name = name;
+  // glTF splits vertices at UV seams and material borders; points at the same position are one
+  // vertex again, so the surface is connected as it was authored.
+  std::map<std::array<float, 3>, int> vertex_at;
+  std::vector<int> vertex_of(dm.num_points());
+  std::vector<std::array<float, 3>> vertices;
+  for (uint32_t p = 0; p < dm.num_points(); ++p) {
+    std::array<float, 3> xyz{};
+    position->GetMappedValue(draco::PointIndex(p), xyz.data());
+    auto [it, added] = vertex_at.emplace(xyz, static_cast<int>(vertices.size()));
+    if (added) vertices.push_back(xyz);
+    vertex_of[p] = it->second;
+  }
+  mesh.positions.resize(static_cast<Eigen::Index>(vertices.size()), 3);
+  for (size_t v = 0; v < vertices.size(); ++v) {
+    for (int k = 0; k < 3; ++k) mesh.positions(v, k) = vertices[v][k] / kMetresPerMm;
+  }
+  const int nf = static_cast<int>(dm.num_faces());
+  mesh.faces.resize(nf, 3);
+  if (uv != nullptr) {
+    mesh.uv_faces.resize(nf, 3);
+    mesh.uvs.resize(static_cast<Eigen::Index>(dm.num_points()), 2);
+    for (uint32_t p = 0; p < dm.num_points(); ++p) {
+      std::array<float, 2> st{};
+      uv->GetMappedValue(draco::PointIndex(p), st.data());
+      mesh.uvs(p, 0) = st[0];
+      mesh.uvs(p, 1) = st[1];  // Draco's glTF decoder flips v back to OBJ's convention
+    }
+  }
+  if (material != nullptr) {
+    const draco::MaterialLibrary& library = dm.GetMaterialLibrary();
+    for (size_t m = 0; m < library.NumMaterials(); ++m) {
+      const std::string& label = library.GetMaterial(static_cast<int>(m))->GetName();
+      mesh.label_names.push_back(label.empty() ? absl::StrCat("material_", m) : label);
+    }
+    mesh.face_labels.resize(nf, 0);
+  }
+  for (int f = 0; f < nf; ++f) {
+    const draco::Mesh::Face& face = dm.face(draco::FaceIndex(static_cast<uint32_t>(f)));
+    for (int k = 0; k < 3; ++k) {
+      mesh.faces(f, k) = vertex_of[face[k].value()];
+      if (uv != nullptr) mesh.uv_faces(f, k) = static_cast<int32_t>(face[k].value());
+    }
+    if (material != nullptr) {
+      uint32_t m = 0;
+      material->GetMappedValue(face[0], &m);
+      if (m >= mesh.label_names.size())
+        mesh.label_names.resize(m + 1, absl::StrCat("material_", m));
+      mesh.face_labels[f] = static_cast<int32_t>(m);
+    }
+  }
+  return mesh;
+}
+
+}  // namespace tryon::mesh

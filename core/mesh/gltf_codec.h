@@ -1,0 +1,51 @@
+#ifndef TRYON_CORE_MESH_GLTF_CODEC_H_
+#define TRYON_CORE_MESH_GLTF_CODEC_H_
+
+// glTF 2.0 binary (.glb) results and inputs, through Draco's own glTF encoder and decoder (Debian's
+// libdraco is built with its transcoder): the web's format for 3D, which three.js' GLTFLoader
+// (with its DRACOLoader) shows as is.
+//
+// What a .glb from tryon holds (docs/API.md, "glTF results"):
+//   - one mesh, positions in metres (glTF's unit; tryon's meshes are in millimetres), normals when
+//     the mesh has them, the UVs as TEXCOORD_0;
+//   - one primitive per face label (a garment's panels: front, back, lfsleeve, ...), each with a
+//     material named after its label and a colour of its own, so a viewer shows the panels apart;
+//   - Draco-compressed (KHR_draco_mesh_compression) by default, plain accessors on request;
+//   - vertex order: a glTF vertex carries one UV and one label, so a vertex on a UV seam or a
+//     panel border is split. In the plain file the first num_vertices glTF vertices are the mesh's
+//     own vertices in order and the split copies follow; Draco's compression reorders them.
+
+#include <string>
+#include <string_view>
+
+#include "absl/status/statusor.h"
+#include "core/mesh/tri_mesh.h"
+
+namespace tryon::mesh {
+
+struct GlbOptions {
+  bool draco = true;  // KHR_draco_mesh_compression; false writes plain accessors
+  // Draco position quantization (bits over the mesh's extent): 14 bits keep 0.1 mm on a body.
+  int position_quantization_bits = 14;
+};
+
+// INVALID_ARGUMENT for a mesh that cannot be written (no faces, bad indices, non-finite
+// positions); INTERNAL when Draco's encoder fails.
+absl::StatusOr<std::string> EncodeGlb(const TriMesh& mesh, const GlbOptions& options = {});
+
+// The .glb with `extras_json` (a JSON object: quality figures, stage timings, warnings) set as
+// the asset's top-level "extras" (glTF 2.0 §5.1: any glTF property may carry extras), its JSON
+// chunk rewritten and padded, the binary chunk kept byte for byte.
+absl::StatusOr<std::string> WithGlbExtras(std::string_view glb, std::string_view extras_json);
+
+// A .glb (or .gltf with embedded buffers) as a tryon mesh: every primitive of every mesh joined,
+// positions back in millimetres, UVs, and the primitives' materials as face labels. Named `name`
+// in errors. INVALID_ARGUMENT for bytes that are not glTF or hold no triangles.
+absl::StatusOr<TriMesh> DecodeGlb(std::string_view bytes, const std::string& name);
+
+// Whether `bytes` start like a binary glTF ("glTF" magic).
+bool LooksLikeGlb(std::string_view bytes);
+
+}  // namespace tryon::mesh
+
+#endif  // TRYON_CORE_MESH_GLTF_CODEC_H_
