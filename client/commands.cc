@@ -14,6 +14,7 @@
 
 #include <google/protobuf/util/json_util.h>
 
+#include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -27,6 +28,7 @@
 #include "core/body/makehuman_template.h"
 #include "core/body/template_file.h"
 #include "core/mesh/draco_codec.h"
+#include "core/mesh/gltf_codec.h"
 #include "core/util/flag_parser.h"
 #include "grpc/health/v1/health.grpc.pb.h"
 
@@ -296,6 +298,16 @@ absl::Status WriteResults(const v1::JobResult& result, const std::string& output
             "`tryon run transfer --raw-result -o OUT`, which has the target to rebuild them on");
       }
       mesh = FromRawPositions(out, *raw_base);
+    } else if (!out.glb().empty()) {
+      const std::string path = result.meshes_size() == 1 ? output : IndexedPath(output, i);
+      if (absl::EndsWithIgnoreCase(path, ".glb")) {
+        // The server's file as it is: its extras carry the job's figures.
+        if (absl::Status s = WriteFileBytes(path, out.glb()); !s.ok()) return s;
+        std::cout << "wrote " << path << " (" << out.num_vertices() << " vertices, "
+                  << out.num_faces() << " faces, glTF binary)\n";
+        continue;
+      }
+      mesh = mesh::DecodeGlb(out.glb(), out.name());
     } else if (out.draco().empty()) {
       return absl::FailedPreconditionError("the result carries no mesh bytes");
     } else {
@@ -651,7 +663,9 @@ int ConvertCommand(const Args& args) {
   int bits = 0, speed = 5;
   bool edgebreaker = false;
   util::FlagParser p(
-      "usage: tryon convert IN OUT   (.obj or .drc each way; vertex order is kept)\n");
+      "usage: tryon convert IN OUT   (.obj, .drc or .glb each way; .obj and .drc keep the vertex\n"
+      "order; a .glb is in metres, one primitive per label, each glTF vertex naming its vertex in\n"
+      "_VERTEX_ID, and is read back welded by position)\n");
   p.AddInt("quantization-bits", &bits, "position quantization for .drc output (0 = lossless)");
   p.AddInt("speed", &speed, "Draco speed 0 (smallest) .. 10 (fastest)");
   p.AddBool("edgebreaker", &edgebreaker, "Edgebreaker coding (smaller; order kept by vertex ids)");

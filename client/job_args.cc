@@ -20,7 +20,8 @@ constexpr char kTransferUsage[] =
     "transfer: Sumner-Popovic deformation transfer. Moves the deformation source-ref ->\n"
     "source-deformed (a pose, sculpted wrinkles) onto target; the result keeps the target's\n"
     "vertex order and count. One result per --source-deformed (repeat it, or give a quoted glob\n"
-    "such as 'poses/*.obj'); -o out.obj writes out.obj (or out_0.obj, out_1.obj, ...).\n"
+    "such as 'poses/*.obj'); -o out.obj writes out.obj (or out_0.obj, out_1.obj, ...); -o\n"
+    "out.glb asks the server for glTF 2.0 binaries for the web (--plain-glb: uncompressed).\n"
     "How source and target correspond (--mode, default auto):\n"
     "  same-topology  vertex i is vertex i (sizes graded from one mesh, bodies of one template);\n"
     "                 auto picks it when the meshes share topology and no markers/patterns come\n"
@@ -225,8 +226,12 @@ void SplitsToProto(const std::vector<pattern::PanelSplit>& splits,
 
 void AddCommon(util::FlagParser& p, JobArgs& args, int* bits, int64_t* timeout_ms,
                std::string* tag) {
-  p.AddString("output", &args.output, "result file (.obj or .drc)");
+  p.AddString("output", &args.output,
+              "result file: .obj, .drc (lossless, vertex order kept) or .glb (glTF 2.0 for the "
+              "web: metres, a primitive per panel, Draco-compressed, the job's figures in extras)");
   p.Alias("o", "output");
+  p.AddBool("plain-glb", &args.plain_glb,
+            "with -o FILE.glb: plain glTF accessors instead of Draco compression");
   p.AddInt("quantization-bits", bits, "result position quantization (0 = lossless)");
   p.AddInt64("job-timeout-ms", timeout_ms, "server-side job deadline (0 = the call's deadline)");
   p.AddString("tag", tag, "free text echoed in the server's logs");
@@ -235,11 +240,23 @@ void AddCommon(util::FlagParser& p, JobArgs& args, int* bits, int64_t* timeout_m
               "request gets the job it made, another request ALREADY_EXISTS)");
 }
 
-void ApplyCommon(JobArgs& args, int bits, int64_t timeout_ms, const std::string& tag) {
+absl::Status ApplyCommon(JobArgs& args, int bits, int64_t timeout_ms, const std::string& tag) {
+  const bool glb = absl::EndsWithIgnoreCase(args.output, ".glb");
+  if (args.plain_glb && !glb) {
+    return absl::InvalidArgumentError("--plain-glb is for a .glb result: give -o FILE.glb");
+  }
+  if (glb && args.request.output().raw_positions()) {
+    return absl::InvalidArgumentError("--raw-result writes .obj or .drc, not .glb");
+  }
+  if (glb) {
+    args.request.mutable_output()->set_format(v1::MESH_FORMAT_GLB);
+    args.request.mutable_output()->set_glb_uncompressed(args.plain_glb);
+  }
   args.request.mutable_output()->set_position_quantization_bits(bits);
   args.request.set_timeout_ms(timeout_ms);
   args.request.set_client_tag(tag);
   args.request.set_request_id(args.request_id);
+  return absl::OkStatus();
 }
 
 absl::StatusOr<JobArgs> ParseTransfer(const std::vector<std::string>& rest) {
@@ -428,7 +445,7 @@ absl::StatusOr<JobArgs> ParseTransfer(const std::vector<std::string>& rest) {
         !s.ok())
       return s;
   }
-  ApplyCommon(args, bits, timeout_ms, tag);
+  if (absl::Status s = ApplyCommon(args, bits, timeout_ms, tag); !s.ok()) return s;
   return args;
 }
 
@@ -527,7 +544,7 @@ absl::StatusOr<JobArgs> ParseAdaptBody(const std::vector<std::string>& rest) {
     job->mutable_pose()->mutable_bvh()->set_bvh(*std::move(bvh));
     job->mutable_pose()->mutable_bvh()->set_frame(frame);
   }
-  ApplyCommon(args, bits, timeout_ms, tag);
+  if (absl::Status s = ApplyCommon(args, bits, timeout_ms, tag); !s.ok()) return s;
   return args;
 }
 
@@ -570,7 +587,7 @@ absl::StatusOr<JobArgs> ParseFit(const std::vector<std::string>& rest) {
   job->mutable_options()->set_relaxation_steps(relaxation_steps);
   job->mutable_options()->set_clearance_mm(clearance);
   job->mutable_options()->set_repair_rounds(repair_rounds);
-  ApplyCommon(args, bits, timeout_ms, tag);
+  if (absl::Status s = ApplyCommon(args, bits, timeout_ms, tag); !s.ok()) return s;
   return args;
 }
 

@@ -17,6 +17,7 @@ struct JobArgs {
   v1::JobRequest request;
   std::string output;      // -o: where results go ("" = do not write)
   std::string request_id;  // --request-id (run and submit make one when it is not given)
+  bool plain_glb = false;  // --plain-glb: a .glb result without Draco compression
   // Role as the server names it ("source_reference", "target", ...) -> the file given.
   std::vector<std::pair<std::string, std::string>> inputs;
   // transfer --raw-result: the target as loaded here; the results' raw positions go into copies

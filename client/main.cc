@@ -27,7 +27,7 @@ constexpr char kHelp[] =
     "  health                the server's grpc.health.v1 status\n"
     "  bench [flags] JOB ... load test (ghz-style: -c -n -z --rps --connections --format json)\n"
     "Files:\n"
-    "  convert IN OUT        OBJ <-> Draco (.obj, .drc), keeping vertex order\n"
+    "  convert IN OUT        OBJ <-> Draco <-> glTF binary (.obj, .drc, .glb)\n"
     "  template import-makehuman DIR -o FILE.drc   a body template for tryon-server --templates\n"
     "  demo                  start a local server, run a real transfer on sample meshes it makes,\n"
     "                        write the results, stop the server\n"

@@ -8,6 +8,8 @@
 
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "core/geometry/mesh_normals.h"
+#include "core/mesh/gltf_codec.h"
 #include "core/mesh/obj_io.h"
 
 namespace tryon::client {
@@ -15,13 +17,14 @@ namespace {
 
 bool IsDraco(const std::string& path) { return absl::EndsWithIgnoreCase(path, ".drc"); }
 bool IsObj(const std::string& path) { return absl::EndsWithIgnoreCase(path, ".obj"); }
+bool IsGlb(const std::string& path) { return absl::EndsWithIgnoreCase(path, ".glb"); }
 
 }  // namespace
 
 absl::Status CheckOutputPath(const std::string& path) {
-  if (!IsObj(path) && !IsDraco(path)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("cannot write a result to '", path, "': give a file ending in .obj or .drc"));
+  if (!IsObj(path) && !IsDraco(path) && !IsGlb(path)) {
+    return absl::InvalidArgumentError(absl::StrCat("cannot write a result to '", path,
+                                                   "': give a file ending in .obj, .drc or .glb"));
   }
   std::error_code ec;
   std::filesystem::path folder = std::filesystem::absolute(path, ec).parent_path();
@@ -62,8 +65,13 @@ absl::StatusOr<mesh::TriMesh> LoadMesh(const std::string& path) {
     if (!bytes.ok()) return bytes.status();
     return mesh::DecodeDraco(*bytes, path);
   }
+  if (IsGlb(path)) {
+    auto bytes = ReadFileBytes(path);
+    if (!bytes.ok()) return bytes.status();
+    return mesh::DecodeGlb(*bytes, path);
+  }
   return absl::InvalidArgumentError(
-      absl::StrCat("'", path, "': unknown mesh format (use a .obj or .drc file)"));
+      absl::StrCat("'", path, "': unknown mesh format (use a .obj, .drc or .glb file)"));
 }
 
 absl::Status SaveMesh(const mesh::TriMesh& mesh, const std::string& path,
@@ -74,8 +82,15 @@ absl::Status SaveMesh(const mesh::TriMesh& mesh, const std::string& path,
     if (!bytes.ok()) return bytes.status();
     return WriteFileBytes(path, *bytes);
   }
+  if (IsGlb(path)) {
+    mesh::TriMesh shaded = mesh;
+    if (!shaded.has_normals()) shaded.normals = geometry::VertexNormals(mesh.positions, mesh.faces);
+    auto bytes = mesh::EncodeGlb(shaded);
+    if (!bytes.ok()) return bytes.status();
+    return WriteFileBytes(path, *bytes);
+  }
   return absl::InvalidArgumentError(
-      absl::StrCat("'", path, "': unknown mesh format (use a .obj or .drc file)"));
+      absl::StrCat("'", path, "': unknown mesh format (use a .obj, .drc or .glb file)"));
 }
 
 std::string IndexedPath(const std::string& path, int index) {

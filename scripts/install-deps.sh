@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs the Debian bookworm packages that build, test and run tryon, and the npm packages of the
-# draco3d e2e test (tests/e2e/draco3d). Idempotent: packages that are already present are skipped,
-# and apt and npm are only asked when something is missing.
+# Node e2e tests and the Node example (tests/e2e/draco3d, tests/e2e/gltf, examples/node).
+# Idempotent: packages that are already present are skipped, and apt and npm are only asked when
+# something is missing.
 # Usage: scripts/install-deps.sh [--runtime]   (--runtime: only what tryon-server needs to run)
 set -euo pipefail
 
@@ -22,13 +23,13 @@ runtime_pkgs=(libgrpc++1.51 libprotobuf32 libdraco7 libspdlog1.10 libprometheus-
 
 pkgs=("${build_pkgs[@]}")
 [[ "${1:-}" == "--runtime" ]] && pkgs=("${runtime_pkgs[@]}")
-# The Node folders (tests/e2e/draco3d, examples/node): node, npm and their npm packages, only
-# where they are: not for --runtime, nor in the image's build stage, which copies this script
-# alone.
+# The Node folders (tests/e2e/draco3d, tests/e2e/gltf, examples/node): node, npm and their npm
+# packages, only where they are: not for --runtime, nor in the image's build stage, which copies
+# this script alone.
 root="$(cd "$(dirname "$0")/.." && pwd)"
 node_dirs=()
 if [[ "${1:-}" != "--runtime" ]]; then
-  for d in "$root/tests/e2e/draco3d" "$root/examples/node"; do
+  for d in "$root/tests/e2e/draco3d" "$root/tests/e2e/gltf" "$root/examples/node"; do
     [[ -f "$d/package-lock.json" ]] && node_dirs+=("$d")
   done
 fi

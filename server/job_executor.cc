@@ -7,13 +7,16 @@
 #include <string>
 #include <vector>
 
+#include <google/protobuf/util/json_util.h>
 #include <spdlog/spdlog.h>
 
 #include "absl/strings/str_cat.h"
 #include "core/body/template_file.h"
+#include "core/geometry/mesh_normals.h"
 #include "core/jobs/adapt_body_job.h"
 #include "core/jobs/fit_job.h"
 #include "core/mesh/draco_codec.h"
+#include "core/mesh/gltf_codec.h"
 #include "core/pattern/panel_pairing.h"
 #include "core/status_macros.h"
 #include "core/util/parallel_for.h"
@@ -158,6 +161,45 @@ mesh::DracoEncodeOptions ResultEncodeOptions(const Job& job) {
   return options;
 }
 
+bool WantsGlb(const Job& job) { return job.request().output().format() == v1::MESH_FORMAT_GLB; }
+
+// MESH_FORMAT_GLB: a result mesh as a .glb, with normals (a deformed result has none: the
+// transfer drops the stale ones) so a viewer shades it.
+absl::StatusOr<std::string> EncodeResultGlb(const mesh::TriMesh& m, const Job& job) {
+  mesh::GlbOptions options;
+  options.draco = !job.request().output().glb_uncompressed();
+  if (const int bits = job.request().output().position_quantization_bits(); bits > 0) {
+    options.position_quantization_bits = bits;
+  }
+  if (m.has_normals()) return mesh::EncodeGlb(m, options);
+  mesh::TriMesh shaded = m;
+  shaded.normals = geometry::VertexNormals(m.positions, m.faces);
+  return mesh::EncodeGlb(shaded, options);
+}
+
+// MESH_FORMAT_GLB: the job's figures (the result without its meshes, in the API's JSON, with the
+// stage timings) set as every .glb's extras, so the file tells how it was made.
+absl::Status StampGlbExtras(const Job& job, v1::JobResult& result) {
+  v1::JobResult figures = result;
+  figures.clear_meshes();
+  figures.clear_correspondence();
+  *figures.mutable_stages() = job.Snapshot(false).stages();
+  std::string json;
+  google::protobuf::util::JsonPrintOptions print;
+  print.preserve_proto_field_names = true;
+  if (!google::protobuf::util::MessageToJsonString(figures, &json, print).ok()) {
+    return absl::InternalError("the job's figures could not be written as JSON");
+  }
+  const std::string extras = absl::StrCat(R"({"tryon":{"job_id":")", job.id(), R"(","job_type":")",
+                                          job.type(), R"(","result":)", json, "}}");
+  for (v1::MeshOutput& out : *result.mutable_meshes()) {
+    if (out.glb().empty()) continue;
+    ASSIGN_OR_RETURN(std::string stamped, mesh::WithGlbExtras(out.glb(), extras));
+    out.set_glb(std::move(stamped));
+  }
+  return absl::OkStatus();
+}
+
 // OutputOptions.raw_positions: x y z float32 little-endian per vertex, in vertex order.
 std::string RawPositions(const mesh::Positions& positions) {
   static_assert(std::endian::native == std::endian::little, "raw_positions is little-endian");
@@ -205,6 +247,7 @@ void JobExecutor::Execute(const std::shared_ptr<Job>& job) {
   const double run_ms = MsSince(start);
   result.set_queue_ms(queue_ms);
   result.set_run_ms(run_ms);
+  if (status.ok() && WantsGlb(*job)) status = ToGrpcStatus(StampGlbExtras(*job, result));
   const std::string code = StatusCodeName(status.error_code());
   metrics_.JobFinished(job->type(), code, run_ms / 1e3);
   if (status.ok()) {
@@ -319,7 +362,7 @@ grpc::Status JobExecutor::RunTransfer(Job& job, jobs::StageRunner& runner, v1::J
     out.meshes =
         DecodeRequestMeshes(inputs, job.assets(), decoded_cache_, job.cancel_token(), &out.stats);
     out.wall_ms = MsSince(start);
-    if (out.meshes.ok() && !job.request().output().raw_positions() &&
+    if (out.meshes.ok() && !job.request().output().raw_positions() && !WantsGlb(job) &&
         job.cancel_token().Check().ok()) {
       mesh::TriMesh topology = *references.target;
       topology.normals.resize(0, 3);  // ApplyTransfer drops them from the results
@@ -409,6 +452,26 @@ absl::Status JobExecutor::EncodeResults(const std::vector<mesh::TriMesh>& meshes
       return absl::OkStatus();
     });
   }
+  if (WantsGlb(job)) {
+    return runner.Run("encode", [&](jobs::StageStats& stats) -> absl::Status {
+      std::vector<absl::StatusOr<std::string>> encoded(meshes.size(), std::string());
+      util::ParallelFor(static_cast<int>(meshes.size()), util::HardwareThreads(),
+                        [&](int i) { encoded[i] = EncodeResultGlb(meshes[i], job); });
+      int64_t bytes = 0;
+      for (size_t i = 0; i < meshes.size(); ++i) {
+        if (!encoded[i].ok()) return encoded[i].status();
+        v1::MeshOutput* out = result->add_meshes();
+        out->set_name(meshes[i].name);
+        out->set_num_vertices(meshes[i].num_vertices());
+        out->set_num_faces(meshes[i].num_faces());
+        bytes += static_cast<int64_t>(encoded[i]->size());
+        out->set_glb(*std::move(encoded[i]));
+      }
+      stats.Set("bytes", static_cast<double>(bytes));
+      stats.Set("glb", 1);
+      return absl::OkStatus();
+    });
+  }
   return runner.Run("encode", [&](jobs::StageStats& stats) -> absl::Status {
     // One encode per result, side by side: Draco's encoder is single-threaded.
     std::vector<absl::StatusOr<std::string>> encoded(meshes.size(), std::string());
@@ -475,13 +538,20 @@ grpc::Status JobExecutor::RunAdaptBody(Job& job, jobs::StageRunner& runner, v1::
   if (!output.ok()) return ToGrpcStatus(output.status());
 
   absl::Status encoded = runner.Run("encode", [&](jobs::StageStats& stats) -> absl::Status {
-    // The template format: mesh, skin weights and skeleton travel together.
-    auto bytes = body::EncodeTemplate(output->body);
-    if (!bytes.ok()) return bytes.status();
     v1::MeshOutput* out = result->add_meshes();
     out->set_name("body");
     out->set_num_vertices(output->body.mesh.num_vertices());
     out->set_num_faces(output->body.mesh.num_faces());
+    if (WantsGlb(job)) {
+      // The mesh alone (no glTF skin yet: the .drc template carries the skeleton and weights).
+      ASSIGN_OR_RETURN(std::string glb, EncodeResultGlb(output->body.mesh, job));
+      stats.Set("bytes", static_cast<double>(glb.size()));
+      out->set_glb(std::move(glb));
+      return absl::OkStatus();
+    }
+    // The template format: mesh, skin weights and skeleton travel together.
+    auto bytes = body::EncodeTemplate(output->body);
+    if (!bytes.ok()) return bytes.status();
     stats.Set("bytes", static_cast<double>(bytes->size()));
     out->set_draco(*std::move(bytes));
     return absl::OkStatus();

@@ -451,7 +451,18 @@ grpc::Status TryonService::Admit(grpc::CallbackServerContext* context,
                      "got ",
                      bits));
   }
+  if (request.output().format() != v1::MESH_FORMAT_DRACO &&
+      request.output().format() != v1::MESH_FORMAT_GLB) {
+    return Invalid(absl::StrCat("output.format ", request.output().format(),
+                                " is not a format: MESH_FORMAT_DRACO (0) or MESH_FORMAT_GLB (1)"));
+  }
+  if (request.output().glb_uncompressed() && request.output().format() != v1::MESH_FORMAT_GLB) {
+    return Invalid("output.glb_uncompressed is for output.format MESH_FORMAT_GLB");
+  }
   if (request.output().raw_positions()) {
+    if (request.output().format() == v1::MESH_FORMAT_GLB) {
+      return Invalid("output.raw_positions sends positions alone: it cannot be a .glb");
+    }
     if (request.job_case() != v1::JobRequest::kTransfer) {
       return Invalid(absl::StrCat("output.raw_positions is for transfer jobs only (their results ",
                                   "have the target's topology), not ", type));

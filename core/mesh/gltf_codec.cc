@@ -1,10 +1,13 @@
 #include "core/mesh/gltf_codec.h"
 
+#include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <map>
+#include <memory>
 #include <tuple>
 #include <vector>
 
@@ -22,6 +25,7 @@ namespace tryon::mesh {
 namespace {
 
 constexpr double kMetresPerMm = 1e-3;
+constexpr char kVertexIdAttribute[] = "_VERTEX_ID";
 constexpr uint32_t kGlbMagic = 0x46546C67;   // "glTF"
 constexpr uint32_t kJsonChunk = 0x4E4F534A;  // "JSON"
 constexpr uint32_t kBinChunk = 0x004E4942;   // "BIN\0"
@@ -144,6 +148,17 @@ absl::StatusOr<std::string> EncodeGlb(const TriMesh& mesh, const GlbOptions& opt
   draco::PointAttribute* uv =
       uvs ? AddPointAttribute(dm, draco::GeometryAttribute::TEX_COORD, draco::DT_FLOAT32, 2, 4)
           : nullptr;
+  // _VERTEX_ID (a glTF application-specific attribute): each point's vertex of the mesh, as a
+  // float (exact below 2^24 vertices; quantized by Draco, see below: round it). Draco's glTF
+  // encoder renumbers the points in the order the triangles first use them, and its compression
+  // reorders them again; this names them.
+  draco::PointAttribute* vertex_id =
+      AddPointAttribute(dm, draco::GeometryAttribute::GENERIC, draco::DT_FLOAT32, 1, 4);
+  {
+    auto md = std::make_unique<draco::AttributeMetadata>();
+    md->AddEntryString(draco::GltfEncoder::kDracoMetadataGltfAttributeName, kVertexIdAttribute);
+    dm.AddAttributeMetadata(dm.GetAttributeIdByUniqueId(vertex_id->unique_id()), std::move(md));
+  }
   // The material attribute has one value per material and maps each point to its face's:
   // Draco's glTF encoder splits the mesh into one primitive per value.
   draco::PointAttribute* material = nullptr;
@@ -177,6 +192,8 @@ absl::StatusOr<std::string> EncodeGlb(const TriMesh& mesh, const GlbOptions& opt
                                        t >= 0 ? static_cast<float>(mesh.uvs(t, 1)) : 0.0f};
       uv->SetAttributeValue(index, st.data());
     }
+    const float id = static_cast<float>(v);
+    vertex_id->SetAttributeValue(index, &id);
     if (material != nullptr) {
       material->SetPointMapEntry(
           draco::PointIndex(static_cast<uint32_t>(p)),
@@ -198,6 +215,10 @@ absl::StatusOr<std::string> EncodeGlb(const TriMesh& mesh, const GlbOptions& opt
     compression.quantization_position.SetQuantizationBits(options.position_quantization_bits);
     compression.quantization_bits_normal = 10;
     compression.quantization_bits_tex_coord = 12;
+    // _VERTEX_ID quantized to two bits more than the vertex count needs: a reader that rounds
+    // gets every id exactly (the step is a quarter of 1), at a fraction of a float's size.
+    compression.quantization_bits_generic =
+        std::min(30, static_cast<int>(std::bit_width(static_cast<uint32_t>(nv))) + 2);
     dm.SetCompressionEnabled(true);
     dm.SetCompressionOptions(compression);
   }
@@ -264,16 +285,19 @@ absl::StatusOr<TriMesh> DecodeGlb(std::string_view bytes, const std::string& nam
   TriMesh mesh;
   mesh.name = name;
   // glTF splits vertices at UV seams and material borders; points at the same position are one
-  // vertex again, so the surface is connected as it was authored.
-  std::map<std::array<float, 3>, int> vertex_at;
+  // vertex again, so the surface is connected as it was authored. (Draco's glTF decoder drops
+  // application-specific attributes, so tryon's own _VERTEX_ID is not read back here.)
   std::vector<int> vertex_of(dm.num_points());
   std::vector<std::array<float, 3>> vertices;
-  for (uint32_t p = 0; p < dm.num_points(); ++p) {
-    std::array<float, 3> xyz{};
-    position->GetMappedValue(draco::PointIndex(p), xyz.data());
-    auto [it, added] = vertex_at.emplace(xyz, static_cast<int>(vertices.size()));
-    if (added) vertices.push_back(xyz);
-    vertex_of[p] = it->second;
+  {
+    std::map<std::array<float, 3>, int> vertex_at;
+    for (uint32_t p = 0; p < dm.num_points(); ++p) {
+      std::array<float, 3> xyz{};
+      position->GetMappedValue(draco::PointIndex(p), xyz.data());
+      auto [it, added] = vertex_at.emplace(xyz, static_cast<int>(vertices.size()));
+      if (added) vertices.push_back(xyz);
+      vertex_of[p] = it->second;
+    }
   }
   mesh.positions.resize(static_cast<Eigen::Index>(vertices.size()), 3);
   for (size_t v = 0; v < vertices.size(); ++v) {

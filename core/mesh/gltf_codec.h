@@ -12,8 +12,11 @@
 //     material named after its label and a colour of its own, so a viewer shows the panels apart;
 //   - Draco-compressed (KHR_draco_mesh_compression) by default, plain accessors on request;
 //   - vertex order: a glTF vertex carries one UV and one label, so a vertex on a UV seam or a
-//     panel border is split. In the plain file the first num_vertices glTF vertices are the mesh's
-//     own vertices in order and the split copies follow; Draco's compression reorders them.
+//     panel border is split, and Draco's encoder orders the glTF vertices as the triangles first
+//     use them (and its compression reorders them again). Each glTF vertex therefore carries
+//     _VERTEX_ID (a glTF application-specific attribute, float; round it: Draco quantizes it to
+//     a quarter step): the index of its vertex in the mesh, so a shop can map its own per-vertex
+//     data onto the result.
 
 #include <string>
 #include <string_view>
@@ -39,7 +42,8 @@ absl::StatusOr<std::string> EncodeGlb(const TriMesh& mesh, const GlbOptions& opt
 absl::StatusOr<std::string> WithGlbExtras(std::string_view glb, std::string_view extras_json);
 
 // A .glb (or .gltf with embedded buffers) as a tryon mesh: every primitive of every mesh joined,
-// positions back in millimetres, UVs, and the primitives' materials as face labels. Named `name`
+// positions back in millimetres, UVs, and the primitives' materials as face labels; glTF's split
+// vertices are welded by position (Draco's glTF decoder does not read _VERTEX_ID). Named `name`
 // in errors. INVALID_ARGUMENT for bytes that are not glTF or hold no triangles.
 absl::StatusOr<TriMesh> DecodeGlb(std::string_view bytes, const std::string& name);
 

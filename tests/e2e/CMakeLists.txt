@@ -74,3 +74,12 @@ add_test(NAME e2e.node_example
                  $<TARGET_FILE:tryon-server> ${CMAKE_CURRENT_BINARY_DIR}/node_example)
 set_tests_properties(e2e.node_example PROPERTIES LABELS e2e TIMEOUT 120 SKIP_RETURN_CODE 77
                      ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;PYTHONUNBUFFERED=1")
+
+# glTF results: the CLI's .glb from a real server, checked by the Khronos glTF validator and by
+# draco3d (tests/e2e/gltf, npm packages installed by scripts/install-deps.sh; else skipped, 77).
+add_test(NAME e2e.gltf
+         COMMAND ${TRYON_E2E_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/gltf_test.py
+                 $<TARGET_FILE:tryon-server> $<TARGET_FILE:tryon> ${CMAKE_CURRENT_BINARY_DIR}/gltf
+                 ${TRYON_DATA_DIR})
+set_tests_properties(e2e.gltf PROPERTIES LABELS e2e TIMEOUT 180 SKIP_RETURN_CODE 77
+                     ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;PYTHONUNBUFFERED=1")

@@ -573,7 +573,7 @@ class BadInputTest(CliTestCase):
     def test_output_checked_before_the_job_is_sent(self):
         # A result file tryon cannot write is refused at once (exit 2), before any job runs.
         # (Root may write any folder, so the unwritable place is one under a file.)
-        for out, expected in ((self.path("out.stl"), ".obj or .drc"),
+        for out, expected in ((self.path("out.stl"), ".obj, .drc or .glb"),
                               (os.path.join(self.target, "out.obj"), "not a writable folder")):
             proc = tryon("run", *self.transfer_args(), "-o", out, *self.server_args())
             self.assertEqual(proc.returncode, 2, describe(proc))

@@ -3,6 +3,7 @@
 
 #include <unistd.h>
 
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 
@@ -12,6 +13,7 @@
 #include "core/body/makehuman_template.h"
 #include "core/body/measurements.h"
 #include "core/body/template_file.h"
+#include "core/mesh/gltf_codec.h"
 #include "tests/core/body/independent_body_measures.h"
 #include "tests/server/test_server.h"
 #include "tests/test_data.h"
@@ -175,6 +177,31 @@ TEST_F(BodyServiceTest, AdaptBodyMeetsTheGivenMeasurementsAndCarriesTheSkeleton)
   EXPECT_NEAR(waist, 780, 1.0);
   EXPECT_NEAR(IndependentMeasure(body->mesh.positions, body->mesh.faces, *measurements_, "stature"),
               1650, 0.5);
+}
+
+// The adapted body as a .glb (the mesh alone: no glTF skin yet): the stature the request asked,
+// read from the decoded file in mm, and the measurement table in the file's extras.
+TEST_F(BodyServiceTest, AdaptBodyAsGlbCarriesTheMeasurements) {
+  auto client = server_->Client();
+  v1::JobRequest request = Adapt({{"stature", 1650}, {"waistcircumference", 780}});
+  request.mutable_output()->set_format(v1::MESH_FORMAT_GLB);
+  std::vector<v1::JobEvent> events;
+  grpc::Status status = client.Run(request, [&](const v1::JobEvent& e) { events.push_back(e); });
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  const v1::JobResult& result = events.back().result();
+  ASSERT_EQ(result.meshes_size(), 1);
+  EXPECT_TRUE(result.meshes(0).draco().empty());
+  auto body = mesh::DecodeGlb(result.meshes(0).glb(), "body");
+  ASSERT_TRUE(body.ok()) << body.status();
+  const double height = body->positions.col(1).maxCoeff() - body->positions.col(1).minCoeff();
+  EXPECT_NEAR(height, 1650, 1.0);  // 14-bit positions over 1.65 m: 0.1 mm steps
+  const std::string& glb = result.meshes(0).glb();
+  uint32_t json_length = 0;
+  std::memcpy(&json_length, glb.data() + 12, 4);
+  const std::string json = glb.substr(20, json_length);
+  EXPECT_THAT(json, HasSubstr("\"job_type\":\"adapt_body\""));
+  EXPECT_THAT(json, HasSubstr("\"waistcircumference\""));
+  EXPECT_THAT(json, HasSubstr("measured_at_height"));
 }
 
 // A buttock point asked 3 mm above the crotch (ANSUR has such subjects) is out of the body's

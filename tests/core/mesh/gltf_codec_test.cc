@@ -103,6 +103,42 @@ TEST(GltfCodecTest, PlainRoundTripKeepsGeometryUvsAndPanels) {
   }
 }
 
+// The plain file read by the test itself: every glTF vertex's _VERTEX_ID names a vertex of the
+// mesh, at that vertex's position in metres, and every vertex is named (a seam copy carries its
+// vertex's id). A writer that lost the order or the ids fails here.
+TEST(GltfCodecTest, VertexIdsNameEachGltfVertexsVertex) {
+  const TriMesh m = TwoPanels();
+  GlbOptions plain;
+  plain.draco = false;
+  auto glb = EncodeGlb(m, plain);
+  ASSERT_TRUE(glb.ok()) << glb.status();
+  const nlohmann::json json = JsonChunk(*glb);
+  const size_t bin = 20 + U32(*glb, 12) + 8;
+  auto floats = [&](int accessor_index, int components, size_t i, int k) {
+    const auto& accessor = json["accessors"][accessor_index];
+    const auto& view = json["bufferViews"][accessor["bufferView"].get<int>()];
+    const size_t offset = view.value("byteOffset", 0) + accessor.value("byteOffset", 0);
+    float value;
+    std::memcpy(&value, glb->data() + bin + offset + 4 * (components * i + k), 4);
+    return value;
+  };
+  std::set<int> named;
+  for (const auto& primitive : json["meshes"][0]["primitives"]) {
+    ASSERT_TRUE(primitive["attributes"].contains("_VERTEX_ID"));
+    const int ids = primitive["attributes"]["_VERTEX_ID"].get<int>();
+    const int xyz = primitive["attributes"]["POSITION"].get<int>();
+    const size_t count = json["accessors"][ids]["count"].get<size_t>();
+    for (size_t i = 0; i < count; ++i) {
+      const int v = static_cast<int>(floats(ids, 1, i, 0));
+      ASSERT_GE(v, 0);
+      ASSERT_LT(v, m.num_vertices());
+      named.insert(v);
+      for (int k = 0; k < 3; ++k) EXPECT_NEAR(floats(xyz, 3, i, k), m.positions(v, k) * 1e-3, 1e-7);
+    }
+  }
+  EXPECT_EQ(named.size(), 6u);
+}
+
 TEST(GltfCodecTest, DracoCompressedByDefault) {
   const TriMesh m = TwoPanels();
   auto glb = EncodeGlb(m);
