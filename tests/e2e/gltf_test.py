@@ -5,7 +5,9 @@ Khronos glTF validator and draco3d (tests/e2e/gltf/validate_glb.js) check every 
 maps result.glb's points to result.obj's vertices by _VERTEX_ID), and this script reads the plain
 one itself: each glTF vertex is at its _VERTEX_ID's vertex of result.obj, in metres, and its
 extras carry the job's figures. With the shared data, MakeHuman's base body (139 groups)
-goes through `tryon convert` to a .glb with a primitive per group, and back.
+goes through `tryon convert` to a .glb with a primitive per group, and back, and a second server
+with the MakeHuman template and ANSUR II adapts two bodies and fits a shell round the first onto
+the second, both to .glb, validated too.
 
 Usage: gltf_test.py TRYON_SERVER TRYON_CLI WORK_DIR [DATA_DIR]
 Exit: 0 passed, 1 failed, 77 skipped (node or the npm packages of tests/e2e/gltf missing).
@@ -45,6 +47,81 @@ def obj_vertices(path):
         for line in f:
             if line.startswith("v "):
                 out.append(tuple(float(x) for x in line.split()[1:4]))
+    return out
+
+
+def offset_shell(src, dst, distance):
+    """A tight 'garment': the OBJ's surface moved `distance` mm out along its vertex normals."""
+    v, faces = [], []
+    with open(src) as f:
+        for line in f:
+            parts = line.split()
+            if parts and parts[0] == "v":
+                v.append([float(x) for x in parts[1:4]])
+            elif parts and parts[0] == "f":
+                faces.append([int(p.split("/")[0]) - 1 for p in parts[1:4]])
+    normal = [[0.0, 0.0, 0.0] for _ in v]
+    for a, b, c in faces:
+        e1 = [v[b][k] - v[a][k] for k in range(3)]
+        e2 = [v[c][k] - v[a][k] for k in range(3)]
+        n = [e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2],
+             e1[0] * e2[1] - e1[1] * e2[0]]
+        for i in (a, b, c):
+            for k in range(3):
+                normal[i][k] += n[k]
+    with open(dst, "w") as f:
+        for p, n in zip(v, normal):
+            length = max(sum(x * x for x in n) ** 0.5, 1e-12)
+            f.write("v %.4f %.4f %.4f\n" % tuple(p[k] + distance * n[k] / length for k in range(3)))
+        for a, b, c in faces:
+            f.write("f %d %d %d\n" % (a + 1, b + 1, c + 1))
+
+
+def body_and_fit_glbs(server_binary, run, check, data, work):
+    """adapt_body and fit results as .glb, from a second server with the MakeHuman template and
+    the ANSUR II survey: two bodies, and a shell round the first fitted onto the second."""
+    templates = os.path.join(work, "templates")
+    os.makedirs(templates, exist_ok=True)
+    proc = run("template", "import-makehuman", os.path.join(data, "makehuman"), "-o",
+               os.path.join(templates, "makehuman.drc"))
+    check(proc.returncode == 0, "template import (%s)" % proc.stderr.strip()[-200:])
+    server = e2e_support.ServerProcess(server_binary, ("--templates", templates, "--ansur-dir",
+                                                       os.path.join(data, "ansur2")))
+    out = []
+    try:
+        bodies = {}
+        for name, measures in (("body_a", ["stature=1650"]),
+                               ("body_b", ["stature=1720", "waistcircumference=860"])):
+            args = ["--server", server.address, "run", "adapt-body", "--gender", "female"]
+            for m in measures:
+                args += ["--measure", m]
+            bodies[name] = os.path.join(work, name + ".obj")
+            proc = run(*args, "-o", bodies[name])
+            check(proc.returncode == 0, "adapt-body -o %s.obj (%s)" % (name,
+                                                                       proc.stderr.strip()[-200:]))
+            if name == "body_a":
+                glb = os.path.join(work, "body_a.glb")
+                proc = run(*args, "-o", glb)
+                check(proc.returncode == 0, "adapt-body -o body_a.glb")
+                doc, _ = glb_chunks(glb)
+                result = doc.get("extras", {}).get("tryon", {}).get("result", {})
+                check(any(m.get("name") == "stature" for m in result.get("measurements", [])),
+                      "body_a.glb's extras carry the measurement table")
+                out.append(glb)
+        garment = os.path.join(work, "shell.obj")
+        offset_shell(bodies["body_a"], garment, 8.0)
+        fit = os.path.join(work, "fit.glb")
+        proc = run("--server", server.address, "--timeout", "120", "run", "fit", "--ref-body",
+                   bodies["body_a"], "--garment", garment, "--target-body", bodies["body_b"],
+                   "-o", fit)
+        check(proc.returncode == 0, "fit -o fit.glb (%s)" % proc.stderr.strip()[-300:])
+        doc, _ = glb_chunks(fit)
+        check(doc.get("extras", {}).get("tryon", {}).get("job_type") == "fit",
+              "fit.glb's extras name the job")
+        out.append(fit)
+    finally:
+        code = server.stop()
+        check(code == 0, "the body server stopped cleanly (exit %d)" % code)
     return out
 
 
@@ -144,8 +221,10 @@ def main():
                   "base.glb has a primitive per OBJ group (%d)"
                   % len(body_doc["meshes"][0]["primitives"]))
             glbs.append(body)
+            glbs += body_and_fit_glbs(server_binary, run, check, data, work)
         else:
-            print("note: no shared data; the base body's conversion is not checked")
+            print("note: no shared data; the base body's conversion, adapt_body and fit are "
+                  "not checked")
 
         proc = subprocess.run([node, os.path.join(HERE, "validate_glb.js"), *glbs],
                               capture_output=True, text=True, timeout=120,
