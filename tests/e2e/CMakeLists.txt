@@ -83,3 +83,15 @@ add_test(NAME e2e.gltf
                  ${TRYON_DATA_DIR})
 set_tests_properties(e2e.gltf PROPERTIES LABELS e2e TIMEOUT 180 SKIP_RETURN_CODE 77
                      ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;PYTHONUNBUFFERED=1")
+
+# examples/python/transfer.py, the Python client a shop can start from (Debian's grpcio, inputs
+# encoded by the tryon CLI, the result as raw positions), against a real server with --check. It
+# needs the stubs of tryon_e2e_python_stubs (built with ALL); without them ctest reports it not
+# run, naming the missing files.
+add_test(NAME e2e.python_example
+         COMMAND ${TRYON_E2E_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python_example_test.py
+                 $<TARGET_FILE:tryon-server> $<TARGET_FILE:tryon> ${TRYON_E2E_STUBS_DIR}
+                 ${CMAKE_CURRENT_BINARY_DIR}/python_example)
+set_tests_properties(e2e.python_example PROPERTIES LABELS e2e TIMEOUT 120
+                     REQUIRED_FILES "${TRYON_E2E_STUBS}"
+                     ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;PYTHONUNBUFFERED=1")
