@@ -112,7 +112,8 @@ absl::StatusOr<BenchReport> RunBench(const BenchOptions& options, const v1::JobR
                              : Clock::time_point::max();
 
   auto worker = [&](int index) {
-    TryonClient client(channels[index % channels.size()], options.connection.timeout);
+    TryonClient client(channels[index % channels.size()], options.connection.timeout,
+                       options.connection.token);
     for (;;) {
       const int n = issued.fetch_add(1);
       if (by_count && n >= options.total) return;

@@ -14,6 +14,7 @@
 
 #include <google/protobuf/util/json_util.h>
 
+#include "absl/strings/ascii.h"
 #include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
@@ -46,7 +47,7 @@ struct ConnectionFlag {
 constexpr ConnectionFlag kConnectionFlags[] = {
     {"--server", "HOST:PORT"}, {"--timeout", "SECONDS"}, {"--tls", nullptr},
     {"--ca", "FILE"},          {"--cert", "FILE"},       {"--key", "FILE"},
-    {"--server-name", "NAME"},
+    {"--server-name", "NAME"}, {"--token-file", "FILE"},
 };
 
 const ConnectionFlag* FindConnectionFlag(const std::string& arg) {
@@ -134,6 +135,10 @@ absl::Status ExtractConnection(Args& args, ConnectionOptions* options) {
     options->server = env;
   }
   ApplyTlsEnvironment(&options->tls);
+  if (const char* env = std::getenv("TRYON_TOKEN"); env != nullptr && *env != '\0') {
+    options->token = env;
+  }
+  std::string token_file;
   Args rest;
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
@@ -173,9 +178,24 @@ absl::Status ExtractConnection(Args& args, ConnectionOptions* options) {
       options->tls.key_file = value;
     } else if (name == "--server-name") {
       options->tls.server_name = value;
+    } else if (name == "--token-file") {
+      token_file = value;
     }
   }
   args = std::move(rest);
+  if (!token_file.empty()) {
+    // The file's first line, trimmed (a trailing newline is how editors and `echo` leave it).
+    auto bytes = ReadFileBytes(token_file);
+    if (!bytes.ok()) {
+      return absl::NotFoundError(absl::StrCat("--token-file '", token_file, "': cannot read it"));
+    }
+    const std::string token(absl::StripAsciiWhitespace(bytes->substr(0, bytes->find('\n'))));
+    if (token.empty()) {
+      return absl::FailedPreconditionError(
+          absl::StrCat("--token-file '", token_file, "' holds no token"));
+    }
+    options->token = token;
+  }
   absl::Status loaded = LoadTlsFiles(&options->tls);
   g_command_tls = options->tls;
   return loaded;
@@ -438,7 +458,7 @@ int RunCommand(const Args& args) {
       rc >= 0) {
     return rc;
   }
-  TryonClient client(MakeChannel(connection), connection.timeout);
+  TryonClient client(connection);
   if (job.request.request_id().empty()) job.request.set_request_id(NewRequestId());
   v1::JobResult result;
   bool finished = false;
@@ -492,7 +512,7 @@ int SubmitCommand(const Args& args) {
       rc >= 0) {
     return rc;
   }
-  TryonClient client(MakeChannel(connection), connection.timeout);
+  TryonClient client(connection);
   if (job.request.request_id().empty()) job.request.set_request_id(NewRequestId());
   v1::SubmitResponse response;
   grpc::Status status =
@@ -547,7 +567,7 @@ int WatchCommand(const Args& args) {
   if (int rc = ParseIdCommand(args, "usage: tryon watch JOB_ID [-o OUT]", true, &a); rc >= 0) {
     return rc;
   }
-  TryonClient client(MakeChannel(a.connection), a.connection.timeout);
+  TryonClient client(a.connection);
   v1::JobResult result;
   grpc::Status status = client.Watch(a.job_id, [&](const v1::JobEvent& event) {
     PrintEvent(event);
@@ -564,7 +584,7 @@ int GetCommand(const Args& args) {
       rc >= 0) {
     return rc;
   }
-  TryonClient client(MakeChannel(a.connection), a.connection.timeout);
+  TryonClient client(a.connection);
   v1::JobStatus job;
   grpc::Status status = client.Get(a.job_id, /*omit_meshes=*/a.output.empty(), &job);
   if (!status.ok()) return Fail(status);
@@ -602,7 +622,7 @@ int GetCommand(const Args& args) {
 int CancelCommand(const Args& args) {
   IdArgs a;
   if (int rc = ParseIdCommand(args, "usage: tryon cancel JOB_ID", false, &a); rc >= 0) return rc;
-  TryonClient client(MakeChannel(a.connection), a.connection.timeout);
+  TryonClient client(a.connection);
   v1::CancelResponse response;
   grpc::Status status = client.Cancel(a.job_id, &response);
   if (!status.ok()) return Fail(status);
@@ -622,7 +642,7 @@ int PutCommand(const Args& args) {
   if (!mesh.ok()) return Fail(mesh.status());
   auto bytes = mesh::EncodeDraco(*mesh);
   if (!bytes.ok()) return Fail(bytes.status());
-  TryonClient client(MakeChannel(a.connection), a.connection.timeout);
+  TryonClient client(a.connection);
   v1::AssetRef ref;
   grpc::Status status = client.PutAsset(*bytes, &ref);
   if (!status.ok()) return Fail(status);
@@ -722,11 +742,9 @@ int PredictCommand(const Args& args_in) {
   if (absl::Status s = ParseMeasures(measures, request.mutable_measurements()); !s.ok()) {
     return Usage(s, p.Help());
   }
-  auto stub = v1::Tryon::NewStub(MakeChannel(connection));
-  grpc::ClientContext context;
-  context.set_deadline(std::chrono::system_clock::now() + connection.timeout);
+  TryonClient client(connection);
   v1::PredictResponse response;
-  grpc::Status status = stub->Predict(&context, request, &response);
+  grpc::Status status = client.Predict(request, &response);
   if (!status.ok()) return Fail(status);
   if (format == "json") {
     std::string json;
@@ -898,7 +916,7 @@ int DemoCommand(const Args& args_in) {
   job.request.set_client_tag("demo");
   const std::string result_path = (std::filesystem::path(out_dir) / "result.obj").string();
 
-  TryonClient client(MakeChannel(connection), connection.timeout);
+  TryonClient client(connection);
   v1::JobResult result;
   std::cout << "demo: running transfer on " << connection.server << "\n";
   grpc::Status status = client.Run(job.request, [&](const v1::JobEvent& event) {

@@ -41,8 +41,10 @@ constexpr char kHelp[] =
     "TRYON_TLS=1), --ca FILE (TRYON_CA: the CA that signed the server's certificate; default the\n"
     "system roots), --cert FILE --key FILE (TRYON_CERT, TRYON_KEY: a client certificate for\n"
     "mutual TLS) and --server-name NAME (TRYON_SERVER_NAME: the name the server's certificate\n"
-    "carries, when it is not the address); --ca, --cert and --server-name imply --tls. They go\n"
-    "after the command or before it, as in\n"
+    "carries, when it is not the address); --ca, --cert and --server-name imply --tls. A server\n"
+    "started with --auth-tokens wants a token: --token-file FILE (its first line) or env\n"
+    "TRYON_TOKEN, sent as 'authorization: Bearer TOKEN' on every call. They go after the\n"
+    "command or before it, as in\n"
     "  tryon --server tryon.internal:50051 --tls --ca ca.crt --timeout 30 run transfer ...\n"
     "Exit codes: 0 ok, 1 the server or a file refused (\"tryon: CODE: message\" on stderr),\n"
     "2 bad usage.\n";

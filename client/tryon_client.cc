@@ -14,15 +14,16 @@ std::shared_ptr<grpc::Channel> MakeChannel(const ConnectionOptions& options, int
   return grpc::CreateCustomChannel(options.server, MakeChannelCredentials(options.tls), args);
 }
 
-void TryonClient::SetDeadline(grpc::ClientContext& context) const {
+void TryonClient::Prepare(grpc::ClientContext& context) const {
   context.set_deadline(std::chrono::system_clock::now() + timeout_);
+  if (!token_.empty()) context.AddMetadata("authorization", "Bearer " + token_);
 }
 
 grpc::Status TryonClient::Run(const v1::JobRequest& request, const EventFn& on_event,
                               grpc::ClientContext* context) {
   grpc::ClientContext own_context;
   grpc::ClientContext& ctx = context != nullptr ? *context : own_context;
-  SetDeadline(ctx);
+  Prepare(ctx);
   auto reader = stub_->Run(&ctx, request);
   v1::JobEvent event;
   while (reader->Read(&event)) on_event(event);
@@ -31,13 +32,13 @@ grpc::Status TryonClient::Run(const v1::JobRequest& request, const EventFn& on_e
 
 grpc::Status TryonClient::Submit(const v1::JobRequest& request, v1::SubmitResponse* response) {
   grpc::ClientContext context;
-  SetDeadline(context);
+  Prepare(context);
   return stub_->Submit(&context, request, response);
 }
 
 grpc::Status TryonClient::Watch(const std::string& job_id, const EventFn& on_event) {
   grpc::ClientContext context;
-  SetDeadline(context);
+  Prepare(context);
   v1::WatchRequest request;
   request.set_job_id(job_id);
   auto reader = stub_->Watch(&context, request);
@@ -48,7 +49,7 @@ grpc::Status TryonClient::Watch(const std::string& job_id, const EventFn& on_eve
 
 grpc::Status TryonClient::Get(const std::string& job_id, bool omit_meshes, v1::JobStatus* status) {
   grpc::ClientContext context;
-  SetDeadline(context);
+  Prepare(context);
   v1::GetRequest request;
   request.set_job_id(job_id);
   request.set_omit_meshes(omit_meshes);
@@ -57,16 +58,23 @@ grpc::Status TryonClient::Get(const std::string& job_id, bool omit_meshes, v1::J
 
 grpc::Status TryonClient::Cancel(const std::string& job_id, v1::CancelResponse* response) {
   grpc::ClientContext context;
-  SetDeadline(context);
+  Prepare(context);
   v1::CancelRequest request;
   request.set_job_id(job_id);
   return stub_->Cancel(&context, request, response);
 }
 
+grpc::Status TryonClient::Predict(const v1::PredictRequest& request,
+                                  v1::PredictResponse* response) {
+  grpc::ClientContext context;
+  Prepare(context);
+  return stub_->Predict(&context, request, response);
+}
+
 grpc::Status TryonClient::PutAsset(const std::string& bytes, v1::AssetRef* ref) {
   constexpr size_t kChunk = 64 << 10;
   grpc::ClientContext context;
-  SetDeadline(context);
+  Prepare(context);
   auto writer = stub_->PutAsset(&context, ref);
   v1::AssetChunk chunk;
   for (size_t offset = 0; offset < bytes.size(); offset += kChunk) {

@@ -15,6 +15,7 @@ add_library(tryon_server_lib STATIC
   tryon_server.cc
   tryon_service.cc
   warm_start.cc
+  tenant_auth.cc
   worker_pool.cc)
 find_package(OpenSSL REQUIRED)
 target_link_libraries(tryon_server_lib

@@ -15,9 +15,11 @@ int64_t NowUnixMs() {
 
 }  // namespace
 
-Job::Job(std::string id, std::string type, v1::JobRequest request, Clock::time_point deadline)
+Job::Job(std::string id, std::string type, v1::JobRequest request, Clock::time_point deadline,
+         std::string tenant)
     : id_(std::move(id)),
       type_(std::move(type)),
+      tenant_(std::move(tenant)),
       request_(std::move(request)),
       submitted_at_(Clock::now()),
       cancel_(deadline) {}

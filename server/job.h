@@ -29,10 +29,13 @@ class Job {
  public:
   using Clock = std::chrono::steady_clock;
 
-  Job(std::string id, std::string type, v1::JobRequest request, Clock::time_point deadline);
+  // `tenant`: who submitted it (TenantAuth; "" without authentication): only that tenant sees it.
+  Job(std::string id, std::string type, v1::JobRequest request, Clock::time_point deadline,
+      std::string tenant = "");
 
   const std::string& id() const { return id_; }
   const std::string& type() const { return type_; }
+  const std::string& tenant() const { return tenant_; }
   const v1::JobRequest& request() const { return request_; }
   util::CancelToken& cancel_token() { return cancel_; }
   Clock::time_point submitted_at() const { return submitted_at_; }
@@ -75,6 +78,7 @@ class Job {
 
   const std::string id_;
   const std::string type_;
+  const std::string tenant_;
   const v1::JobRequest request_;
   const Clock::time_point submitted_at_;
   util::CancelToken cancel_;

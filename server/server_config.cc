@@ -20,7 +20,13 @@ constexpr char kUsage[] =
     "get --shutdown-grace-seconds to finish before they are cancelled; then exit 0.\n"
     "TLS: --tls-cert and --tls-key (and --tls-client-ca for mutual TLS); the files are re-read\n"
     "every --tls-reload-seconds, so rotated certificates apply to new connections without a\n"
-    "restart. The metrics endpoint stays plaintext HTTP.\n";
+    "restart. The metrics endpoint stays plaintext HTTP.\n"
+    "Tenants: --auth-tokens FILE (one 'TENANT SHA256_OF_TOKEN' a line, re-read when it changes)\n"
+    "makes every tryon.v1.Tryon call need 'authorization: Bearer TOKEN' metadata (else\n"
+    "UNAUTHENTICATED); each tenant sees only its own jobs and assets (another's answer "
+    "NOT_FOUND),\n"
+    "and --tenant-max-queued / --tenant-max-running bound each tenant's share of the queue and\n"
+    "the workers. Health and reflection stay open for probes.\n";
 
 void Register(util::FlagParser& p, ServerConfig& c) {
   p.AddString("listen", &c.listen, "gRPC address HOST:PORT", "TRYON_LISTEN");
@@ -64,6 +70,15 @@ void Register(util::FlagParser& p, ServerConfig& c) {
   p.AddString("tls-client-ca", &c.tls.client_ca,
               "PEM CA bundle: mutual TLS, clients must present a certificate it signed",
               "TRYON_TLS_CLIENT_CA");
+  p.AddString("auth-tokens", &c.auth_tokens,
+              "token file, one 'TENANT SHA256_HEX_OF_TOKEN' a line: calls need a bearer token "
+              "and each tenant sees only its own jobs and assets (default: no authentication)",
+              "TRYON_AUTH_TOKENS");
+  p.AddInt("tenant-max-queued", &c.tenant_max_queued,
+           "jobs one tenant may have waiting for a worker (0 = only --queue-size bounds it)",
+           "TRYON_TENANT_MAX_QUEUED");
+  p.AddInt("tenant-max-running", &c.tenant_max_running,
+           "jobs of one tenant the workers run at once (0 = no limit)", "TRYON_TENANT_MAX_RUNNING");
   p.AddInt("tls-reload-seconds", &c.tls.reload_seconds,
            "how often the TLS files are re-read (rotation without a restart; SIGHUP re-checks "
            "them at once)",
@@ -93,6 +108,9 @@ std::vector<std::string> ServerConfig::Describe() const {
       absl::StrCat("tls_key=", tls.key.empty() ? "(none)" : tls.key),
       absl::StrCat("tls_client_ca=", tls.client_ca.empty() ? "(none)" : tls.client_ca),
       absl::StrCat("tls_reload_seconds=", tls.reload_seconds),
+      absl::StrCat("auth_tokens=", auth_tokens.empty() ? "(none: no authentication)" : auth_tokens),
+      absl::StrCat("tenant_max_queued=", tenant_max_queued),
+      absl::StrCat("tenant_max_running=", tenant_max_running),
   };
 }
 
@@ -114,6 +132,9 @@ absl::StatusOr<ServerConfig> ParseServerFlags(int argc, char** argv) {
   }
   if (config.warm_heap_mb < 0 || config.warm_heap_mb > 65536) {
     return absl::InvalidArgumentError("--warm-heap-mb must be in 0..65536");
+  }
+  if (config.tenant_max_queued < 0 || config.tenant_max_running < 0) {
+    return absl::InvalidArgumentError("--tenant-max-queued and --tenant-max-running must be >= 0");
   }
   if (config.shutdown_grace_seconds < 0) {
     return absl::InvalidArgumentError("--shutdown-grace-seconds must be >= 0");

@@ -37,6 +37,9 @@ struct ServerConfig {
   std::string ansur_dir;      // TRYON_ANSUR_DIR ("" = no Predict, no prediction in adapt_body)
   std::string templates_dir;  // TRYON_TEMPLATES ("" = no adapt_body)
   TlsFiles tls;
+  std::string auth_tokens;     // TRYON_AUTH_TOKENS: 'TENANT SHA256' lines ("" = no authentication)
+  int tenant_max_queued = 0;   // TRYON_TENANT_MAX_QUEUED: a tenant's waiting jobs (0 = no limit)
+  int tenant_max_running = 0;  // TRYON_TENANT_MAX_RUNNING: a tenant's running jobs (0 = no limit)
 
   // One line per setting, for the start-up log.
   std::vector<std::string> Describe() const;

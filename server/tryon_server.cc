@@ -39,13 +39,20 @@ TryonServer::TryonServer(ServerConfig config)
   limits.max_faces = 2 * config_.max_vertices;
   executor_ = std::make_unique<JobExecutor>(limits, metrics_, decoded_cache_, solver_cache_,
                                             correspondence_cache_, relaxation_cache_, body_models_);
+  if (auto auth = TenantAuth::Create(config_.auth_tokens); auth.ok()) {
+    auth_ = *std::move(auth);
+  } else {
+    auth_status_ = auth.status();
+    auth_ = *TenantAuth::Create("");
+  }
   pool_ = std::make_unique<WorkerPool>(
       ResolveWorkers(config_.workers), config_.queue_size,
-      [this](const std::shared_ptr<Job>& job) { executor_->Execute(job); });
+      [this](const std::shared_ptr<Job>& job) { executor_->Execute(job); },
+      TenantLimits{config_.tenant_max_queued, config_.tenant_max_running});
   ServiceLimits service_limits;
   service_limits.max_asset_bytes = config_.max_message_mb << 20;
   service_ = std::make_unique<TryonService>(service_limits, *pool_, registry_, assets_, metrics_,
-                                            body_models_);
+                                            body_models_, *auth_);
   metrics_.SetStateProbes(StateProbes{
       [this] { return pool_->queue_depth(); },
       [this] { return pool_->busy(); },
@@ -65,6 +72,7 @@ absl::Status TryonServer::Start() {
     return s;
   }
   if (absl::Status s = ValidateTlsFiles(config_.tls); !s.ok()) return s;
+  if (!auth_status_.ok()) return auth_status_;
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;

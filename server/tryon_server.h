@@ -16,6 +16,7 @@
 #include "server/job_registry.h"
 #include "server/metrics.h"
 #include "server/server_config.h"
+#include "server/tenant_auth.h"
 #include "server/tryon_service.h"
 #include "server/worker_pool.h"
 
@@ -58,6 +59,8 @@ class TryonServer {
   InMemoryJobRegistry registry_;
   BodyModels body_models_;  // loaded in Start
   std::unique_ptr<JobExecutor> executor_;
+  std::unique_ptr<TenantAuth> auth_;  // --auth-tokens; a bad file is Start's error (auth_status_)
+  absl::Status auth_status_;
   std::unique_ptr<WorkerPool> pool_;
   std::unique_ptr<TryonService> service_;
   std::unique_ptr<grpc::Server> server_;

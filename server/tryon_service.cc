@@ -31,9 +31,18 @@ bool IsSha256Hex(const std::string& s) {
          });
 }
 
+// One tenant's view of the asset store: what its `asset:` references can name.
+struct TenantAssets {
+  AssetStore& store;
+  const std::string& tenant;
+  std::shared_ptr<const std::string> Get(const std::string& sha) const {
+    return store.Get(tenant, sha);
+  }
+};
+
 // Checks one MeshInput and pins the asset it names.
-grpc::Status CheckMesh(const v1::MeshInput& mesh, const std::string& field, AssetStore& assets,
-                       Job::AssetMap* pinned) {
+grpc::Status CheckMesh(const v1::MeshInput& mesh, const std::string& field,
+                       const TenantAssets& assets, Job::AssetMap* pinned) {
   switch (mesh.source_case()) {
     case v1::MeshInput::SOURCE_NOT_SET:
       return Invalid(absl::StrCat(field, " is missing: send its Draco bytes or an asset_sha256"));
@@ -65,7 +74,8 @@ grpc::Status CheckMesh(const v1::MeshInput& mesh, const std::string& field, Asse
   return grpc::Status::OK;
 }
 
-grpc::Status CheckTransfer(const v1::TransferJob& job, AssetStore& assets, Job::AssetMap* pinned) {
+grpc::Status CheckTransfer(const v1::TransferJob& job, const TenantAssets& assets,
+                           Job::AssetMap* pinned) {
   if (auto s = CheckMesh(job.source_reference(), "transfer.source_reference", assets, pinned);
       !s.ok()) {
     return s;
@@ -125,7 +135,7 @@ grpc::Status CheckTransfer(const v1::TransferJob& job, AssetStore& assets, Job::
   return grpc::Status::OK;
 }
 
-grpc::Status CheckFit(const v1::FitJob& job, AssetStore& assets, Job::AssetMap* pinned) {
+grpc::Status CheckFit(const v1::FitJob& job, const TenantAssets& assets, Job::AssetMap* pinned) {
   if (auto s = CheckMesh(job.reference_body(), "fit.reference_body", assets, pinned); !s.ok()) {
     return s;
   }
@@ -352,11 +362,22 @@ class FailedStreamReactor : public grpc::ServerWriteReactor<v1::JobEvent> {
   void OnDone() override { delete this; }
 };
 
+// An upload refused before its first chunk (UNAUTHENTICATED).
+class FailedReadReactor : public grpc::ServerReadReactor<v1::AssetChunk> {
+ public:
+  explicit FailedReadReactor(const grpc::Status& status) { Finish(status); }
+  void OnDone() override { delete this; }
+};
+
 class PutAssetReactor : public grpc::ServerReadReactor<v1::AssetChunk> {
  public:
-  PutAssetReactor(const ServiceLimits& limits, AssetStore& assets, Metrics& metrics,
-                  v1::AssetRef* response)
-      : limits_(limits), assets_(assets), metrics_(metrics), response_(response) {
+  PutAssetReactor(const ServiceLimits& limits, AssetStore& assets, std::string tenant,
+                  Metrics& metrics, v1::AssetRef* response)
+      : limits_(limits),
+        assets_(assets),
+        tenant_(std::move(tenant)),
+        metrics_(metrics),
+        response_(response) {
     StartRead(&chunk_);
   }
 
@@ -386,8 +407,9 @@ class PutAssetReactor : public grpc::ServerReadReactor<v1::AssetChunk> {
     const std::string sha = sha_.FinalHex();
     response_->set_sha256(sha);
     response_->set_size_bytes(static_cast<int64_t>(bytes_.size()));
-    spdlog::info("asset {} stored ({} bytes)", sha, bytes_.size());
-    assets_.Put(sha, std::make_shared<const std::string>(std::move(bytes_)));
+    spdlog::info("asset {} stored ({} bytes){}", sha, bytes_.size(),
+                 tenant_.empty() ? "" : absl::StrCat(" for tenant ", tenant_));
+    assets_.Put(tenant_, sha, std::make_shared<const std::string>(std::move(bytes_)));
     Fail(grpc::Status::OK);
   }
 
@@ -401,6 +423,7 @@ class PutAssetReactor : public grpc::ServerReadReactor<v1::AssetChunk> {
 
   const ServiceLimits limits_;
   AssetStore& assets_;
+  const std::string tenant_;
   Metrics& metrics_;
   v1::AssetRef* response_;
   v1::AssetChunk chunk_;
@@ -418,16 +441,28 @@ std::string TryonService::NewJobId() {
                          static_cast<uint32_t>(rng()));
 }
 
-grpc::Status TryonService::Admit(grpc::CallbackServerContext* context,
+absl::StatusOr<std::string> TryonService::Authenticate(grpc::CallbackServerContext* context,
+                                                       const char* rpc) {
+  absl::StatusOr<std::string> tenant = auth_.Authenticate(*context);
+  if (!tenant.ok()) {
+    metrics_.RpcRejected(rpc, "UNAUTHENTICATED");
+    spdlog::warn("{} from {} refused UNAUTHENTICATED: {}", rpc, context->peer(),
+                 std::string(tenant.status().message()));
+  }
+  return tenant;
+}
+
+grpc::Status TryonService::Admit(grpc::CallbackServerContext* context, const std::string& tenant,
                                  const v1::JobRequest& request, std::shared_ptr<Job>* job_out,
                                  int* position_out, bool* existing_out) {
   *existing_out = false;
+  const TenantAssets assets{assets_, tenant};
   std::string type;
   Job::AssetMap pinned;
   switch (request.job_case()) {
     case v1::JobRequest::kTransfer:
       type = "transfer";
-      if (auto s = CheckTransfer(request.transfer(), assets_, &pinned); !s.ok()) return s;
+      if (auto s = CheckTransfer(request.transfer(), assets, &pinned); !s.ok()) return s;
       break;
     case v1::JobRequest::kAdaptBody:
       type = "adapt_body";
@@ -439,7 +474,7 @@ grpc::Status TryonService::Admit(grpc::CallbackServerContext* context,
       break;
     case v1::JobRequest::kFit:
       type = "fit";
-      if (auto s = CheckFit(request.fit(), assets_, &pinned); !s.ok()) return s;
+      if (auto s = CheckFit(request.fit(), assets, &pinned); !s.ok()) return s;
       break;
     case v1::JobRequest::JOB_NOT_SET:
       return Invalid("JobRequest names no job: set one of transfer, adapt_body, fit");
@@ -476,7 +511,10 @@ grpc::Status TryonService::Admit(grpc::CallbackServerContext* context,
   if (request.timeout_ms() < 0) return Invalid("timeout_ms must be >= 0");
   if (request.client_tag().size() > 128) return Invalid("client_tag is over 128 bytes");
   if (request.request_id().size() > 128) return Invalid("request_id is over 128 bytes");
-  const std::string request_id = request.request_id();
+  // A request_id is the tenant's own: two tenants may use the same one (a newline is in no
+  // tenant name).
+  const std::string request_id =
+      request.request_id().empty() ? "" : absl::StrCat(tenant, "\n", request.request_id());
 
   const Job::Clock::time_point deadline = Deadline(context, request.timeout_ms());
   // gRPC allocates the request it hands over as const (mutable underneath) and owns it until the
@@ -484,7 +522,7 @@ grpc::Status TryonService::Admit(grpc::CallbackServerContext* context,
   // the megabytes of mesh bytes. Nothing reads `request` after this.
   v1::JobRequest owned;
   owned.Swap(const_cast<v1::JobRequest*>(&request));
-  auto job = std::make_shared<Job>(NewJobId(), type, std::move(owned), deadline);
+  auto job = std::make_shared<Job>(NewJobId(), type, std::move(owned), deadline, tenant);
   if (!request_id.empty()) {
     if (std::shared_ptr<Job> earlier = registry_.ClaimRequestId(request_id, job)) {
       // A retry. `request` was swapped into `job`, which is dropped here unqueued; the earlier
@@ -493,11 +531,11 @@ grpc::Status TryonService::Admit(grpc::CallbackServerContext* context,
       if (!google::protobuf::util::MessageDifferencer::Equals(earlier->request(), job->request())) {
         return grpc::Status(
             grpc::StatusCode::ALREADY_EXISTS,
-            absl::StrCat("request_id '", request_id, "' was used by job ", earlier->id(),
-                         " for another request; send a new request_id"));
+            absl::StrCat("request_id '", job->request().request_id(), "' was used by job ",
+                         earlier->id(), " for another request; send a new request_id"));
       }
-      spdlog::info("job {}: a retry of request_id {} from {}", earlier->id(), request_id,
-                   context->peer());
+      spdlog::info("job {}: a retry of request_id {} from {}", earlier->id(),
+                   job->request().request_id(), context->peer());
       *existing_out = true;
       *position_out = 0;
       *job_out = std::move(earlier);
@@ -516,21 +554,23 @@ grpc::Status TryonService::Admit(grpc::CallbackServerContext* context,
     return admitted;
   }
   registry_.Add(job);
-  spdlog::info("job {} accepted: {} from {} at queue position {}{}", job->id(), type,
-               context->peer(), *position_out,
-               job->request().client_tag().empty()
-                   ? ""
-                   : absl::StrCat(" tag=", job->request().client_tag()));
+  spdlog::info(
+      "job {} accepted: {} from {}{} at queue position {}{}", job->id(), type, context->peer(),
+      tenant.empty() ? "" : absl::StrCat(" (tenant ", tenant, ")"), *position_out,
+      job->request().client_tag().empty() ? ""
+                                          : absl::StrCat(" tag=", job->request().client_tag()));
   *job_out = std::move(job);
   return grpc::Status::OK;
 }
 
 grpc::ServerWriteReactor<v1::JobEvent>* TryonService::Run(grpc::CallbackServerContext* context,
                                                           const v1::JobRequest* request) {
+  absl::StatusOr<std::string> tenant = Authenticate(context, "Run");
+  if (!tenant.ok()) return new FailedStreamReactor(ToGrpcStatus(tenant.status()));
   std::shared_ptr<Job> job;
   int position = 0;
   bool existing = false;
-  grpc::Status status = Admit(context, *request, &job, &position, &existing);
+  grpc::Status status = Admit(context, *tenant, *request, &job, &position, &existing);
   if (!status.ok()) {
     metrics_.RpcRejected("Run", StatusCodeName(status.error_code()));
     spdlog::warn("Run refused {}: {}", StatusCodeName(status.error_code()), status.error_message());
@@ -544,10 +584,16 @@ grpc::ServerWriteReactor<v1::JobEvent>* TryonService::Run(grpc::CallbackServerCo
 grpc::ServerUnaryReactor* TryonService::Submit(grpc::CallbackServerContext* context,
                                                const v1::JobRequest* request,
                                                v1::SubmitResponse* response) {
+  auto* reactor = context->DefaultReactor();
+  absl::StatusOr<std::string> tenant = Authenticate(context, "Submit");
+  if (!tenant.ok()) {
+    reactor->Finish(ToGrpcStatus(tenant.status()));
+    return reactor;
+  }
   std::shared_ptr<Job> job;
   int position = 0;
   bool existing = false;
-  grpc::Status status = Admit(context, *request, &job, &position, &existing);
+  grpc::Status status = Admit(context, *tenant, *request, &job, &position, &existing);
   if (status.ok()) {
     response->set_job_id(job->id());
     response->set_queue_position(position);
@@ -557,22 +603,25 @@ grpc::ServerUnaryReactor* TryonService::Submit(grpc::CallbackServerContext* cont
     spdlog::warn("Submit refused {}: {}", StatusCodeName(status.error_code()),
                  status.error_message());
   }
-  auto* reactor = context->DefaultReactor();
   reactor->Finish(status);
   return reactor;
 }
 
-grpc::Status TryonService::FindJob(const std::string& id, std::shared_ptr<Job>* job) const {
+grpc::Status TryonService::FindJob(const std::string& id, const std::string& tenant,
+                                   std::shared_ptr<Job>* job) const {
   *job = registry_.Find(id);
-  if (*job != nullptr) return grpc::Status::OK;
+  if (*job != nullptr && (*job)->tenant() == tenant) return grpc::Status::OK;
+  job->reset();
   return grpc::Status(grpc::StatusCode::NOT_FOUND,
                       absl::StrCat("job '", id, "' is unknown (or expired)"));
 }
 
-grpc::ServerWriteReactor<v1::JobEvent>* TryonService::Watch(grpc::CallbackServerContext*,
+grpc::ServerWriteReactor<v1::JobEvent>* TryonService::Watch(grpc::CallbackServerContext* context,
                                                             const v1::WatchRequest* request) {
+  absl::StatusOr<std::string> tenant = Authenticate(context, "Watch");
+  if (!tenant.ok()) return new FailedStreamReactor(ToGrpcStatus(tenant.status()));
   std::shared_ptr<Job> job;
-  if (grpc::Status found = FindJob(request->job_id(), &job); !found.ok()) {
+  if (grpc::Status found = FindJob(request->job_id(), *tenant, &job); !found.ok()) {
     return new FailedStreamReactor(found);
   }
   return new EventStreamReactor(std::move(job), /*owns_job=*/false, notifier_);
@@ -582,8 +631,13 @@ grpc::ServerUnaryReactor* TryonService::Get(grpc::CallbackServerContext* context
                                             const v1::GetRequest* request,
                                             v1::JobStatus* response) {
   auto* reactor = context->DefaultReactor();
+  absl::StatusOr<std::string> tenant = Authenticate(context, "Get");
+  if (!tenant.ok()) {
+    reactor->Finish(ToGrpcStatus(tenant.status()));
+    return reactor;
+  }
   std::shared_ptr<Job> job;
-  if (grpc::Status found = FindJob(request->job_id(), &job); !found.ok()) {
+  if (grpc::Status found = FindJob(request->job_id(), *tenant, &job); !found.ok()) {
     reactor->Finish(found);
     return reactor;
   }
@@ -596,8 +650,13 @@ grpc::ServerUnaryReactor* TryonService::Cancel(grpc::CallbackServerContext* cont
                                                const v1::CancelRequest* request,
                                                v1::CancelResponse* response) {
   auto* reactor = context->DefaultReactor();
+  absl::StatusOr<std::string> tenant = Authenticate(context, "Cancel");
+  if (!tenant.ok()) {
+    reactor->Finish(ToGrpcStatus(tenant.status()));
+    return reactor;
+  }
   std::shared_ptr<Job> job;
-  if (grpc::Status found = FindJob(request->job_id(), &job); !found.ok()) {
+  if (grpc::Status found = FindJob(request->job_id(), *tenant, &job); !found.ok()) {
     reactor->Finish(found);
     return reactor;
   }
@@ -608,9 +667,11 @@ grpc::ServerUnaryReactor* TryonService::Cancel(grpc::CallbackServerContext* cont
   return reactor;
 }
 
-grpc::ServerReadReactor<v1::AssetChunk>* TryonService::PutAsset(grpc::CallbackServerContext*,
-                                                                v1::AssetRef* response) {
-  return new PutAssetReactor(limits_, assets_, metrics_, response);
+grpc::ServerReadReactor<v1::AssetChunk>* TryonService::PutAsset(
+    grpc::CallbackServerContext* context, v1::AssetRef* response) {
+  absl::StatusOr<std::string> tenant = Authenticate(context, "PutAsset");
+  if (!tenant.ok()) return new FailedReadReactor(ToGrpcStatus(tenant.status()));
+  return new PutAssetReactor(limits_, assets_, *std::move(tenant), metrics_, response);
 }
 
 }  // namespace tryon::server
@@ -622,6 +683,11 @@ grpc::ServerUnaryReactor* TryonService::Predict(grpc::CallbackServerContext* con
                                                 v1::PredictResponse* response) {
   // Microseconds of linear algebra: answered on the RPC thread, no queue.
   auto* reactor = context->DefaultReactor();
+  absl::StatusOr<std::string> tenant = Authenticate(context, "Predict");
+  if (!tenant.ok()) {
+    reactor->Finish(ToGrpcStatus(tenant.status()));
+    return reactor;
+  }
   auto finish = [&](const grpc::Status& status) {
     if (!status.ok()) metrics_.RpcRejected("Predict", StatusCodeName(status.error_code()));
     reactor->Finish(status);

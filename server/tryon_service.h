@@ -11,6 +11,7 @@
 #include "server/job_registry.h"
 #include "server/metrics.h"
 #include "server/stream_notifier.h"
+#include "server/tenant_auth.h"
 #include "server/worker_pool.h"
 #include "tryon/v1/tryon.grpc.pb.h"
 
@@ -24,13 +25,14 @@ struct ServiceLimits {
 class TryonService final : public v1::Tryon::CallbackService {
  public:
   TryonService(ServiceLimits limits, WorkerPool& pool, JobRegistry& registry, AssetStore& assets,
-               Metrics& metrics, BodyModels& body_models)
+               Metrics& metrics, BodyModels& body_models, TenantAuth& auth)
       : limits_(limits),
         pool_(pool),
         registry_(registry),
         assets_(assets),
         metrics_(metrics),
-        body_models_(body_models) {}
+        body_models_(body_models),
+        auth_(auth) {}
 
   grpc::ServerWriteReactor<v1::JobEvent>* Run(grpc::CallbackServerContext* context,
                                               const v1::JobRequest* request) override;
@@ -54,11 +56,16 @@ class TryonService final : public v1::Tryon::CallbackService {
   // Validates and queues a job. On success *job is registered and its accepted event published;
   // or, for a retry of a known request_id with the same request, *job is the job it made before
   // and *existing is true (ALREADY_EXISTS for the same request_id with another request).
-  grpc::Status Admit(grpc::CallbackServerContext* context, const v1::JobRequest& request,
-                     std::shared_ptr<Job>* job, int* position, bool* existing);
+  grpc::Status Admit(grpc::CallbackServerContext* context, const std::string& tenant,
+                     const v1::JobRequest& request, std::shared_ptr<Job>* job, int* position,
+                     bool* existing);
   std::string NewJobId();
-  // The registered job, or NOT_FOUND naming the id.
-  grpc::Status FindJob(const std::string& id, std::shared_ptr<Job>* job) const;
+  // The registered job of `tenant`, or NOT_FOUND naming the id (also for another tenant's job,
+  // with the same words: no existence leak).
+  grpc::Status FindJob(const std::string& id, const std::string& tenant,
+                       std::shared_ptr<Job>* job) const;
+  // The caller's tenant, or UNAUTHENTICATED (counted as a rejected `rpc`).
+  absl::StatusOr<std::string> Authenticate(grpc::CallbackServerContext* context, const char* rpc);
 
   const ServiceLimits limits_;
   WorkerPool& pool_;
@@ -66,6 +73,7 @@ class TryonService final : public v1::Tryon::CallbackService {
   AssetStore& assets_;
   Metrics& metrics_;
   BodyModels& body_models_;
+  TenantAuth& auth_;
   std::atomic<uint64_t> next_job_{1};
   StreamNotifier notifier_;  // wakes Run/Watch streams for the workers
 };

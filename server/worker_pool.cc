@@ -6,8 +6,8 @@
 
 namespace tryon::server {
 
-WorkerPool::WorkerPool(int workers, int queue_capacity, RunFn run)
-    : capacity_(queue_capacity), run_(std::move(run)) {
+WorkerPool::WorkerPool(int workers, int queue_capacity, RunFn run, TenantLimits tenant_limits)
+    : capacity_(queue_capacity), tenant_limits_(tenant_limits), run_(std::move(run)) {
   threads_.reserve(workers);
   for (int i = 0; i < workers; ++i) threads_.emplace_back([this] { Loop(); });
 }
@@ -27,6 +27,17 @@ grpc::Status WorkerPool::TrySubmit(std::shared_ptr<Job> job,
       return grpc::Status(
           grpc::StatusCode::RESOURCE_EXHAUSTED,
           absl::StrCat("job queue is full (", capacity_, " jobs waiting); back off and retry"));
+    }
+    if (tenant_limits_.max_queued > 0) {
+      const auto queued = std::count_if(queue_.begin(), queue_.end(), [&](const auto& other) {
+        return other->tenant() == job->tenant() && !other->finished();
+      });
+      if (queued >= tenant_limits_.max_queued) {
+        return grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
+                            absl::StrCat("this tenant has ", queued,
+                                         " jobs waiting, its limit (--tenant-max-queued); back "
+                                         "off and retry"));
+      }
     }
     on_admitted(static_cast<int>(queue_.size()));
     queue_.push_back(std::move(job));
@@ -79,15 +90,30 @@ int WorkerPool::queue_depth() const {
   return static_cast<int>(queue_.size());
 }
 
+std::deque<std::shared_ptr<Job>>::iterator WorkerPool::NextRunnableLocked() {
+  if (tenant_limits_.max_running <= 0) return queue_.begin();
+  return std::find_if(queue_.begin(), queue_.end(), [&](const std::shared_ptr<Job>& job) {
+    // A job cancelled while queued finishes at once: let it through to be dropped.
+    if (job->finished()) return true;
+    const auto running = std::count_if(running_.begin(), running_.end(), [&](const auto& other) {
+      return other->tenant() == job->tenant();
+    });
+    return running < tenant_limits_.max_running;
+  });
+}
+
 void WorkerPool::Loop() {
   for (;;) {
     std::shared_ptr<Job> job;
     {
       std::unique_lock<std::mutex> lock(mu_);
-      cv_.wait(lock, [this] { return stopping_ || !queue_.empty(); });
-      if (queue_.empty()) return;  // stopping and nothing left
-      job = std::move(queue_.front());
-      queue_.pop_front();
+      cv_.wait(lock, [this] {
+        return (stopping_ && queue_.empty()) || NextRunnableLocked() != queue_.end();
+      });
+      const auto next = NextRunnableLocked();
+      if (next == queue_.end()) return;  // stopping and nothing left
+      job = std::move(*next);
+      queue_.erase(next);
       running_.push_back(job);
       ++busy_;
     }
@@ -98,6 +124,8 @@ void WorkerPool::Loop() {
       --busy_;
     }
     idle_cv_.notify_all();
+    // A tenant below its running limit again may unblock a job another worker skipped.
+    if (tenant_limits_.max_running > 0) cv_.notify_all();
   }
 }
 

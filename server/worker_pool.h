@@ -1,7 +1,9 @@
 #pragma once
 // WorkerPool: a bounded FIFO of jobs served by a fixed number of threads. Admission control lives
 // here: a full queue refuses at once (RESOURCE_EXHAUSTED) instead of letting latency grow without
-// bound, and a draining pool refuses with UNAVAILABLE.
+// bound, and a draining pool refuses with UNAVAILABLE. Per-tenant limits share it fairly: a
+// tenant with max_queued jobs waiting is refused (RESOURCE_EXHAUSTED, to that tenant only), and
+// a worker skips the jobs of a tenant that has max_running running for the next one of another.
 
 #include <atomic>
 #include <condition_variable>
@@ -18,11 +20,17 @@
 
 namespace tryon::server {
 
+// Per tenant (Job::tenant); 0 = no limit.
+struct TenantLimits {
+  int max_queued = 0;
+  int max_running = 0;
+};
+
 class WorkerPool {
  public:
   using RunFn = std::function<void(const std::shared_ptr<Job>&)>;
 
-  WorkerPool(int workers, int queue_capacity, RunFn run);
+  WorkerPool(int workers, int queue_capacity, RunFn run, TenantLimits tenant_limits = {});
   ~WorkerPool();
 
   // Queues `job`. `on_admitted(position)` runs before any worker can see the job (position =
@@ -45,8 +53,11 @@ class WorkerPool {
 
  private:
   void Loop();
+  // The first queued job whose tenant is below max_running, or queue_.end(). Holds mu_.
+  std::deque<std::shared_ptr<Job>>::iterator NextRunnableLocked();
 
   const int capacity_;
+  const TenantLimits tenant_limits_;
   const RunFn run_;
   mutable std::mutex mu_;
   std::condition_variable cv_;       // work arrived or stopping

@@ -95,3 +95,13 @@ add_test(NAME e2e.python_example
 set_tests_properties(e2e.python_example PROPERTIES LABELS e2e TIMEOUT 120
                      REQUIRED_FILES "${TRYON_E2E_STUBS}"
                      ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;PYTHONUNBUFFERED=1")
+
+# Tenants: a server with --auth-tokens, the CLI's --token-file and TRYON_TOKEN, grpcio's bearer
+# metadata, one tenant's job unknown to another.
+add_test(NAME e2e.tenants
+         COMMAND ${TRYON_E2E_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/tenant_test.py
+                 $<TARGET_FILE:tryon-server> $<TARGET_FILE:tryon> ${TRYON_E2E_STUBS_DIR}
+                 ${CMAKE_CURRENT_BINARY_DIR}/tenants)
+set_tests_properties(e2e.tenants PROPERTIES LABELS e2e TIMEOUT 120
+                     REQUIRED_FILES "${TRYON_E2E_STUBS}"
+                     ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;PYTHONUNBUFFERED=1")

@@ -19,7 +19,7 @@ CHILD_ENV = {k: v for k, v in os.environ.items()
                                   "tryon_server", "tryon_tls", "tryon_ca", "tryon_cert",
                                   "tryon_key", "tryon_server_name", "tryon_tls_cert",
                                   "tryon_tls_key", "tryon_tls_client_ca",
-                                  "tryon_tls_reload_seconds")}
+                                  "tryon_tls_reload_seconds", "tryon_token")}
 
 
 def die_with_parent():

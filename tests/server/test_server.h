@@ -51,7 +51,8 @@ class TestServer {
   client::TryonClient Client(client::ConnectionOptions options, std::chrono::milliseconds timeout,
                              int channel_index = 0) {
     options.server = address();
-    return client::TryonClient(client::MakeChannel(options, channel_index), timeout);
+    options.timeout = timeout;
+    return client::TryonClient(options, channel_index);
   }
 
  private:
