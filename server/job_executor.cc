@@ -4,6 +4,7 @@
 #include <bit>
 #include <cstring>
 #include <future>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -11,6 +12,7 @@
 #include <spdlog/spdlog.h>
 
 #include "absl/strings/str_cat.h"
+#include "core/body/gltf_skin.h"
 #include "core/body/template_file.h"
 #include "core/geometry/mesh_normals.h"
 #include "core/jobs/adapt_body_job.h"
@@ -165,16 +167,17 @@ bool WantsGlb(const Job& job) { return job.request().output().format() == v1::ME
 
 // MESH_FORMAT_GLB: a result mesh as a .glb, with normals (a deformed result has none: the
 // transfer drops the stale ones) so a viewer shades it.
-absl::StatusOr<std::string> EncodeResultGlb(const mesh::TriMesh& m, const Job& job) {
+absl::StatusOr<std::string> EncodeResultGlb(const mesh::TriMesh& m, const Job& job,
+                                            const mesh::GlbSkin* skin = nullptr) {
   mesh::GlbOptions options;
   options.draco = !job.request().output().glb_uncompressed();
   if (const int bits = job.request().output().position_quantization_bits(); bits > 0) {
     options.position_quantization_bits = bits;
   }
-  if (m.has_normals()) return mesh::EncodeGlb(m, options);
+  if (m.has_normals()) return mesh::EncodeGlb(m, options, skin);
   mesh::TriMesh shaded = m;
   shaded.normals = geometry::VertexNormals(m.positions, m.faces);
-  return mesh::EncodeGlb(shaded, options);
+  return mesh::EncodeGlb(shaded, options, skin);
 }
 
 // MESH_FORMAT_GLB: the job's figures (the result without its meshes, in the API's JSON, with the
@@ -543,8 +546,15 @@ grpc::Status JobExecutor::RunAdaptBody(Job& job, jobs::StageRunner& runner, v1::
     out->set_num_vertices(output->body.mesh.num_vertices());
     out->set_num_faces(output->body.mesh.num_faces());
     if (WantsGlb(job)) {
-      // The mesh alone (no glTF skin yet: the .drc template carries the skeleton and weights).
-      ASSIGN_OR_RETURN(std::string glb, EncodeResultGlb(output->body.mesh, job));
+      // A rest-pose body carries its skeleton as a glTF skin, so a viewer can pose it; a posed
+      // one is the mesh alone (its joints' rest places would bind it twice).
+      std::optional<mesh::GlbSkin> skin;
+      if (input.pose.kind == jobs::BodyPoseRequest::Kind::kRest) {
+        ASSIGN_OR_RETURN(skin, body::GltfSkin(output->body));
+      }
+      stats.Set("skin", skin ? 1 : 0);
+      ASSIGN_OR_RETURN(std::string glb,
+                       EncodeResultGlb(output->body.mesh, job, skin ? &*skin : nullptr));
       stats.Set("bytes", static_cast<double>(glb.size()));
       out->set_glb(std::move(glb));
       return absl::OkStatus();

@@ -17,6 +17,8 @@
 #include <draco/io/gltf_decoder.h>
 #include <draco/io/gltf_encoder.h>
 #include <draco/mesh/mesh.h>
+#include <draco/scene/scene.h>
+#include <draco/scene/scene_utils.h>
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
@@ -93,14 +95,114 @@ draco::PointAttribute* AddPointAttribute(draco::Mesh& dm, draco::GeometryAttribu
   return dm.attribute(id);
 }
 
+absl::Status CheckSkin(const TriMesh& mesh, const GlbSkin& skin) {
+  const size_t n = skin.joint_names.size();
+  if (n == 0 || skin.parents.size() != n || skin.heads.size() != n) {
+    return absl::InvalidArgumentError("glb skin: joint names, parents and heads must match");
+  }
+  int roots = 0;
+  for (size_t j = 0; j < n; ++j) {
+    // Parents before children (a skeleton in bone order), so the joint tree has no cycle.
+    if (skin.parents[j] >= static_cast<int>(j) || skin.parents[j] < -1) {
+      return absl::InvalidArgumentError("glb skin: a joint's parent must come before it");
+    }
+    roots += skin.parents[j] < 0;
+  }
+  if (roots != 1) return absl::InvalidArgumentError("glb skin: the joints need one root");
+  if (skin.joints.rows() != mesh.num_vertices() || skin.weights.rows() != mesh.num_vertices()) {
+    return absl::InvalidArgumentError("glb skin: one row of joints and weights per vertex");
+  }
+  for (int v = 0; v < mesh.num_vertices(); ++v) {
+    double sum = 0;
+    for (int k = 0; k < 4; ++k) {
+      const int j = skin.joints(v, k);
+      if (j < -1 || j >= static_cast<int>(n)) {
+        return absl::InvalidArgumentError("glb skin: a joint index is out of range");
+      }
+      if (j >= 0) sum += std::max(0.0, skin.weights(v, k));
+    }
+    if (!(sum > 0.0)) {
+      return absl::InvalidArgumentError(absl::StrCat("glb skin: vertex ", v, " has no weight"));
+    }
+  }
+  return absl::OkStatus();
+}
+
+// Adds the glTF skin: joint nodes under the scene's root list, the inverse bind matrices of the
+// rest pose, and the skin on every node that carries a mesh.
+void AddSkin(const GlbSkin& skin, draco::Scene& scene) {
+  std::vector<draco::SceneNodeIndex> mesh_nodes;
+  for (int i = 0; i < scene.NumNodes(); ++i) {
+    const draco::SceneNodeIndex index(i);
+    if (scene.GetNode(index)->GetMeshGroupIndex() != draco::kInvalidMeshGroupIndex) {
+      mesh_nodes.push_back(index);
+    }
+  }
+  const draco::SkinIndex skin_index = scene.AddSkin();
+  draco::Skin* out = scene.GetSkin(skin_index);
+  std::vector<draco::SceneNodeIndex> nodes;
+  for (size_t j = 0; j < skin.joint_names.size(); ++j) {
+    const draco::SceneNodeIndex node = scene.AddNode();
+    nodes.push_back(node);
+    draco::SceneNode* joint = scene.GetNode(node);
+    joint->SetName(skin.joint_names[j]);
+    const int parent = skin.parents[j];
+    const Eigen::Vector3d local =
+        (parent < 0 ? skin.heads[j] : Eigen::Vector3d(skin.heads[j] - skin.heads[parent])) *
+        kMetresPerMm;
+    draco::TrsMatrix trs;
+    trs.SetTranslation(local);
+    joint->SetTrsMatrix(trs);
+    if (parent < 0) {
+      scene.AddRootNodeIndex(node);
+      out->SetJointRoot(node);
+    } else {
+      scene.GetNode(nodes[parent])->AddChildIndex(node);
+      joint->AddParentIndex(nodes[parent]);
+    }
+    out->AddJoint(node);
+  }
+  // Column-major 4x4 per joint: the translation that takes the joint's rest place to the origin.
+  draco::NodeAnimationData& inverse_bind = out->GetInverseBindMatrices();
+  inverse_bind.SetType(draco::NodeAnimationData::Type::MAT4);
+  inverse_bind.SetCount(static_cast<int>(skin.joint_names.size()));
+  std::vector<float>& data = *inverse_bind.GetMutableData();
+  for (const Eigen::Vector3d& head : skin.heads) {
+    const Eigen::Vector3d t = -head * kMetresPerMm;
+    const float m[16] = {1,
+                         0,
+                         0,
+                         0,
+                         0,
+                         1,
+                         0,
+                         0,
+                         0,
+                         0,
+                         1,
+                         0,
+                         static_cast<float>(t.x()),
+                         static_cast<float>(t.y()),
+                         static_cast<float>(t.z()),
+                         1};
+    data.insert(data.end(), m, m + 16);
+  }
+  for (const draco::SceneNodeIndex& node : mesh_nodes)
+    scene.GetNode(node)->SetSkinIndex(skin_index);
+}
+
 }  // namespace
 
 bool LooksLikeGlb(std::string_view bytes) {
   return bytes.size() >= 12 && ReadU32(bytes, 0) == kGlbMagic;
 }
 
-absl::StatusOr<std::string> EncodeGlb(const TriMesh& mesh, const GlbOptions& options) {
+absl::StatusOr<std::string> EncodeGlb(const TriMesh& mesh, const GlbOptions& options,
+                                      const GlbSkin* skin) {
   if (absl::Status s = CheckWritable(mesh); !s.ok()) return s;
+  if (skin != nullptr) {
+    if (absl::Status s = CheckSkin(mesh, *skin); !s.ok()) return s;
+  }
   if (options.position_quantization_bits < 1 || options.position_quantization_bits > 30) {
     return absl::InvalidArgumentError("glb: position quantization must be 1..30 bits");
   }
@@ -132,7 +234,8 @@ absl::StatusOr<std::string> EncodeGlb(const TriMesh& mesh, const GlbOptions& opt
       }
     }
   }
-  draco::Mesh dm;
+  auto owned = std::make_unique<draco::Mesh>();
+  draco::Mesh& dm = *owned;
   dm.set_num_points(static_cast<uint32_t>(points.size()));
   for (int f = 0; f < nf; ++f) {
     draco::Mesh::Face face;
@@ -159,6 +262,12 @@ absl::StatusOr<std::string> EncodeGlb(const TriMesh& mesh, const GlbOptions& opt
     md->AddEntryString(draco::GltfEncoder::kDracoMetadataGltfAttributeName, kVertexIdAttribute);
     dm.AddAttributeMetadata(dm.GetAttributeIdByUniqueId(vertex_id->unique_id()), std::move(md));
   }
+  draco::PointAttribute* joints =
+      skin ? AddPointAttribute(dm, draco::GeometryAttribute::JOINTS, draco::DT_UINT16, 4, 2)
+           : nullptr;
+  draco::PointAttribute* weights =
+      skin ? AddPointAttribute(dm, draco::GeometryAttribute::WEIGHTS, draco::DT_FLOAT32, 4, 4)
+           : nullptr;
   // The material attribute has one value per material and maps each point to its face's:
   // Draco's glTF encoder splits the mesh into one primitive per value.
   draco::PointAttribute* material = nullptr;
@@ -194,6 +303,22 @@ absl::StatusOr<std::string> EncodeGlb(const TriMesh& mesh, const GlbOptions& opt
     }
     const float id = static_cast<float>(v);
     vertex_id->SetAttributeValue(index, &id);
+    if (skin != nullptr) {
+      // glTF: four joints, unused ones joint 0 with weight 0, weights summing to 1.
+      std::array<uint16_t, 4> j{};
+      std::array<float, 4> w{};
+      double sum = 0;
+      for (int k = 0; k < 4; ++k) {
+        if (skin->joints(v, k) >= 0) sum += std::max(0.0, skin->weights(v, k));
+      }
+      for (int k = 0; k < 4; ++k) {
+        if (skin->joints(v, k) < 0) continue;
+        j[k] = static_cast<uint16_t>(skin->joints(v, k));
+        w[k] = static_cast<float>(std::max(0.0, skin->weights(v, k)) / sum);
+      }
+      joints->SetAttributeValue(index, j.data());
+      weights->SetAttributeValue(index, w.data());
+    }
     if (material != nullptr) {
       material->SetPointMapEntry(
           draco::PointIndex(static_cast<uint32_t>(p)),
@@ -224,7 +349,17 @@ absl::StatusOr<std::string> EncodeGlb(const TriMesh& mesh, const GlbOptions& opt
   }
   draco::GltfEncoder encoder;
   draco::EncoderBuffer buffer;
-  const draco::Status status = encoder.EncodeToBuffer(dm, &buffer);
+  draco::Status status;
+  if (skin == nullptr) {
+    status = encoder.EncodeToBuffer(dm, &buffer);
+  } else {
+    auto scene = draco::SceneUtils::MeshToScene(std::move(owned));
+    if (!scene.ok()) {
+      return absl::InternalError(absl::StrCat(mesh.name, ": ", scene.status().error_msg_string()));
+    }
+    AddSkin(*skin, *scene.value());
+    status = encoder.EncodeToBuffer(*scene.value(), &buffer);
+  }
   if (!status.ok()) {
     return absl::InternalError(
         absl::StrCat(mesh.name, ": Draco's glTF encoder failed: ", status.error_msg_string()));

@@ -20,6 +20,9 @@
 
 #include <string>
 #include <string_view>
+#include <vector>
+
+#include <Eigen/Core>
 
 #include "absl/status/statusor.h"
 #include "core/mesh/tri_mesh.h"
@@ -32,9 +35,22 @@ struct GlbOptions {
   int position_quantization_bits = 14;
 };
 
+// A skeleton bound to the mesh, written as a glTF skin so a viewer can pose the mesh: one joint
+// node per bone (at the bone's head, parent-relative, unrotated), inverse bind matrices for the
+// mesh as it is (its rest pose), and per vertex up to four (joint, weight) pairs.
+struct GlbSkin {
+  std::vector<std::string> joint_names;
+  std::vector<int> parents;            // per joint: its parent joint, -1 for a root
+  std::vector<Eigen::Vector3d> heads;  // per joint: where it is, mm, in the mesh's frame
+  // Per vertex: joint indices (-1 = unused) and weights (normalised when written).
+  Eigen::Matrix<int32_t, Eigen::Dynamic, 4, Eigen::RowMajor> joints;
+  Eigen::Matrix<double, Eigen::Dynamic, 4, Eigen::RowMajor> weights;
+};
+
 // INVALID_ARGUMENT for a mesh that cannot be written (no faces, bad indices, non-finite
-// positions); INTERNAL when Draco's encoder fails.
-absl::StatusOr<std::string> EncodeGlb(const TriMesh& mesh, const GlbOptions& options = {});
+// positions) or a skin that does not fit it; INTERNAL when Draco's encoder fails.
+absl::StatusOr<std::string> EncodeGlb(const TriMesh& mesh, const GlbOptions& options = {},
+                                      const GlbSkin* skin = nullptr);
 
 // The .glb with `extras_json` (a JSON object: quality figures, stage timings, warnings) set as
 // the asset's top-level "extras" (glTF 2.0 §5.1: any glTF property may carry extras), its JSON

@@ -107,7 +107,18 @@ def body_and_fit_glbs(server_binary, run, check, data, work):
                 result = doc.get("extras", {}).get("tryon", {}).get("result", {})
                 check(any(m.get("name") == "stature" for m in result.get("measurements", [])),
                       "body_a.glb's extras carry the measurement table")
+                skins = doc.get("skins", [])
+                mesh_node = [n for n in doc["nodes"] if "mesh" in n]
+                check(len(skins) == 1 and len(skins[0]["joints"]) == 163
+                      and mesh_node and mesh_node[0].get("skin") == 0
+                      and "JOINTS_0" in doc["meshes"][0]["primitives"][0]["attributes"],
+                      "body_a.glb is skinned: 163 joints, JOINTS_0/WEIGHTS_0 on its mesh")
                 out.append(glb)
+                # Plain, so the validator reads the joints and weights themselves.
+                plain = os.path.join(work, "body_a_plain.glb")
+                proc = run(*args, "--plain-glb", "-o", plain)
+                check(proc.returncode == 0, "adapt-body --plain-glb -o body_a_plain.glb")
+                out.append(plain)
         garment = os.path.join(work, "shell.obj")
         offset_shell(bodies["body_a"], garment, 8.0)
         fit = os.path.join(work, "fit.glb")

@@ -173,6 +173,53 @@ TEST(GltfCodecTest, ExtrasAreSetAndTheBinaryChunkKept) {
   EXPECT_TRUE(DecodeGlb(*stamped, "stamped").ok());
 }
 
+// A two-joint skin: the file has a skin of two joint nodes (the child 100 mm up: 0.1 m, parent-
+// relative), their inverse bind matrices, and JOINTS_0 / WEIGHTS_0 on the mesh's node; a skin
+// that does not fit is refused.
+TEST(GltfCodecTest, SkinsAreWrittenAsGltfSkins) {
+  const TriMesh m = TwoPanels();
+  GlbSkin skin;
+  skin.joint_names = {"root", "child"};
+  skin.parents = {-1, 0};
+  skin.heads = {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(0, 100, 0)};
+  skin.joints.setConstant(6, 4, -1);
+  skin.weights.setZero(6, 4);
+  for (int v = 0; v < 6; ++v) {
+    skin.joints(v, 0) = 0;
+    skin.joints(v, 1) = 1;
+    skin.weights(v, 0) = 3.0;  // normalised when written: 0.75 / 0.25
+    skin.weights(v, 1) = 1.0;
+  }
+  GlbOptions plain;
+  plain.draco = false;
+  auto glb = EncodeGlb(m, plain, &skin);
+  ASSERT_TRUE(glb.ok()) << glb.status();
+  const nlohmann::json json = JsonChunk(*glb);
+  ASSERT_EQ(json["skins"].size(), 1u);
+  const auto& joints = json["skins"][0]["joints"];
+  ASSERT_EQ(joints.size(), 2u);
+  const auto& child = json["nodes"][joints[1].get<int>()];
+  EXPECT_EQ(child["name"], "child");
+  EXPECT_NEAR(child["translation"][1].get<double>(), 0.1, 1e-9);
+  EXPECT_EQ(json["accessors"][json["skins"][0]["inverseBindMatrices"].get<int>()]["count"], 2);
+  int skinned_nodes = 0;
+  for (const auto& node : json["nodes"]) skinned_nodes += node.contains("skin");
+  EXPECT_GE(skinned_nodes, 1);
+  for (const auto& primitive : json["meshes"][0]["primitives"]) {
+    EXPECT_TRUE(primitive["attributes"].contains("JOINTS_0"));
+    EXPECT_TRUE(primitive["attributes"].contains("WEIGHTS_0"));
+  }
+  GlbSkin two_roots = skin;
+  two_roots.parents = {-1, -1};
+  EXPECT_THAT(EncodeGlb(m, plain, &two_roots).status().message(), HasSubstr("one root"));
+  GlbSkin short_rows = skin;
+  short_rows.joints.conservativeResize(3, 4);
+  EXPECT_EQ(EncodeGlb(m, plain, &short_rows).status().code(), absl::StatusCode::kInvalidArgument);
+  GlbSkin weightless = skin;
+  weightless.weights.row(2).setZero();
+  EXPECT_THAT(EncodeGlb(m, plain, &weightless).status().message(), HasSubstr("vertex 2"));
+}
+
 TEST(GltfCodecTest, BadInputsAreClearErrors) {
   TriMesh empty = TwoPanels();
   empty.faces.resize(0, 3);
