@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <limits>
 #include <map>
 #include <memory>
 #include <string>
@@ -20,6 +21,7 @@
 #include <Eigen/SVD>
 #include <gtest/gtest.h>
 
+#include "absl/strings/str_format.h"
 #include "core/correspondence/correspondence_transfer.h"
 #include "core/geometry/point_index.h"
 #include "core/jobs/transfer_job.h"
@@ -243,16 +245,21 @@ Score Measure(const mesh::TriMesh& target, const mesh::Positions& truth,
   }
   s.placed = testing::Mean(placed) / motion;
   s.shape = testing::Mean(shape) / motion;
-  s.torso_moved = sleeves.empty() ? 0 : testing::Mean(torso) / testing::Mean(sleeves);
+  // Only meaningful where the sleeves move (the sleeve bend, the twist, the turn): with the
+  // folds on the front the truth's sleeves are still and the ratio is reported as n/a (NaN).
+  const double sleeve_motion = sleeves.empty() ? 0 : testing::Mean(sleeves);
+  s.torso_moved = sleeve_motion > 1e-6 * motion ? testing::Mean(torso) / sleeve_motion
+                                                : std::numeric_limits<double>::quiet_NaN();
   return s;
 }
 
 void Print(const char* what, const Score& s) {
+  const std::string torso = std::isnan(s.torso_moved)
+                                ? std::string("n/a (the sleeves are still)")
+                                : absl::StrFormat("%4.1f%% of the sleeves", 100 * s.torso_moved);
   std::printf(
-      "    %-6s placed %5.1f%%, shape %5.1f%%, up to a rigid motion %5.1f%%; torso moved %4.1f%% "
-      "of "
-      "the sleeves;",
-      what, 100 * s.placed, 100 * s.shape, 100 * s.rigid, 100 * s.torso_moved);
+      "    %-6s placed %5.1f%%, shape %5.1f%%, up to a rigid motion %5.1f%%; torso moved %s;", what,
+      100 * s.placed, 100 * s.shape, 100 * s.rigid, torso.c_str());
   for (const auto& [name, p] : s.panels) {
     std::printf(" %s%s %.0f/%.0f%%", name.c_str(), p.still ? "*" : "", 100 * p.mean, 100 * p.p95);
   }
