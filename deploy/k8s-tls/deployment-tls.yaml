@@ -10,6 +10,15 @@
       secretName: tryon-tls
       # Readable by the server's group only (fsGroup below), not by every user of the pod.
       defaultMode: 0440
+# The tenants' token hashes (one 'TENANT SHA256_OF_TOKEN' line each), from the Secret tryon-tokens
+# (deploy/README.md, "Tenants"); the server re-reads the file when the kubelet swaps it.
+- op: add
+  path: /spec/template/spec/volumes/-
+  value:
+    name: tokens
+    secret:
+      secretName: tryon-tokens
+      defaultMode: 0440
 - op: add
   path: /spec/template/spec/securityContext/fsGroup
   value: 10001
@@ -19,6 +28,27 @@
     name: tls
     mountPath: /etc/tryon/tls
     readOnly: true
+- op: add
+  path: /spec/template/spec/containers/0/volumeMounts/-
+  value:
+    name: tokens
+    mountPath: /etc/tryon/tokens
+    readOnly: true
+- op: add
+  path: /spec/template/spec/containers/0/env/-
+  value:
+    name: TRYON_AUTH_TOKENS
+    value: /etc/tryon/tokens/tokens
+- op: add
+  path: /spec/template/spec/containers/0/env/-
+  value:
+    name: TRYON_TENANT_MAX_QUEUED
+    value: "16"
+- op: add
+  path: /spec/template/spec/containers/0/env/-
+  value:
+    name: TRYON_TENANT_MAX_RUNNING
+    value: "2"
 - op: add
   path: /spec/template/spec/containers/0/env/-
   value:

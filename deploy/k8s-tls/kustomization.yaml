@@ -4,6 +4,9 @@
 #   kubectl create secret generic tryon-tls --type=kubernetes.io/tls \
 #     --from-file=tls.crt=deploy/certs/tls.crt --from-file=tls.key=deploy/certs/tls.key \
 #     --from-file=ca.crt=deploy/certs/ca.crt
+# The tenants' tokens are a second Secret, tryon-tokens, with the file `tokens` (deploy/README.md,
+# "Tenants"):
+#   kubectl create secret generic tryon-tokens --from-file=tokens=deploy/tokens/tokens
 # Rotation: update that Secret in place (the same command with --dry-run=client -o yaml piped to
 # `kubectl apply -f -`, or cert-manager). The kubelet swaps the mounted files and the server serves
 # the new pair to new connections within seconds, without a restart or a dropped connection.
