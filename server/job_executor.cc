@@ -252,7 +252,7 @@ void JobExecutor::Execute(const std::shared_ptr<Job>& job) {
   result.set_run_ms(run_ms);
   if (status.ok() && WantsGlb(*job)) status = ToGrpcStatus(StampGlbExtras(*job, result));
   const std::string code = StatusCodeName(status.error_code());
-  metrics_.JobFinished(job->type(), code, run_ms / 1e3);
+  metrics_.JobFinished(job->type(), code, run_ms / 1e3, job->tenant());
   if (status.ok()) {
     spdlog::info("job {} succeeded in {:.1f} ms", job->id(), run_ms);
   } else {

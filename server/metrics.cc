@@ -99,6 +99,10 @@ Metrics::Metrics()
                       .Name("tryon_jobs_total")
                       .Help("Jobs finished, by job type and gRPC status code.")
                       .Register(*registry_)),
+      tenant_jobs_total_(prometheus::BuildCounter()
+                             .Name("tryon_tenant_jobs_total")
+                             .Help("Jobs finished, by tenant (--auth-tokens), job type and code.")
+                             .Register(*registry_)),
       rejected_total_(prometheus::BuildCounter()
                           .Name("tryon_rpc_rejected_total")
                           .Help("Requests refused before a job was created, by method and code.")
@@ -136,8 +140,12 @@ int Metrics::Serve(const std::string& address, std::string* error) {
 
 void Metrics::StopServing() { exposer_.reset(); }
 
-void Metrics::JobFinished(const std::string& type, const std::string& code, double seconds) {
+void Metrics::JobFinished(const std::string& type, const std::string& code, double seconds,
+                          const std::string& tenant) {
   jobs_total_.Add({{"type", type}, {"code", code}}).Increment();
+  if (!tenant.empty()) {
+    tenant_jobs_total_.Add({{"tenant", tenant}, {"type", type}, {"code", code}}).Increment();
+  }
   job_duration_.Add({{"type", type}}, kDurationBuckets).Observe(seconds);
 }
 

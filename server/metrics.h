@@ -41,7 +41,10 @@ class Metrics {
   // Stops the HTTP exposer (civetweb takes up to 2 s to stop its listener thread).
   void StopServing();
 
-  void JobFinished(const std::string& type, const std::string& code, double seconds);
+  // `tenant` ("" without --auth-tokens) also counts the job in tryon_tenant_jobs_total: its
+  // cardinality is the token file's tenants, which the operator bounds.
+  void JobFinished(const std::string& type, const std::string& code, double seconds,
+                   const std::string& tenant = "");
   void StageFinished(const std::string& type, const std::string& stage, double seconds);
   void QueueWait(double seconds);
   void RpcRejected(const std::string& method, const std::string& code);
@@ -54,6 +57,7 @@ class Metrics {
   std::shared_ptr<prometheus::Registry> registry_;
   std::shared_ptr<StateCollector> state_;
   prometheus::Family<prometheus::Counter>& jobs_total_;
+  prometheus::Family<prometheus::Counter>& tenant_jobs_total_;
   prometheus::Family<prometheus::Counter>& rejected_total_;
   prometheus::Family<prometheus::Histogram>& job_duration_;
   prometheus::Family<prometheus::Histogram>& stage_duration_;

@@ -161,6 +161,11 @@ TEST_F(TenantServerTest, TenantsSeeOnlyTheirOwnJobsAssetsAndRequestIds) {
   EXPECT_EQ(b_asset.error_code(), grpc::StatusCode::NOT_FOUND);
   EXPECT_THAT(b_asset.error_message(), HasSubstr("never uploaded"));
   EXPECT_TRUE(a.Submit(by_asset, &submitted).ok());
+  ASSERT_TRUE(a.Watch(submitted.job_id(), [](const v1::JobEvent&) {}).ok());
+  // Finished jobs are counted per tenant too (the tenants are the token file's: bounded).
+  EXPECT_THAT(
+      server_->server().metrics().Scrape(),
+      HasSubstr("tryon_tenant_jobs_total{code=\"OK\",tenant=\"shop-a\",type=\"transfer\"}"));
   ASSERT_TRUE(b.PutAsset(bytes, &ref).ok());
   EXPECT_TRUE(b.Submit(by_asset, &submitted).ok());
 
