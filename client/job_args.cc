@@ -566,6 +566,9 @@ absl::StatusOr<JobArgs> ParseFit(const std::vector<std::string>& rest) {
   p.AddDouble("clearance-mm", &clearance, "gap kept between garment and skin (0 = 2 mm)");
   p.AddInt("repair-rounds", &repair_rounds,
            "rounds re-solving folds and tears left after the relaxation (0 = 4, -1 = none)");
+  bool glb_with_body = false;
+  p.AddBool("glb-with-body", &glb_with_body,
+            "with -o FILE.glb: the target body as a second node, to see the garment on it");
   AddCommon(p, args, &bits, &timeout_ms, &tag);
   if (absl::Status s = p.Parse(rest); !s.ok()) return s;
   if (p.help_requested()) return absl::NotFoundError(p.Help());
@@ -588,6 +591,12 @@ absl::StatusOr<JobArgs> ParseFit(const std::vector<std::string>& rest) {
   job->mutable_options()->set_clearance_mm(clearance);
   job->mutable_options()->set_repair_rounds(repair_rounds);
   if (absl::Status s = ApplyCommon(args, bits, timeout_ms, tag); !s.ok()) return s;
+  if (glb_with_body) {
+    if (args.request.output().format() != v1::MESH_FORMAT_GLB) {
+      return absl::InvalidArgumentError("--glb-with-body is for a .glb result: give -o FILE.glb");
+    }
+    args.request.mutable_output()->set_glb_with_body(true);
+  }
   return args;
 }
 

@@ -168,16 +168,23 @@ bool WantsGlb(const Job& job) { return job.request().output().format() == v1::ME
 // MESH_FORMAT_GLB: a result mesh as a .glb, with normals (a deformed result has none: the
 // transfer drops the stale ones) so a viewer shades it.
 absl::StatusOr<std::string> EncodeResultGlb(const mesh::TriMesh& m, const Job& job,
-                                            const mesh::GlbSkin* skin = nullptr) {
+                                            const mesh::GlbSkin* skin = nullptr,
+                                            const mesh::TriMesh* beside = nullptr) {
   mesh::GlbOptions options;
   options.draco = !job.request().output().glb_uncompressed();
   if (const int bits = job.request().output().position_quantization_bits(); bits > 0) {
     options.position_quantization_bits = bits;
   }
-  if (m.has_normals()) return mesh::EncodeGlb(m, options, skin);
+  std::optional<mesh::TriMesh> shaded_beside;
+  if (beside != nullptr && !beside->has_normals()) {
+    shaded_beside = *beside;
+    shaded_beside->normals = geometry::VertexNormals(beside->positions, beside->faces);
+    beside = &*shaded_beside;
+  }
+  if (m.has_normals()) return mesh::EncodeGlb(m, options, skin, beside);
   mesh::TriMesh shaded = m;
   shaded.normals = geometry::VertexNormals(m.positions, m.faces);
-  return mesh::EncodeGlb(shaded, options, skin);
+  return mesh::EncodeGlb(shaded, options, skin, beside);
 }
 
 // MESH_FORMAT_GLB: the job's figures (the result without its meshes, in the API's JSON, with the
@@ -437,7 +444,8 @@ grpc::Status JobExecutor::RunTransfer(Job& job, jobs::StageRunner& runner, v1::J
 
 absl::Status JobExecutor::EncodeResults(const std::vector<mesh::TriMesh>& meshes, const Job& job,
                                         jobs::StageRunner& runner, v1::JobResult* result,
-                                        mesh::DracoResultEncoder* prepared) {
+                                        mesh::DracoResultEncoder* prepared,
+                                        const mesh::TriMesh* beside) {
   const mesh::DracoEncodeOptions encode_options = ResultEncodeOptions(job);
   if (job.request().output().raw_positions()) {
     return runner.Run("encode", [&](jobs::StageStats& stats) -> absl::Status {
@@ -458,8 +466,9 @@ absl::Status JobExecutor::EncodeResults(const std::vector<mesh::TriMesh>& meshes
   if (WantsGlb(job)) {
     return runner.Run("encode", [&](jobs::StageStats& stats) -> absl::Status {
       std::vector<absl::StatusOr<std::string>> encoded(meshes.size(), std::string());
-      util::ParallelFor(static_cast<int>(meshes.size()), util::HardwareThreads(),
-                        [&](int i) { encoded[i] = EncodeResultGlb(meshes[i], job); });
+      util::ParallelFor(static_cast<int>(meshes.size()), util::HardwareThreads(), [&](int i) {
+        encoded[i] = EncodeResultGlb(meshes[i], job, nullptr, beside);
+      });
       int64_t bytes = 0;
       for (size_t i = 0; i < meshes.size(); ++i) {
         if (!encoded[i].ok()) return encoded[i].status();
@@ -631,7 +640,11 @@ grpc::Status JobExecutor::RunFit(Job& job, jobs::StageRunner& runner, v1::JobRes
   }
   auto output = jobs::RunFitJob(input, options, runner, {.relaxations = &relaxation_cache_});
   if (!output.ok()) return ToGrpcStatus(output.status());
-  if (absl::Status s = EncodeResults({output->garment}, job, runner, result); !s.ok()) {
+  // MESH_FORMAT_GLB with glb_with_body: the target body beside the garment.
+  const mesh::TriMesh* body =
+      job.request().output().glb_with_body() ? input.target_body.get() : nullptr;
+  if (absl::Status s = EncodeResults({output->garment}, job, runner, result, nullptr, body);
+      !s.ok()) {
     return ToGrpcStatus(s);
   }
   for (const auto& [key, value] : output->quality) (*result->mutable_quality())[key] = value;

@@ -42,9 +42,11 @@ class JobExecutor {
   grpc::Status RunFit(Job& job, jobs::StageRunner& runner, v1::JobResult* result);
   // The "encode" stage: every result mesh to Draco (side by side), appended to `result`.
   // `prepared`: the first result's Draco layout made ahead (may be null; used when it matches).
+  // `beside`: with MESH_FORMAT_GLB, a mesh each .glb shows beside its result (the fit's body).
   absl::Status EncodeResults(const std::vector<mesh::TriMesh>& meshes, const Job& job,
                              jobs::StageRunner& runner, v1::JobResult* result,
-                             mesh::DracoResultEncoder* prepared = nullptr);
+                             mesh::DracoResultEncoder* prepared = nullptr,
+                             const mesh::TriMesh* beside = nullptr);
 
   const mesh::MeshLimits limits_;
   Metrics& metrics_;

@@ -494,6 +494,10 @@ grpc::Status TryonService::Admit(grpc::CallbackServerContext* context, const std
   if (request.output().glb_uncompressed() && request.output().format() != v1::MESH_FORMAT_GLB) {
     return Invalid("output.glb_uncompressed is for output.format MESH_FORMAT_GLB");
   }
+  if (request.output().glb_with_body() && (request.output().format() != v1::MESH_FORMAT_GLB ||
+                                           request.job_case() != v1::JobRequest::kFit)) {
+    return Invalid("output.glb_with_body is for fit jobs with output.format MESH_FORMAT_GLB");
+  }
   if (request.output().raw_positions()) {
     if (request.output().format() == v1::MESH_FORMAT_GLB) {
       return Invalid("output.raw_positions sends positions alone: it cannot be a .glb");

@@ -197,15 +197,12 @@ bool LooksLikeGlb(std::string_view bytes) {
   return bytes.size() >= 12 && ReadU32(bytes, 0) == kGlbMagic;
 }
 
-absl::StatusOr<std::string> EncodeGlb(const TriMesh& mesh, const GlbOptions& options,
-                                      const GlbSkin* skin) {
-  if (absl::Status s = CheckWritable(mesh); !s.ok()) return s;
-  if (skin != nullptr) {
-    if (absl::Status s = CheckSkin(mesh, *skin); !s.ok()) return s;
-  }
-  if (options.position_quantization_bits < 1 || options.position_quantization_bits > 30) {
-    return absl::InvalidArgumentError("glb: position quantization must be 1..30 bits");
-  }
+namespace {
+
+// The Draco mesh the glTF encoder writes: points, attributes, materials (one per label) and
+// compression settings. `mesh` and `skin` are checked.
+std::unique_ptr<draco::Mesh> BuildDracoMesh(const TriMesh& mesh, const GlbOptions& options,
+                                            const GlbSkin* skin) {
   const int nv = mesh.num_vertices(), nf = mesh.num_faces();
   const bool uvs = mesh.has_uvs(), labels = mesh.has_face_labels();
   // Points: one per (vertex, UV, label) in use; point v is vertex v's first corner, so the plain
@@ -347,17 +344,61 @@ absl::StatusOr<std::string> EncodeGlb(const TriMesh& mesh, const GlbOptions& opt
     dm.SetCompressionEnabled(true);
     dm.SetCompressionOptions(compression);
   }
+  return owned;
+}
+
+// `beside` as a node of its own in `scene`: one primitive, a grey material of its own.
+void AddMeshBeside(const TriMesh& beside, const GlbOptions& options, draco::Scene& scene) {
+  TriMesh plain = beside;  // one material: its labels are not the garment's panels
+  plain.face_labels.clear();
+  plain.label_names.clear();
+  std::unique_ptr<draco::Mesh> dm = BuildDracoMesh(plain, options, nullptr);
+  dm->GetMaterialLibrary().Clear();
+  draco::MaterialLibrary& library = scene.GetMaterialLibrary();
+  const int material = static_cast<int>(library.NumMaterials());
+  draco::Material* m = library.MutableMaterial(material);
+  m->SetName(beside.name.empty() ? "body" : beside.name);
+  m->SetColorFactor(draco::Vector4f(0.80f, 0.74f, 0.68f, 1.0f));
+  m->SetMetallicFactor(0.0f);
+  m->SetRoughnessFactor(0.8f);
+  const draco::MeshIndex mesh_index = scene.AddMesh(std::move(dm));
+  const draco::MeshGroupIndex group = scene.AddMeshGroup();
+  scene.GetMeshGroup(group)->SetName(beside.name);
+  scene.GetMeshGroup(group)->AddMeshInstance(draco::MeshGroup::MeshInstance(mesh_index, material));
+  const draco::SceneNodeIndex node = scene.AddNode();
+  scene.GetNode(node)->SetName(beside.name);
+  scene.GetNode(node)->SetMeshGroupIndex(group);
+  scene.AddRootNodeIndex(node);
+}
+
+}  // namespace
+
+absl::StatusOr<std::string> EncodeGlb(const TriMesh& mesh, const GlbOptions& options,
+                                      const GlbSkin* skin, const TriMesh* beside) {
+  if (absl::Status s = CheckWritable(mesh); !s.ok()) return s;
+  if (skin != nullptr) {
+    if (absl::Status s = CheckSkin(mesh, *skin); !s.ok()) return s;
+  }
+  if (beside != nullptr) {
+    if (absl::Status s = CheckWritable(*beside); !s.ok()) return s;
+  }
+  if (options.position_quantization_bits < 1 || options.position_quantization_bits > 30) {
+    return absl::InvalidArgumentError("glb: position quantization must be 1..30 bits");
+  }
+  std::unique_ptr<draco::Mesh> dm = BuildDracoMesh(mesh, options, skin);
   draco::GltfEncoder encoder;
   draco::EncoderBuffer buffer;
   draco::Status status;
-  if (skin == nullptr) {
-    status = encoder.EncodeToBuffer(dm, &buffer);
+  if (skin == nullptr && beside == nullptr) {
+    status = encoder.EncodeToBuffer(*dm, &buffer);
   } else {
-    auto scene = draco::SceneUtils::MeshToScene(std::move(owned));
+    auto scene = draco::SceneUtils::MeshToScene(std::move(dm));
     if (!scene.ok()) {
       return absl::InternalError(absl::StrCat(mesh.name, ": ", scene.status().error_msg_string()));
     }
-    AddSkin(*skin, *scene.value());
+    // The skin first: it binds the nodes that carry the result's mesh, not the one beside it.
+    if (skin != nullptr) AddSkin(*skin, *scene.value());
+    if (beside != nullptr) AddMeshBeside(*beside, options, *scene.value());
     status = encoder.EncodeToBuffer(*scene.value(), &buffer);
   }
   if (!status.ok()) {

@@ -47,10 +47,13 @@ struct GlbSkin {
   Eigen::Matrix<double, Eigen::Dynamic, 4, Eigen::RowMajor> weights;
 };
 
+// `skin`: the mesh's skeleton (null: none). `beside`: another mesh shown with it as a node of its
+// own, one primitive in a skin-coloured material, no labels (the body a garment was fitted to).
 // INVALID_ARGUMENT for a mesh that cannot be written (no faces, bad indices, non-finite
 // positions) or a skin that does not fit it; INTERNAL when Draco's encoder fails.
 absl::StatusOr<std::string> EncodeGlb(const TriMesh& mesh, const GlbOptions& options = {},
-                                      const GlbSkin* skin = nullptr);
+                                      const GlbSkin* skin = nullptr,
+                                      const TriMesh* beside = nullptr);
 
 // The .glb with `extras_json` (a JSON object: quality figures, stage timings, warnings) set as
 // the asset's top-level "extras" (glTF 2.0 §5.1: any glTF property may carry extras), its JSON

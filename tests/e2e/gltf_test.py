@@ -130,6 +130,18 @@ def body_and_fit_glbs(server_binary, run, check, data, work):
         check(doc.get("extras", {}).get("tryon", {}).get("job_type") == "fit",
               "fit.glb's extras name the job")
         out.append(fit)
+        with_body = os.path.join(work, "fit_with_body.glb")
+        proc = run("--server", server.address, "--timeout", "120", "run", "fit", "--ref-body",
+                   bodies["body_a"], "--garment", garment, "--target-body", bodies["body_b"],
+                   "--glb-with-body", "-o", with_body)
+        check(proc.returncode == 0, "fit --glb-with-body -o fit_with_body.glb (%s)"
+              % proc.stderr.strip()[-300:])
+        doc, _ = glb_chunks(with_body)
+        mesh_nodes = [n for n in doc.get("nodes", []) if "mesh" in n]
+        check(len(doc.get("meshes", [])) == 2 and len(mesh_nodes) == 2,
+              "fit_with_body.glb has the garment and the body as two nodes (%d meshes)"
+              % len(doc.get("meshes", [])))
+        out.append(with_body)
     finally:
         code = server.stop()
         check(code == 0, "the body server stopped cleanly (exit %d)" % code)

@@ -105,6 +105,10 @@ TEST(GlbOutputTest, BadCombinationsAreRefusedNamingTheField) {
   v1::JobRequest unknown = request;
   unknown.mutable_output()->set_format(static_cast<v1::MeshFormat>(7));
   refused(unknown, "output.format");
+  v1::JobRequest with_body = request;  // a transfer has no body to show
+  with_body.mutable_output()->set_format(v1::MESH_FORMAT_GLB);
+  with_body.mutable_output()->set_glb_with_body(true);
+  refused(with_body, "glb_with_body");
 }
 
 }  // namespace
