@@ -463,37 +463,18 @@ absl::Status JobExecutor::EncodeResults(const std::vector<mesh::TriMesh>& meshes
       return absl::OkStatus();
     });
   }
-  if (WantsGlb(job)) {
-    return runner.Run("encode", [&](jobs::StageStats& stats) -> absl::Status {
-      std::vector<absl::StatusOr<std::string>> encoded(meshes.size(), std::string());
-      util::ParallelFor(static_cast<int>(meshes.size()), util::HardwareThreads(), [&](int i) {
-        encoded[i] = EncodeResultGlb(meshes[i], job, nullptr, beside);
-      });
-      int64_t bytes = 0;
-      for (size_t i = 0; i < meshes.size(); ++i) {
-        if (!encoded[i].ok()) return encoded[i].status();
-        v1::MeshOutput* out = result->add_meshes();
-        out->set_name(meshes[i].name);
-        out->set_num_vertices(meshes[i].num_vertices());
-        out->set_num_faces(meshes[i].num_faces());
-        bytes += static_cast<int64_t>(encoded[i]->size());
-        out->set_glb(*std::move(encoded[i]));
-      }
-      stats.Set("bytes", static_cast<double>(bytes));
-      stats.Set("glb", 1);
-      return absl::OkStatus();
-    });
-  }
+  const bool glb = WantsGlb(job);
   return runner.Run("encode", [&](jobs::StageStats& stats) -> absl::Status {
-    // One encode per result, side by side: Draco's encoder is single-threaded.
+    // One encode per result, side by side: Draco's encoders are single-threaded.
     std::vector<absl::StatusOr<std::string>> encoded(meshes.size(), std::string());
     const bool use_prepared =
-        prepared != nullptr && !meshes.empty() && prepared->Matches(meshes[0]);
+        !glb && prepared != nullptr && !meshes.empty() && prepared->Matches(meshes[0]);
     util::ParallelFor(static_cast<int>(meshes.size()), util::HardwareThreads(), [&](int i) {
-      encoded[i] = i == 0 && use_prepared ? prepared->Encode(meshes[0])
-                                          : mesh::EncodeDraco(meshes[i], encode_options);
+      encoded[i] = glb                      ? EncodeResultGlb(meshes[i], job, nullptr, beside)
+                   : i == 0 && use_prepared ? prepared->Encode(meshes[0])
+                                            : mesh::EncodeDraco(meshes[i], encode_options);
     });
-    stats.Set("prepared_layout", use_prepared ? 1 : 0);
+    stats.Set(glb ? "glb" : "prepared_layout", glb || use_prepared ? 1 : 0);
     int64_t bytes = 0;
     for (size_t i = 0; i < meshes.size(); ++i) {
       if (!encoded[i].ok()) return encoded[i].status();
@@ -502,7 +483,11 @@ absl::Status JobExecutor::EncodeResults(const std::vector<mesh::TriMesh>& meshes
       out->set_num_vertices(meshes[i].num_vertices());
       out->set_num_faces(meshes[i].num_faces());
       bytes += static_cast<int64_t>(encoded[i]->size());
-      out->set_draco(*std::move(encoded[i]));
+      if (glb) {
+        out->set_glb(*std::move(encoded[i]));
+      } else {
+        out->set_draco(*std::move(encoded[i]));
+      }
     }
     stats.Set("bytes", static_cast<double>(bytes));
     return absl::OkStatus();
