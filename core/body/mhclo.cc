@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <fstream>
 #include <sstream>
 #include <utility>
@@ -32,6 +33,11 @@ bool ParseInt(const std::string& text, int& out) {
 bool ParseDouble(const std::string& text, double& out) {
   return absl::SimpleAtod(text, &out) && std::isfinite(out);
 }
+
+// delete_verts names base-mesh vertices: at most as many in all as a mesh may have (MeshLimits'
+// 2,000,000), so a short `0 - 2147483647` line cannot allocate gigabytes (nor overflow the loop
+// variable at INT_MAX). Found by tests/fuzz/fuzz_mhclo.
+constexpr int64_t kMaxDeleteVertices = 2'000'000;
 
 }  // namespace
 
@@ -112,9 +118,15 @@ absl::StatusOr<MhcloBinding> ParseMhclo(std::string_view text, std::string name)
         if (i + 2 < f.size() && f[i + 1] == "-") {
           int b = 0;
           if (!ParseInt(f[i + 2], b) || b < a) return error("bad delete_verts range");
+          if (static_cast<int64_t>(out.delete_vertices.size()) + b - a + 1 > kMaxDeleteVertices) {
+            return error(absl::StrCat("delete_verts lists over ", kMaxDeleteVertices, " vertices"));
+          }
           for (int v = a; v <= b; ++v) out.delete_vertices.push_back(v);
           i += 2;
         } else {
+          if (static_cast<int64_t>(out.delete_vertices.size()) + 1 > kMaxDeleteVertices) {
+            return error(absl::StrCat("delete_verts lists over ", kMaxDeleteVertices, " vertices"));
+          }
           out.delete_vertices.push_back(a);
         }
       }

@@ -454,6 +454,18 @@ bool ReadPoint(const draco::PointAttribute& att, uint32_t p, int n, T* out) {
       }
     }
   }
+  if (att.data_type() == draco::DT_BOOL) {
+    // ConvertValue reads DT_BOOL bytes as C++ bools: undefined for a byte other than 0 or 1, which
+    // a file may hold (UBSan; found by tests/fuzz/fuzz_request). Read the bytes: non-zero is 1.
+    const uint8_t* address = att.GetAddress(avi);
+    const int common = std::min<int>(n, att.num_components());
+    for (int c = 0; c < common; ++c) {
+      if (!att.IsAddressValid(address + c)) return false;
+      out[c] = static_cast<T>(address[c] != 0);
+    }
+    for (int c = common; c < n; ++c) out[c] = static_cast<T>(0);
+    return true;
+  }
   return att.ConvertValue<T>(avi, static_cast<int8_t>(n), out);
 }
 

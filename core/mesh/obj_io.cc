@@ -350,7 +350,10 @@ std::string FormatObj(const TriMesh& mesh) {
   const bool uvs = mesh.uv_faces.rows() == nf && nf > 0;
   const bool normals = mesh.normals.rows() == nv && nv > 0;
   const int num_labels = static_cast<int>(mesh.label_names.size());
-  const bool labels = static_cast<Eigen::Index>(mesh.face_labels.size()) == nf && nf > 0;
+  // A mesh without faces may still have label names (ParseObj keeps `g` lines no face follows):
+  // they are declared below, so the round trip keeps them (found by tests/fuzz/fuzz_obj).
+  const bool labels =
+      static_cast<Eigen::Index>(mesh.face_labels.size()) == nf && (nf > 0 || num_labels > 0);
 
   std::string out;
   out.reserve(static_cast<size_t>(nv) * (normals ? 70 : 35) + mesh.uvs.rows() * 25 +

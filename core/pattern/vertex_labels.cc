@@ -99,27 +99,47 @@ absl::StatusOr<FaceLabels> FaceLabelsFromVertexLabels(int num_vertices,
         edge_faces[{a, b}].push_back(f);
       }
     }
-    bool changed = true;
-    while (changed) {
-      changed = false;
-      std::vector<int32_t> next = out.face_labels;
-      for (int f = 0; f < num_faces; ++f) {
-        if (out.face_labels[f] >= 0) continue;
+    auto for_each_neighbour = [&](int f, auto&& visit) {
+      for (int k = 0; k < 3; ++k) {
+        int a = faces(f, k), b = faces(f, (k + 1) % 3);
+        if (a > b) std::swap(a, b);
+        for (int g : edge_faces[{a, b}]) visit(g);
+      }
+    };
+    // Each front looks only at the unlabelled neighbours of the faces the front before labelled:
+    // a face with a labelled neighbour is labelled in the front it gets one, so no other face can
+    // change. Same result as rescanning every face per front, which was quadratic along a long
+    // seam strip (7 minutes for 16k faces; found by tests/fuzz/fuzz_labels).
+    std::vector<int> labelled;  // by the last front (at first: every face already labelled)
+    for (int f = 0; f < num_faces; ++f) {
+      if (out.face_labels[f] >= 0) labelled.push_back(f);
+    }
+    std::vector<char> queued(num_faces, 0);
+    while (!labelled.empty()) {
+      std::vector<int> front;
+      for (int f : labelled) {
+        for_each_neighbour(f, [&](int g) {
+          if (out.face_labels[g] < 0 && !queued[g]) queued[g] = 1, front.push_back(g);
+        });
+      }
+      std::vector<std::pair<int, int32_t>> next;
+      for (int f : front) {
+        queued[f] = 0;
         std::map<int, int> counts;
-        for (int k = 0; k < 3; ++k) {
-          int a = faces(f, k), b = faces(f, (k + 1) % 3);
-          if (a > b) std::swap(a, b);
-          for (int g : edge_faces[{a, b}]) {
-            if (out.face_labels[g] >= 0) ++counts[out.face_labels[g]];
-          }
-        }
+        for_each_neighbour(f, [&](int g) {
+          if (out.face_labels[g] >= 0) ++counts[out.face_labels[g]];
+        });
         int best = -1, best_count = 0;
         for (auto [label, count] : counts) {
           if (count > best_count) best = label, best_count = count;
         }
-        if (best >= 0) next[f] = best, changed = true;
+        if (best >= 0) next.emplace_back(f, best);
       }
-      out.face_labels = std::move(next);
+      labelled.clear();
+      for (const auto& [f, label] : next) {
+        out.face_labels[f] = label;
+        labelled.push_back(f);
+      }
     }
     int ignored_id = -1;
     for (int f = 0; f < num_faces; ++f) {

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <iostream>
+#include <string>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -46,6 +47,23 @@ TEST(MhcloTest, RejectsMalformedLines) {
     EXPECT_EQ(binding.status().code(), absl::StatusCode::kInvalidArgument);
     EXPECT_THAT(binding.status().message(), HasSubstr("bad.mhclo"));
   }
+}
+
+// Found by tests/fuzz/fuzz_mhclo: a 40-byte file whose delete_verts range spans 2^31 vertices made
+// ParseMhclo allocate 8 GB (and its loop variable overflow at INT_MAX).
+TEST(MhcloTest, RefusesHugeDeleteVertsRanges) {
+  const auto binding = ParseMhclo("verts 0\n0\ndelete_verts\n0 - 2147483647\n", "huge.mhclo");
+  ASSERT_FALSE(binding.ok());
+  EXPECT_EQ(binding.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(binding.status().message(), HasSubstr("delete_verts lists over 2000000 vertices"));
+  // Many short ranges count together.
+  std::string text = "verts 0\n0\ndelete_verts\n";
+  for (int i = 0; i < 3; ++i) text += "0 - 999999\n";
+  EXPECT_EQ(ParseMhclo(text, "many.mhclo").status().code(), absl::StatusCode::kInvalidArgument);
+  // Up to the limit is fine.
+  const auto at_limit = ParseMhclo("verts 0\n0\ndelete_verts\n0 - 1999999\n", "limit.mhclo");
+  ASSERT_TRUE(at_limit.ok()) << at_limit.status();
+  EXPECT_EQ(at_limit->delete_vertices.size(), 2000000u);
 }
 
 TEST(MhcloTest, RefitsTheMakeHumanSuitOntoBaseObj) {

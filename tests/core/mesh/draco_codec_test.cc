@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <random>
 #include <sstream>
@@ -440,6 +441,51 @@ TEST(DracoCodec, RejectsFaceCountDisagreeingWithMetadata) {
   ASSERT_FALSE(d.ok());
   EXPECT_EQ(std::string(d.status().message()),
             "mesh 'pose': decoded 8 faces but the file declares 7");
+}
+
+// Found by tests/fuzz/fuzz_request: Draco's ConvertValue reads DT_BOOL attribute bytes as C++
+// bools, undefined for a byte other than 0 or 1 (UBSan). They read as 0 or 1 now.
+TEST(DracoCodec, BoolAttributeBytesReadAsZeroOrOne) {
+  draco::Mesh dm;
+  dm.set_num_points(3);
+  draco::Mesh::Face face;
+  for (int k = 0; k < 3; ++k) face[k] = draco::PointIndex(k);
+  dm.AddFace(face);
+  draco::GeometryAttribute position;
+  position.Init(draco::GeometryAttribute::POSITION, nullptr, 3, draco::DT_FLOAT32, false, 12, 0);
+  draco::PointAttribute* pos = dm.attribute(dm.AddAttribute(position, true, 3));
+  draco::GeometryAttribute flag;
+  flag.Init(draco::GeometryAttribute::GENERIC, nullptr, 1, draco::DT_BOOL, false, 1, 0);
+  draco::PointAttribute* flags = dm.attribute(dm.AddAttribute(flag, true, 3));
+  const float xyz[3][3] = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+  const uint8_t bytes[3] = {205, 0, 1};
+  for (int p = 0; p < 3; ++p) {
+    pos->SetAttributeValue(draco::AttributeValueIndex(p), xyz[p]);
+    // A raw byte: a bool object may only hold 0 or 1, the file's byte need not.
+    std::memcpy(flags->GetAddress(draco::AttributeValueIndex(p)), &bytes[p], 1);
+  }
+  draco::ExpertEncoder encoder(dm);
+  encoder.SetEncodingMethod(draco::MESH_SEQUENTIAL_ENCODING);
+  draco::EncoderBuffer out;
+  const draco::Status encoded = encoder.EncodeToBuffer(&out);
+  ASSERT_TRUE(encoded.ok()) << encoded.error_msg_string();
+  auto d = DecodeDraco(std::string(out.data(), out.size()), "bools");
+  ASSERT_TRUE(d.ok()) << d.status();
+  ASSERT_EQ(d->vertex_attributes.count("generic"), 1u);
+  const Eigen::MatrixXd& values = d->vertex_attributes.at("generic");
+  ASSERT_EQ(values.rows(), 3);
+  EXPECT_EQ(values(0, 0), 1.0);
+  EXPECT_EQ(values(1, 0), 0.0);
+  EXPECT_EQ(values(2, 0), 1.0);
+
+  // The minimised fuzz input (its bool attribute held 0xcd): decodes (UBSan builds: cleanly).
+  const unsigned char fuzz[] = {0x44, 0x52, 0x41, 0x43, 0x4f, 0x02, 0x02, 0x01, 0x00, 0x00, 0x00,
+                                0x02, 0x04, 0x01, 0x00, 0x01, 0x02, 0x00, 0x02, 0x03, 0x01, 0x02,
+                                0x00, 0x09, 0x03, 0x00, 0x00, 0x04, 0x0b, 0x01, 0xcd, 0x00, 0x03,
+                                0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0xcd, 0x00, 0x03};
+  auto f = DecodeDraco(std::string(reinterpret_cast<const char*>(fuzz), sizeof(fuzz)), "fuzz");
+  ASSERT_TRUE(f.ok()) << f.status();
+  EXPECT_EQ(f->num_faces(), 2);
 }
 
 TEST(DracoCodec, PointCloudHasNoFaces) {

@@ -290,6 +290,20 @@ TEST(ObjFormat, RoundTripIsExact) {
   ExpectSameMesh(plain, *plain_back);
 }
 
+// Found by tests/fuzz/fuzz_obj: a file with a group but no faces parsed to label names without
+// face labels, and FormatObj dropped the names, so the round trip lost them.
+TEST(ObjFormat, RoundTripKeepsGroupsOfAMeshWithoutFaces) {
+  auto parsed = ParseObj("o thing\nv 0 0 0\ng other\n", "no faces");
+  ASSERT_TRUE(parsed.ok()) << parsed.status();
+  ASSERT_EQ(parsed->num_faces(), 0);
+  EXPECT_THAT(parsed->label_names, ElementsAre("thing", "other"));
+  auto back = ParseObj(FormatObj(*parsed), "again");
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->label_names, parsed->label_names);
+  EXPECT_TRUE(back->face_labels.empty());
+  EXPECT_EQ(back->positions, parsed->positions);
+}
+
 TEST(ObjFormat, WriteThenReadFile) {
   const TriMesh m = AwkwardMesh();
   const std::string path = (std::filesystem::temp_directory_path() /

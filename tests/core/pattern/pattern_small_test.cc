@@ -1,5 +1,7 @@
 // Small exact cases for the sewing-pattern correspondence pieces.
 
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <numbers>
 #include <random>
@@ -89,6 +91,74 @@ TEST(VertexLabelsTest, MajorityOfNonStitchCornersAndSeamFacesInherit) {
   EXPECT_THAT(result->face_labels, ElementsAre(0, 0, 1, 1));
   EXPECT_EQ(FaceLabelsFromVertexLabels(8, faces, labels).status().code(),
             absl::StatusCode::kInvalidArgument);
+}
+
+// A triangle strip 0-1-2, 2-1-3, 2-3-4, ... with `labels` on its vertices.
+mesh::Triangles StripFaces(int num_vertices) {
+  mesh::Triangles faces(std::max(0, num_vertices - 2), 3);
+  for (int f = 0; f < faces.rows(); ++f) {
+    if (f % 2 == 0) {
+      faces.row(f) << f, f + 1, f + 2;
+    } else {
+      faces.row(f) << f + 1, f, f + 2;
+    }
+  }
+  return faces;
+}
+
+// Found by tests/fuzz/fuzz_labels: seam faces were relabelled by rescanning every face once per
+// front, quadratic along a long strip of seam faces (a 16k-vertex strip took 7 minutes).
+TEST(VertexLabelsTest, SeamFacesInheritAlongALongStripQuickly) {
+  const int n = 20000;
+  std::vector<std::string> labels(n, "stitch");
+  labels[0] = "front";
+  const auto start = std::chrono::steady_clock::now();
+  auto result = FaceLabelsFromVertexLabels(n, StripFaces(n), labels);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_THAT(result->label_names, ElementsAre("front"));
+  EXPECT_EQ(std::count(result->face_labels.begin(), result->face_labels.end(), 0), n - 2);
+  EXPECT_LT(seconds, 5.0);
+}
+
+// The fronts give what rescanning every face per front gave (the reference below), with two
+// panels growing towards each other along a strip and meeting in a tie.
+TEST(VertexLabelsTest, SeamFrontsMatchRescanningEveryFace) {
+  for (int n : {7, 8, 31, 32}) {
+    std::vector<std::string> labels(n, "stitch");
+    labels[0] = "front";
+    labels[n - 1] = "back";
+    const mesh::Triangles faces = StripFaces(n);
+    auto result = FaceLabelsFromVertexLabels(n, faces, labels);
+    ASSERT_TRUE(result.ok()) << result.status();
+    // Reference: every round, every unlabelled face takes its labelled edge neighbours' most
+    // frequent label (the smallest on a tie). Labels: front 0, back 1.
+    std::vector<int> expected(faces.rows(), -1);
+    expected.front() = 0;
+    expected.back() = 1;
+    for (bool changed = true; changed;) {
+      changed = false;
+      std::vector<int> next = expected;
+      for (int f = 0; f < faces.rows(); ++f) {
+        if (expected[f] >= 0) continue;
+        int counts[2] = {0, 0};
+        for (int g : {f - 2, f - 1, f + 1, f + 2}) {  // strip faces sharing an edge with f
+          if (g < 0 || g >= faces.rows() || expected[g] < 0) continue;
+          int shared = 0;
+          for (int k = 0; k < 3; ++k) {
+            for (int j = 0; j < 3; ++j) shared += faces(f, k) == faces(g, j);
+          }
+          if (shared == 2) ++counts[expected[g]];
+        }
+        if (counts[0] + counts[1] > 0) next[f] = counts[1] > counts[0] ? 1 : 0, changed = true;
+      }
+      expected = next;
+    }
+    EXPECT_THAT(result->label_names, ElementsAre("front", "back")) << n;
+    EXPECT_EQ(std::vector<int>(result->face_labels.begin(), result->face_labels.end()), expected)
+        << n;
+  }
 }
 
 // ----- contours and corners -----
