@@ -35,6 +35,15 @@ bool ValidSha256Hex(absl::string_view hex) {
   return true;
 }
 
+// The file's modification time (ns) and size, which say whether it changed; false if unreadable.
+bool Stamp(const std::string& path, int64_t* mtime_ns, int64_t* size) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) return false;
+  *mtime_ns = static_cast<int64_t>(st.st_mtim.tv_sec) * 1'000'000'000 + st.st_mtim.tv_nsec;
+  *size = static_cast<int64_t>(st.st_size);
+  return true;
+}
+
 }  // namespace
 
 absl::StatusOr<TokenTable> TokenTable::Parse(absl::string_view text, const std::string& name) {
@@ -70,21 +79,22 @@ const std::string* TokenTable::TenantOf(absl::string_view token) const {
   return it == tenants_.end() ? nullptr : &it->second;
 }
 
-absl::StatusOr<std::unique_ptr<TenantAuth>> TenantAuth::Create(const std::string& path) {
-  std::unique_ptr<TenantAuth> auth(new TenantAuth(path));
-  if (path.empty()) return auth;
-  struct stat st {};
-  if (::stat(path.c_str(), &st) != 0) {
-    return absl::NotFoundError(absl::StrCat("--auth-tokens '", path, "': cannot read it"));
-  }
+absl::StatusOr<TokenTable> TenantAuth::ReadTable(const std::string& path) {
   std::ifstream in(path);
   std::stringstream text;
   text << in.rdbuf();
-  auto table = TokenTable::Parse(text.str(), path);
+  return TokenTable::Parse(text.str(), path);
+}
+
+absl::StatusOr<std::unique_ptr<TenantAuth>> TenantAuth::Create(const std::string& path) {
+  std::unique_ptr<TenantAuth> auth(new TenantAuth(path));
+  if (path.empty()) return auth;
+  if (!Stamp(path, &auth->mtime_ns_, &auth->size_)) {
+    return absl::NotFoundError(absl::StrCat("--auth-tokens '", path, "': cannot read it"));
+  }
+  auto table = ReadTable(path);
   if (!table.ok()) return table.status();
   auth->table_ = std::make_shared<const TokenTable>(*std::move(table));
-  auth->mtime_ns_ = static_cast<int64_t>(st.st_mtim.tv_sec) * 1'000'000'000 + st.st_mtim.tv_nsec;
-  auth->size_ = static_cast<int64_t>(st.st_size);
   auth->next_check_ = std::chrono::steady_clock::now() + std::chrono::seconds(1);
   spdlog::info("auth: {} token(s) from {}", auth->table_->size(), path);
   return auth;
@@ -95,17 +105,12 @@ std::shared_ptr<const TokenTable> TenantAuth::Current() {
   const auto now = std::chrono::steady_clock::now();
   if (now < next_check_) return table_;
   next_check_ = now + std::chrono::seconds(1);
-  struct stat st {};
-  if (::stat(path_.c_str(), &st) != 0) return table_;  // a file being replaced: keep the last
-  const int64_t mtime =
-      static_cast<int64_t>(st.st_mtim.tv_sec) * 1'000'000'000 + st.st_mtim.tv_nsec;
-  if (mtime == mtime_ns_ && static_cast<int64_t>(st.st_size) == size_) return table_;
+  int64_t mtime = 0, size = 0;
+  if (!Stamp(path_, &mtime, &size)) return table_;  // a file being replaced: keep the last
+  if (mtime == mtime_ns_ && size == size_) return table_;
   mtime_ns_ = mtime;
-  size_ = static_cast<int64_t>(st.st_size);
-  std::ifstream in(path_);
-  std::stringstream text;
-  text << in.rdbuf();
-  auto table = TokenTable::Parse(text.str(), path_);
+  size_ = size;
+  auto table = ReadTable(path_);
   if (!table.ok()) {
     spdlog::warn("auth: {} changed but does not parse ({}); keeping the {} token(s) before", path_,
                  std::string(table.status().message()), table_->size());

@@ -50,6 +50,7 @@ class TenantAuth {
 
  private:
   explicit TenantAuth(std::string path) : path_(std::move(path)) {}
+  static absl::StatusOr<TokenTable> ReadTable(const std::string& path);
   // Re-reads the file when it changed; keeps the last good table otherwise.
   std::shared_ptr<const TokenTable> Current();
 
